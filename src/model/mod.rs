@@ -1,0 +1,6 @@
+//! Physics engine: everything here is pure computation in SI units, no I/O.
+
+pub mod linalg;
+pub mod pad;
+pub mod symplectic;
+pub mod track;
