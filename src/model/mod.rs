@@ -1,5 +1,6 @@
 //! Physics engine: everything here is pure computation in SI units, no I/O.
 
+pub mod fem;
 pub mod linalg;
 pub mod pad;
 pub mod symplectic;
