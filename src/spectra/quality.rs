@@ -1,0 +1,239 @@
+//! Input-quality checks on accelerometer samples: clipping and dead sensors.
+//!
+//! Clipping rule: a run of at least [`QualityConfig::clip_run_len`] consecutive
+//! *exactly equal* samples whose magnitude is the record's maximum `|x|` (or, if
+//! [`QualityConfig::full_scale`] is set, at least that full-scale value). A
+//! saturated ADC or amplifier holds its rail value, which random vibration
+//! practically never does for 8 samples in a row.
+//!
+//! The tracker works sample by sample so that streaming and batch ingestion
+//! reach the same verdict; runs never continue across a gap.
+
+use serde::{Deserialize, Serialize};
+
+use super::error::SpectraError;
+
+/// Quality policy.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct QualityConfig {
+    /// Minimum run length (samples) of equal full-scale values that counts as
+    /// clipping. Default 8. Must be ≥ 2.
+    pub clip_run_len: u64,
+    /// Sensor/ADC full scale in the sample unit (e.g. m/s²). `None`: use the
+    /// record's own maximum `|x|`.
+    pub full_scale: Option<f64>,
+    /// `true`: a clipped record is an error; `false` (default): it is flagged
+    /// in [`QualityReport::clipping`] and the estimate is still produced.
+    pub reject_clipped: bool,
+}
+
+impl Default for QualityConfig {
+    fn default() -> Self {
+        QualityConfig { clip_run_len: 8, full_scale: None, reject_clipped: false }
+    }
+}
+
+impl QualityConfig {
+    /// Check ranges.
+    pub fn validate(&self) -> Result<(), SpectraError> {
+        if self.clip_run_len < 2 {
+            return Err(SpectraError::InvalidConfig {
+                field: "clip_run_len",
+                value: self.clip_run_len.to_string(),
+                allowed: "≥ 2 samples",
+            });
+        }
+        if let Some(fs) = self.full_scale {
+            if !(fs.is_finite() && fs > 0.0) {
+                return Err(SpectraError::InvalidConfig {
+                    field: "full_scale",
+                    value: fs.to_string(),
+                    allowed: "finite and > 0 (or absent)",
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Detected clipping.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct ClipEvent {
+    /// The held value (sample unit).
+    pub value: f64,
+    /// Length of the longest qualifying run (samples).
+    pub run_len: u64,
+    /// Index of its first sample, counted over received samples.
+    pub start_sample: u64,
+    /// Number of qualifying runs at that magnitude.
+    pub n_runs: u64,
+}
+
+/// Quality summary attached to every estimate.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct QualityReport {
+    /// Finite samples received.
+    pub n_valid_samples: u64,
+    /// Non-finite samples dropped (streaming only; batch rejects them).
+    pub n_non_finite_samples: u64,
+    /// Largest `|x|` seen (sample unit).
+    pub max_abs: f64,
+    /// Clipping, if detected.
+    pub clipping: Option<ClipEvent>,
+}
+
+/// Sample-by-sample tracker (internal).
+#[derive(Clone, Debug)]
+pub(crate) struct QualityTracker {
+    run_len_min: u64,
+    full_scale: Option<f64>,
+    n_valid: u64,
+    n_bad: u64,
+    max_abs: f64,
+    run_value: f64,
+    run_start: u64,
+    run_len: u64,
+    /// Best qualifying run so far: (|value|, value, start, len, count at that |value|).
+    best: Option<(f64, f64, u64, u64, u64)>,
+}
+
+impl QualityTracker {
+    pub(crate) fn new(cfg: &QualityConfig) -> Self {
+        QualityTracker {
+            run_len_min: cfg.clip_run_len,
+            full_scale: cfg.full_scale,
+            n_valid: 0,
+            n_bad: 0,
+            max_abs: 0.0,
+            run_value: f64::NAN,
+            run_start: 0,
+            run_len: 0,
+            best: None,
+        }
+    }
+
+    /// Feed finite samples; `first_index` is the received-sample index of `x[0]`.
+    #[inline]
+    pub(crate) fn feed(&mut self, x: &[f64], first_index: u64) {
+        let mut max_abs = self.max_abs;
+        for (i, &v) in x.iter().enumerate() {
+            max_abs = max_abs.max(v.abs());
+            if v == self.run_value {
+                self.run_len += 1;
+            } else {
+                self.close_run();
+                self.run_value = v;
+                self.run_start = first_index + i as u64;
+                self.run_len = 1;
+            }
+        }
+        self.max_abs = max_abs;
+        self.n_valid += x.len() as u64;
+    }
+
+    /// Contiguity broken by `n_bad` non-finite samples or a gap: end the run.
+    pub(crate) fn break_run(&mut self, n_bad: u64) {
+        self.close_run();
+        self.run_value = f64::NAN;
+        self.run_len = 0;
+        self.n_bad += n_bad;
+    }
+
+    fn close_run(&mut self) {
+        if self.run_len >= self.run_len_min {
+            let a = self.run_value.abs();
+            match &mut self.best {
+                Some(b) if a < b.0 => {}
+                Some(b) if a == b.0 => {
+                    b.4 += 1;
+                    if self.run_len > b.3 {
+                        (b.1, b.2, b.3) = (self.run_value, self.run_start, self.run_len);
+                    }
+                }
+                _ => self.best = Some((a, self.run_value, self.run_start, self.run_len, 1)),
+            }
+        }
+    }
+
+    /// Report including the run in progress (does not alter the state).
+    pub(crate) fn report(&self) -> QualityReport {
+        let mut t = self.clone();
+        t.close_run();
+        let clipping = t.best.and_then(|(a, value, start_sample, run_len, n_runs)| {
+            let at_full_scale = match t.full_scale {
+                Some(fs) => a >= fs,
+                None => a == t.max_abs && a > 0.0,
+            };
+            at_full_scale.then_some(ClipEvent { value, run_len, start_sample, n_runs })
+        });
+        QualityReport {
+            n_valid_samples: t.n_valid,
+            n_non_finite_samples: t.n_bad,
+            max_abs: t.max_abs,
+            clipping,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn report(x: &[f64], cfg: &QualityConfig) -> QualityReport {
+        let mut t = QualityTracker::new(cfg);
+        t.feed(x, 0);
+        t.report()
+    }
+
+    #[test]
+    fn detects_run_at_record_max() {
+        let mut x: Vec<f64> = (0..100).map(|i| (i as f64 * 0.3).sin()).collect();
+        for v in &mut x[40..48] {
+            *v = -2.0;
+        }
+        let r = report(&x, &QualityConfig::default());
+        let c = r.clipping.expect("8 samples at max |x| is clipping");
+        assert_eq!((c.value, c.run_len, c.start_sample, c.n_runs), (-2.0, 8, 40, 1));
+        // 7 samples is not enough.
+        x[47] = 0.0;
+        assert_eq!(report(&x, &QualityConfig::default()).clipping, None);
+    }
+
+    #[test]
+    fn equal_runs_below_max_are_not_clipping() {
+        let mut x = vec![0.0; 50];
+        x[0] = 1.0; // max |x| = 1, long run of zeros is not at the max
+        assert_eq!(report(&x, &QualityConfig::default()).clipping, None);
+        // With an explicit full scale below the run value it is.
+        let mut y = vec![0.5; 20];
+        y[0] = 1.0;
+        let cfg = QualityConfig { full_scale: Some(0.5), ..Default::default() };
+        assert_eq!(report(&y, &cfg).clipping.unwrap().run_len, 19);
+    }
+
+    #[test]
+    fn runs_do_not_cross_breaks_and_blocks_join() {
+        let cfg = QualityConfig::default();
+        let mut t = QualityTracker::new(&cfg);
+        t.feed(&[3.0; 5], 0);
+        t.break_run(1);
+        t.feed(&[3.0; 5], 6);
+        assert_eq!(t.report().clipping, None);
+        assert_eq!(t.report().n_non_finite_samples, 1);
+        // Same samples split over two blocks without a break: one run of 10.
+        let mut t = QualityTracker::new(&cfg);
+        t.feed(&[3.0; 5], 0);
+        t.feed(&[3.0; 5], 5);
+        assert_eq!(t.report().clipping.unwrap().run_len, 10);
+    }
+
+    #[test]
+    fn config_validation() {
+        assert!(QualityConfig::default().validate().is_ok());
+        let bad = QualityConfig { clip_run_len: 1, ..Default::default() };
+        assert!(bad.validate().unwrap_err().to_string().contains("clip_run_len"));
+        let bad = QualityConfig { full_scale: Some(f64::NAN), ..Default::default() };
+        assert!(bad.validate().unwrap_err().to_string().contains("full_scale"));
+    }
+}
