@@ -115,7 +115,10 @@ mod tests {
     #[test]
     fn invalid_inputs_are_errors_not_panics() {
         for nu in [0.0, -1.0, f64::NAN, f64::INFINITY] {
-            assert!(matches!(confidence_factors(nu, 0.9), Err(SpectraError::InvalidEdof { .. })));
+            assert!(matches!(
+                confidence_factors(nu, 0.9),
+                Err(SpectraError::InvalidEdof { .. })
+            ));
         }
         for c in [0.0, 1.0, -0.1, 1.5, f64::NAN] {
             assert!(matches!(

@@ -41,7 +41,11 @@ pub fn overlap_correlation(window: &[f64], hop_len: usize) -> Vec<f64> {
         .map(|j| j * hop_len)
         .take_while(|&lag| lag < n)
         .map(|lag| {
-            let s: f64 = window[..n - lag].iter().zip(&window[lag..]).map(|(a, b)| a * b).sum();
+            let s: f64 = window[..n - lag]
+                .iter()
+                .zip(&window[lag..])
+                .map(|(a, b)| a * b)
+                .sum();
             s / energy
         })
         .collect()
@@ -50,7 +54,10 @@ pub fn overlap_correlation(window: &[f64], hop_len: usize) -> Vec<f64> {
 /// Number of ordered segment pairs at lag `j ≥ 1` hops, summed over runs:
 /// `2 Σ_r (K_r − j)₊`.
 fn pairs_at_lag(segments_per_run: &[usize], j: usize) -> f64 {
-    segments_per_run.iter().map(|&k| 2.0 * k.saturating_sub(j) as f64).sum()
+    segments_per_run
+        .iter()
+        .map(|&k| 2.0 * k.saturating_sub(j) as f64)
+        .sum()
 }
 
 /// EDOF of an interior Welch bin averaged over segments from independent
@@ -118,7 +125,13 @@ impl BandEdofModel {
         while lag < n {
             // p_j[n] = w[n] w[n − lag] on the overlap, zero elsewhere.
             let mut buf: Vec<Complex64> = (0..n)
-                .map(|i| if i >= lag { Complex64::new(window[i] * window[i - lag], 0.0) } else { Complex64::new(0.0, 0.0) })
+                .map(|i| {
+                    if i >= lag {
+                        Complex64::new(window[i] * window[i - lag], 0.0)
+                    } else {
+                        Complex64::new(0.0, 0.0)
+                    }
+                })
                 .collect();
             fft.process(&mut buf);
             // C_j(d) = |P̂_j(d)|² / energy², then its DFT (real: C_j is even).
@@ -129,7 +142,11 @@ impl BandEdofModel {
             corr_spectra.push(buf.iter().map(|z| z.re).collect());
             lag += hop_len;
         }
-        Some(BandEdofModel { n, corr_spectra, fft })
+        Some(BandEdofModel {
+            n,
+            corr_spectra,
+            fft,
+        })
     }
 
     /// Exact EDOF (flat spectrum) of `Σ_k weights[k] · Ŝ[first_bin + k]`
@@ -201,7 +218,12 @@ mod tests {
 
     #[test]
     fn band_model_single_bin_equals_welch_formula() {
-        for (kind, n, hop) in [(WindowKind::Hann, 128, 64), (WindowKind::Hann, 128, 32), (WindowKind::Blackman, 100, 33), (WindowKind::Rectangular, 64, 64)] {
+        for (kind, n, hop) in [
+            (WindowKind::Hann, 128, 64),
+            (WindowKind::Hann, 128, 32),
+            (WindowKind::Blackman, 100, 33),
+            (WindowKind::Rectangular, 64, 64),
+        ] {
             let w = kind.samples(n);
             let model = BandEdofModel::new(&w, hop).unwrap();
             let rho = overlap_correlation(&w, hop);
@@ -209,7 +231,10 @@ mod tests {
             let nu_bin = welch_edof(&rho, &runs);
             let nu_band = model.band_edof(10, &[1.0], &runs);
             // FFT round-off only: 1e-10 relative.
-            assert!((nu_band - nu_bin).abs() < 1e-10 * nu_bin, "{kind:?}: {nu_band} vs {nu_bin}");
+            assert!(
+                (nu_band - nu_bin).abs() < 1e-10 * nu_bin,
+                "{kind:?}: {nu_band} vs {nu_bin}"
+            );
         }
     }
 
@@ -241,7 +266,10 @@ mod tests {
         for n_bins in [5usize, 10, 20, 50] {
             let exact = model.band_edof(30, &vec![1.0; n_bins], &[40]);
             let ratio = exact / (nu * n_bins as f64);
-            assert!((0.44..=0.60).contains(&ratio), "n_bins={n_bins}: ratio {ratio}");
+            assert!(
+                (0.44..=0.60).contains(&ratio),
+                "n_bins={n_bins}: ratio {ratio}"
+            );
             assert!(exact >= nu);
         }
     }

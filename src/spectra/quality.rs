@@ -30,7 +30,11 @@ pub struct QualityConfig {
 
 impl Default for QualityConfig {
     fn default() -> Self {
-        QualityConfig { clip_run_len: 8, full_scale: None, reject_clipped: false }
+        QualityConfig {
+            clip_run_len: 8,
+            full_scale: None,
+            reject_clipped: false,
+        }
     }
 }
 
@@ -160,13 +164,20 @@ impl QualityTracker {
     pub(crate) fn report(&self) -> QualityReport {
         let mut t = self.clone();
         t.close_run();
-        let clipping = t.best.and_then(|(a, value, start_sample, run_len, n_runs)| {
-            let at_full_scale = match t.full_scale {
-                Some(fs) => a >= fs,
-                None => a == t.max_abs && a > 0.0,
-            };
-            at_full_scale.then_some(ClipEvent { value, run_len, start_sample, n_runs })
-        });
+        let clipping = t
+            .best
+            .and_then(|(a, value, start_sample, run_len, n_runs)| {
+                let at_full_scale = match t.full_scale {
+                    Some(fs) => a >= fs,
+                    None => a == t.max_abs && a > 0.0,
+                };
+                at_full_scale.then_some(ClipEvent {
+                    value,
+                    run_len,
+                    start_sample,
+                    n_runs,
+                })
+            });
         QualityReport {
             n_valid_samples: t.n_valid,
             n_non_finite_samples: t.n_bad,
@@ -194,7 +205,10 @@ mod tests {
         }
         let r = report(&x, &QualityConfig::default());
         let c = r.clipping.expect("8 samples at max |x| is clipping");
-        assert_eq!((c.value, c.run_len, c.start_sample, c.n_runs), (-2.0, 8, 40, 1));
+        assert_eq!(
+            (c.value, c.run_len, c.start_sample, c.n_runs),
+            (-2.0, 8, 40, 1)
+        );
         // 7 samples is not enough.
         x[47] = 0.0;
         assert_eq!(report(&x, &QualityConfig::default()).clipping, None);
@@ -208,7 +222,10 @@ mod tests {
         // With an explicit full scale below the run value it is.
         let mut y = vec![0.5; 20];
         y[0] = 1.0;
-        let cfg = QualityConfig { full_scale: Some(0.5), ..Default::default() };
+        let cfg = QualityConfig {
+            full_scale: Some(0.5),
+            ..Default::default()
+        };
         assert_eq!(report(&y, &cfg).clipping.unwrap().run_len, 19);
     }
 
@@ -231,9 +248,25 @@ mod tests {
     #[test]
     fn config_validation() {
         assert!(QualityConfig::default().validate().is_ok());
-        let bad = QualityConfig { clip_run_len: 1, ..Default::default() };
-        assert!(bad.validate().unwrap_err().to_string().contains("clip_run_len"));
-        let bad = QualityConfig { full_scale: Some(f64::NAN), ..Default::default() };
-        assert!(bad.validate().unwrap_err().to_string().contains("full_scale"));
+        let bad = QualityConfig {
+            clip_run_len: 1,
+            ..Default::default()
+        };
+        assert!(
+            bad.validate()
+                .unwrap_err()
+                .to_string()
+                .contains("clip_run_len")
+        );
+        let bad = QualityConfig {
+            full_scale: Some(f64::NAN),
+            ..Default::default()
+        };
+        assert!(
+            bad.validate()
+                .unwrap_err()
+                .to_string()
+                .contains("full_scale")
+        );
     }
 }

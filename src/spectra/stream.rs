@@ -116,7 +116,11 @@ impl std::fmt::Debug for WelchStream {
 
 impl WelchStream {
     /// New estimator at `sample_rate_hz` (finite, > 0).
-    pub fn new(sample_rate_hz: f64, config: WelchConfig, quality: QualityConfig) -> Result<Self, SpectraError> {
+    pub fn new(
+        sample_rate_hz: f64,
+        config: WelchConfig,
+        quality: QualityConfig,
+    ) -> Result<Self, SpectraError> {
         check_sample_rate(sample_rate_hz)?;
         config.validate()?;
         quality.validate()?;
@@ -170,7 +174,11 @@ impl WelchStream {
     /// sequence number does not increase, or that starts more than half a
     /// sample before the end of the previous block, is rejected with an error
     /// and leaves the state unchanged.
-    pub fn push_block(&mut self, samples: &[f64], meta: BlockMeta) -> Result<BlockReport, SpectraError> {
+    pub fn push_block(
+        &mut self,
+        samples: &[f64],
+        meta: BlockMeta,
+    ) -> Result<BlockReport, SpectraError> {
         let mut report = BlockReport::default();
         let mut gap = None;
         if let Some(t) = meta.start_time_s {
@@ -180,20 +188,33 @@ impl WelchStream {
         }
         if let (Some(seq), Some(prev)) = (meta.seq, self.last_seq) {
             if seq <= prev {
-                return Err(SpectraError::SequenceNotIncreasing { previous: prev, got: seq });
+                return Err(SpectraError::SequenceNotIncreasing {
+                    previous: prev,
+                    got: seq,
+                });
             }
             if seq > prev + 1 {
-                gap = Some(GapReason::MissingBlocks { expected_seq: prev + 1, got_seq: seq });
+                gap = Some(GapReason::MissingBlocks {
+                    expected_seq: prev + 1,
+                    got_seq: seq,
+                });
             }
         }
         if let (Some(t), Some(expected)) = (meta.start_time_s, self.next_time_s) {
             let half = 0.5 / self.sample_rate_hz;
             if t < expected - half {
-                return Err(SpectraError::TimeWentBackwards { expected_s: expected, got_s: t });
+                return Err(SpectraError::TimeWentBackwards {
+                    expected_s: expected,
+                    got_s: t,
+                });
             }
             if t > expected + half && gap.is_none() {
                 let missing = ((t - expected) * self.sample_rate_hz).round() as u64;
-                gap = Some(GapReason::TimeJump { expected_s: expected, got_s: t, missing_samples: missing });
+                gap = Some(GapReason::TimeJump {
+                    expected_s: expected,
+                    got_s: t,
+                    missing_samples: missing,
+                });
             }
         }
         if let Some(reason) = gap {
@@ -217,12 +238,22 @@ impl WelchStream {
     fn ingest(&mut self, samples: &[f64], report: &mut BlockReport) {
         let mut rest = samples;
         while !rest.is_empty() {
-            let good = rest.iter().position(|v| !v.is_finite()).unwrap_or(rest.len());
+            let good = rest
+                .iter()
+                .position(|v| !v.is_finite())
+                .unwrap_or(rest.len());
             self.feed_contiguous(&rest[..good], report);
             rest = &rest[good..];
             if !rest.is_empty() {
-                let bad = rest.iter().position(|v| v.is_finite()).unwrap_or(rest.len());
-                self.break_contiguity(GapReason::NonFiniteSamples { count: bad as u64 }, bad as u64, report);
+                let bad = rest
+                    .iter()
+                    .position(|v| v.is_finite())
+                    .unwrap_or(rest.len());
+                self.break_contiguity(
+                    GapReason::NonFiniteSamples { count: bad as u64 },
+                    bad as u64,
+                    report,
+                );
                 rest = &rest[bad..];
             }
         }
@@ -248,7 +279,10 @@ impl WelchStream {
     }
 
     fn break_contiguity(&mut self, reason: GapReason, n_bad: u64, report: &mut BlockReport) {
-        let gap = Gap { at_sample: self.samples_received, reason };
+        let gap = Gap {
+            at_sample: self.samples_received,
+            reason,
+        };
         self.samples_received += n_bad;
         self.quality.break_run(n_bad);
         self.seg_buf.clear();
@@ -267,14 +301,29 @@ impl WelchStream {
     pub fn estimate(&self) -> Result<WelchEstimate, SpectraError> {
         let quality = self.quality.report();
         if quality.n_valid_samples > 0 && quality.max_abs == 0.0 {
-            return Err(SpectraError::AllZero { len: quality.n_valid_samples });
+            return Err(SpectraError::AllZero {
+                len: quality.n_valid_samples,
+            });
         }
         if let (true, Some(c)) = (self.quality_config.reject_clipped, quality.clipping) {
-            return Err(SpectraError::Clipped { value: c.value, run_len: c.run_len, start_sample: c.start_sample });
+            return Err(SpectraError::Clipped {
+                value: c.value,
+                run_len: c.run_len,
+                start_sample: c.start_sample,
+            });
         }
         let runs: Vec<usize> = self.runs.iter().copied().filter(|&k| k > 0).collect();
-        assemble(&self.acc, self.sample_rate_hz, &self.config, runs, quality, self.gaps.clone()).ok_or(
-            SpectraError::NoCompleteSegment { longest_run: self.longest_run, segment_len: self.config.segment_len },
+        assemble(
+            &self.acc,
+            self.sample_rate_hz,
+            &self.config,
+            runs,
+            quality,
+            self.gaps.clone(),
         )
+        .ok_or(SpectraError::NoCompleteSegment {
+            longest_run: self.longest_run,
+            segment_len: self.config.segment_len,
+        })
     }
 }

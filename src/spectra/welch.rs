@@ -56,7 +56,12 @@ pub struct WelchConfig {
 
 impl Default for WelchConfig {
     fn default() -> Self {
-        WelchConfig { segment_len: 4096, overlap_fraction: 0.5, window: WindowKind::Hann, detrend: Detrend::Mean }
+        WelchConfig {
+            segment_len: 4096,
+            overlap_fraction: 0.5,
+            window: WindowKind::Hann,
+            detrend: Detrend::Mean,
+        }
     }
 }
 
@@ -95,7 +100,9 @@ pub(crate) fn check_sample_rate(sample_rate_hz: f64) -> Result<(), SpectraError>
     if sample_rate_hz.is_finite() && sample_rate_hz > 0.0 {
         Ok(())
     } else {
-        Err(SpectraError::InvalidSampleRate { value: sample_rate_hz })
+        Err(SpectraError::InvalidSampleRate {
+            value: sample_rate_hz,
+        })
     }
 }
 
@@ -172,8 +179,16 @@ impl SegmentAccumulator {
             Detrend::Linear => {
                 let nbar = (n - 1.0) / 2.0;
                 let mean = seg.iter().sum::<f64>() / n;
-                let sxy: f64 = seg.iter().enumerate().map(|(i, &v)| (i as f64 - nbar) * v).sum();
-                let slope = if self.lin_denominator > 0.0 { sxy / self.lin_denominator } else { 0.0 };
+                let sxy: f64 = seg
+                    .iter()
+                    .enumerate()
+                    .map(|(i, &v)| (i as f64 - nbar) * v)
+                    .sum();
+                let slope = if self.lin_denominator > 0.0 {
+                    sxy / self.lin_denominator
+                } else {
+                    0.0
+                };
                 (mean, slope, nbar)
             }
         };
@@ -194,7 +209,8 @@ impl SegmentAccumulator {
     }
 
     fn transform_and_accumulate(&mut self) {
-        self.fft.process_with_scratch(&mut self.buf, &mut self.scratch);
+        self.fft
+            .process_with_scratch(&mut self.buf, &mut self.scratch);
         let n = self.n;
         let buf = &self.buf;
         self.acc[0] += buf[0].norm_sqr();
@@ -224,7 +240,11 @@ impl SegmentAccumulator {
             acc.iter()
                 .enumerate()
                 .map(|(k, &a)| {
-                    let one_sided = if k == 0 || (even && k == last) { 1.0 } else { 2.0 };
+                    let one_sided = if k == 0 || (even && k == last) {
+                        1.0
+                    } else {
+                        2.0
+                    };
                     a * scale * one_sided
                 })
                 .collect(),
@@ -314,7 +334,11 @@ impl WelchEstimate {
     }
 
     /// Interval factors for bin `k` at `confidence` (multiply `psd[k]`).
-    pub fn bin_confidence_factors(&self, k: usize, confidence: f64) -> Result<ConfidenceFactors, SpectraError> {
+    pub fn bin_confidence_factors(
+        &self,
+        k: usize,
+        confidence: f64,
+    ) -> Result<ConfidenceFactors, SpectraError> {
         confidence_factors(self.bin_edof(k), confidence)
     }
 
@@ -328,7 +352,10 @@ impl WelchEstimate {
     pub fn band_spectrum(&self, kind: BandKind, fmin_hz: f64, fmax_hz: f64) -> BandSpectrum {
         let fmax = fmax_hz.min(self.sample_rate_hz / 2.0);
         let bands = bands_between(kind, fmin_hz, fmax);
-        let model = BandEdofModel::new(&self.config.window.samples(self.config.segment_len), self.config.hop_len());
+        let model = BandEdofModel::new(
+            &self.config.window.samples(self.config.segment_len),
+            self.config.hop_len(),
+        );
         let bands = bands
             .into_iter()
             .map(|band| self.band_estimate(band, model.as_ref()))
@@ -338,17 +365,26 @@ impl WelchEstimate {
 
     /// Aggregate bins into an arbitrary band (see [`BandEstimate`]).
     pub fn band_estimate_for(&self, band: Band) -> BandEstimate {
-        let model = BandEdofModel::new(&self.config.window.samples(self.config.segment_len), self.config.hop_len());
+        let model = BandEdofModel::new(
+            &self.config.window.samples(self.config.segment_len),
+            self.config.hop_len(),
+        );
         self.band_estimate(band, model.as_ref())
     }
 
     fn band_estimate(&self, band: Band, model: Option<&BandEdofModel>) -> BandEstimate {
         let df = self.bin_width_hz();
         let (first, weights) = bin_weights(&band, df, self.psd.len());
-        let mean_square: f64 = weights.iter().zip(&self.psd[first..]).map(|(w, s)| w * s * df).sum();
+        let mean_square: f64 = weights
+            .iter()
+            .zip(&self.psd[first..])
+            .map(|(w, s)| w * s * df)
+            .sum();
         let n_full_bins = weights.iter().filter(|&&w| w >= 1.0).count();
         let bin_weight_sum: f64 = weights.iter().sum();
-        let exact = model.map_or(0.0, |m| m.band_edof(first, &weights, &self.segments_per_run));
+        let exact = model.map_or(0.0, |m| {
+            m.band_edof(first, &weights, &self.segments_per_run)
+        });
         BandEstimate {
             psd: mean_square / band.width_hz(),
             band,
@@ -387,7 +423,12 @@ pub fn bin_weights(band: &Band, df: f64, n_bins: usize) -> (usize, Vec<f64>) {
 /// segment are unused (as in scipy). Rejects non-finite samples, all-zero
 /// records and records shorter than one segment; clipping is flagged in
 /// [`WelchEstimate::quality`] (or rejected per `quality`).
-pub fn welch(samples: &[f64], sample_rate_hz: f64, config: &WelchConfig, quality: &QualityConfig) -> Result<WelchEstimate, SpectraError> {
+pub fn welch(
+    samples: &[f64],
+    sample_rate_hz: f64,
+    config: &WelchConfig,
+    quality: &QualityConfig,
+) -> Result<WelchEstimate, SpectraError> {
     check_sample_rate(sample_rate_hz)?;
     config.validate()?;
     quality.validate()?;
@@ -395,7 +436,10 @@ pub fn welch(samples: &[f64], sample_rate_hz: f64, config: &WelchConfig, quality
         return Err(SpectraError::NonFiniteSample { index, value });
     }
     if samples.len() < config.segment_len {
-        return Err(SpectraError::NotEnoughSamples { needed: config.segment_len, got: samples.len() });
+        return Err(SpectraError::NotEnoughSamples {
+            needed: config.segment_len,
+            got: samples.len(),
+        });
     }
     let mut stream = WelchStream::new(sample_rate_hz, config.clone(), quality.clone())?;
     stream.push(samples);
@@ -413,7 +457,9 @@ pub(crate) fn assemble(
 ) -> Option<WelchEstimate> {
     let psd = acc.psd(sample_rate_hz)?;
     let n = config.segment_len;
-    let freq_hz = (0..psd.len()).map(|k| k as f64 * sample_rate_hz / n as f64).collect();
+    let freq_hz = (0..psd.len())
+        .map(|k| k as f64 * sample_rate_hz / n as f64)
+        .collect();
     let rho = overlap_correlation(acc.window(), config.hop_len());
     Some(WelchEstimate {
         sample_rate_hz,
@@ -433,7 +479,14 @@ mod tests {
     use super::*;
 
     /// Direct O(N²) DFT periodogram, independent of rustfft and of the pairing trick.
-    fn naive_welch(x: &[f64], fs: f64, n: usize, hop: usize, w: &[f64], detrend: Detrend) -> Vec<f64> {
+    fn naive_welch(
+        x: &[f64],
+        fs: f64,
+        n: usize,
+        hop: usize,
+        w: &[f64],
+        detrend: Detrend,
+    ) -> Vec<f64> {
         let mut acc = vec![0.0; n / 2 + 1];
         let mut k_seg = 0;
         let mut start = 0;
@@ -441,7 +494,11 @@ mod tests {
             let seg = &x[start..start + n];
             let mean = seg.iter().sum::<f64>() / n as f64;
             let nbar = (n as f64 - 1.0) / 2.0;
-            let slope = seg.iter().enumerate().map(|(i, v)| (i as f64 - nbar) * v).sum::<f64>()
+            let slope = seg
+                .iter()
+                .enumerate()
+                .map(|(i, v)| (i as f64 - nbar) * v)
+                .sum::<f64>()
                 / (0..n).map(|i| (i as f64 - nbar).powi(2)).sum::<f64>();
             let y: Vec<f64> = seg
                 .iter()
@@ -468,7 +525,11 @@ mod tests {
         acc.iter()
             .enumerate()
             .map(|(k, a)| {
-                let c = if k == 0 || (n % 2 == 0 && k == n / 2) { 1.0 } else { 2.0 };
+                let c = if k == 0 || (n % 2 == 0 && k == n / 2) {
+                    1.0
+                } else {
+                    2.0
+                };
                 c * a / (fs * energy * k_seg as f64)
             })
             .collect()
@@ -479,7 +540,10 @@ mod tests {
         (0..len)
             .map(|i| {
                 let t = i as f64;
-                0.3 + 1e-3 * t + (0.37 * t).sin() + 0.5 * (1.91 * t + 0.2).cos() + ((t * t * 0.0137).sin())
+                0.3 + 1e-3 * t
+                    + (0.37 * t).sin()
+                    + 0.5 * (1.91 * t + 0.2).cos()
+                    + ((t * t * 0.0137).sin())
             })
             .collect()
     }
@@ -487,18 +551,32 @@ mod tests {
     #[test]
     fn matches_naive_dft_for_all_windows_detrends_and_parities() {
         let x = test_signal(300);
-        for window in [WindowKind::Hann, WindowKind::Hamming, WindowKind::Blackman, WindowKind::Rectangular] {
+        for window in [
+            WindowKind::Hann,
+            WindowKind::Hamming,
+            WindowKind::Blackman,
+            WindowKind::Rectangular,
+        ] {
             for detrend in [Detrend::None, Detrend::Mean, Detrend::Linear] {
                 // Even and odd N, odd number of segments (exercises the unpaired flush).
                 for (n, frac) in [(64, 0.5), (63, 0.5), (50, 0.0), (40, 0.75)] {
-                    let cfg = WelchConfig { segment_len: n, overlap_fraction: frac, window, detrend };
+                    let cfg = WelchConfig {
+                        segment_len: n,
+                        overlap_fraction: frac,
+                        window,
+                        detrend,
+                    };
                     let est = welch(&x, 100.0, &cfg, &QualityConfig::default()).unwrap();
-                    let reference = naive_welch(&x, 100.0, n, cfg.hop_len(), &window.samples(n), detrend);
+                    let reference =
+                        naive_welch(&x, 100.0, n, cfg.hop_len(), &window.samples(n), detrend);
                     let peak = reference.iter().cloned().fold(0.0, f64::max);
                     for (k, (a, b)) in est.psd.iter().zip(&reference).enumerate() {
                         // Both are double-precision DFTs of O(N) terms: agreement to
                         // 1e-10 of the spectral peak is far above round-off (~1e-14).
-                        assert!((a - b).abs() <= 1e-10 * peak, "{window:?} {detrend:?} N={n} k={k}: {a} vs {b}");
+                        assert!(
+                            (a - b).abs() <= 1e-10 * peak,
+                            "{window:?} {detrend:?} N={n} k={k}: {a} vs {b}"
+                        );
                     }
                     assert_eq!(est.psd.len(), n / 2 + 1);
                     assert_eq!(est.n_segments, (300 - n) / cfg.hop_len() + 1);
@@ -509,21 +587,54 @@ mod tests {
 
     #[test]
     fn config_validation_messages() {
-        let bad = WelchConfig { segment_len: 1, ..Default::default() };
-        assert!(bad.validate().unwrap_err().to_string().contains("segment_len"));
+        let bad = WelchConfig {
+            segment_len: 1,
+            ..Default::default()
+        };
+        assert!(
+            bad.validate()
+                .unwrap_err()
+                .to_string()
+                .contains("segment_len")
+        );
         for f in [1.0, -0.1, f64::NAN] {
-            let bad = WelchConfig { overlap_fraction: f, ..Default::default() };
-            assert!(bad.validate().unwrap_err().to_string().contains("overlap_fraction"));
+            let bad = WelchConfig {
+                overlap_fraction: f,
+                ..Default::default()
+            };
+            assert!(
+                bad.validate()
+                    .unwrap_err()
+                    .to_string()
+                    .contains("overlap_fraction")
+            );
         }
-        let bad = WelchConfig { segment_len: 2, overlap_fraction: 0.9, ..Default::default() };
+        let bad = WelchConfig {
+            segment_len: 2,
+            overlap_fraction: 0.9,
+            ..Default::default()
+        };
         assert!(bad.validate().is_ok()); // floor(1.8) = 1 overlap, hop 1
         assert_eq!(WelchConfig::default().hop_len(), 2048);
-        assert_eq!(WelchConfig { segment_len: 63, ..Default::default() }.overlap_len(), 31);
+        assert_eq!(
+            WelchConfig {
+                segment_len: 63,
+                ..Default::default()
+            }
+            .overlap_len(),
+            31
+        );
     }
 
     #[test]
     fn bin_weights_split_bins_at_edges() {
-        let band = Band { index: 0, center_hz: 0.0, lower_hz: 10.25, upper_hz: 13.5, label: String::new() };
+        let band = Band {
+            index: 0,
+            center_hz: 0.0,
+            lower_hz: 10.25,
+            upper_hz: 13.5,
+            label: String::new(),
+        };
         let (first, w) = bin_weights(&band, 1.0, 100);
         // Bins 10 [9.5,10.5]: 0.25; 11, 12: 1; 13 [12.5,13.5]: 1.
         assert_eq!(first, 10);
