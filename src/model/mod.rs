@@ -5,3 +5,8 @@ pub mod linalg;
 pub mod pad;
 pub mod symplectic;
 pub mod track;
+pub mod contact;
+pub mod irregularity;
+pub mod vehicle;
+pub mod pem;
+pub mod modes;

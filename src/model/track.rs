@@ -131,6 +131,16 @@ impl Element {
         Element { k, m }
     }
 
+    /// Stiffness per unit EI (scaled DOFs).
+    pub fn unit_stiffness(&self) -> &[[f64; 4]; 4] {
+        &self.k
+    }
+
+    /// Consistent mass matrix (scaled DOFs).
+    pub fn mass(&self) -> &[[f64; 4]; 4] {
+        &self.m
+    }
+
     /// Dynamic stiffness D = EI·K − ω²M as a 4×4 array.
     #[inline]
     pub fn dynamic(&self, ei: C64, omega: f64) -> [[C64; 4]; 4] {

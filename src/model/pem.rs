@@ -1,0 +1,179 @@
+//! Coupled vehicle–track pseudo-excitation solve (physics.md §9).
+//!
+//! The vehicle stands still over the track while the irregularity is drawn under the
+//! wheels at speed v, so each wheel sees the same random profile delayed by t_j. For a
+//! one-sided irregularity PSD S_r(f) the pseudo excitation r̃_j = √S_r e^{−iωt_j} gives
+//! every response PSD as |ỹ|². Per frequency the 14×14 block system
+//!
+//! ```text
+//! |  D_v        Bᵀ       | | z̃_v |   |  0  |
+//! | −B      H + I/k_h    | | P̃   | = | −r̃  |
+//! ```
+//!
+//! is solved (regular at ω → 0, where the free vehicle alone is singular).
+
+use super::fem::{FemError, FiniteTrack};
+use super::irregularity::Irregularity;
+use super::linalg::C64;
+use super::symplectic::{InfiniteTrack, TrackError};
+use super::track::Track;
+use super::vehicle::{Mat10, Vehicle, dynamic_stiffness};
+use nalgebra::{SMatrix, SVector};
+use std::f64::consts::PI;
+
+/// How the rail receptance is obtained.
+#[derive(Clone, Debug)]
+pub enum TrackSolver {
+    /// Infinite periodic track, symplectic/doubling method (the default).
+    Symplectic(InfiniteTrack),
+    /// Finite-element rail of finite length (the cross-check).
+    Fem(FiniteTrack),
+    /// Rigid rail: H = 0.
+    Rigid,
+}
+
+/// Which track solver to build.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TrackMethod {
+    Symplectic,
+    Fem { spans: usize },
+    Rigid,
+}
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SolveError {
+    #[error(transparent)]
+    Track(#[from] TrackError),
+    #[error(transparent)]
+    Fem(#[from] FemError),
+    #[error("coupled vehicle–track system is singular at {0} Hz")]
+    Singular(f64),
+}
+
+/// Complex pseudo responses at one frequency (displacements in m, forces in N, per √Hz).
+#[derive(Clone, Copy, Debug)]
+pub struct PseudoResponse {
+    pub freq_hz: f64,
+    /// Vehicle DOFs `[z_c, φ_c, z_t1, φ_t1, z_t2, φ_t2, z_w1..z_w4]`.
+    pub vehicle: [C64; 10],
+    /// Dynamic contact force increments P̃_j (positive = compression).
+    pub contact_force: [C64; 4],
+    /// Rail displacement at the four contacts.
+    pub rail_contact: [C64; 4],
+    /// Rail displacement at the sensor.
+    pub rail_sensor: C64,
+}
+
+/// The coupled model at one speed, ready to be evaluated frequency by frequency.
+#[derive(Clone, Debug)]
+pub struct CoupledModel {
+    pub vehicle: Vehicle,
+    matrices: (Mat10, Mat10, Mat10),
+    pub hertz_n_per_m: f64,
+    pub solver: TrackSolver,
+    pub irregularity: Irregularity,
+    pub speed_mps: f64,
+    /// Contact positions X_1…X_4 along the track (m); supports at multiples of the spacing.
+    pub contact_positions_m: [f64; 4],
+    pub sensor_position_m: f64,
+}
+
+impl CoupledModel {
+    /// Builds the model with wheel 1 at `contact_phase_m` from a support and the sensor
+    /// `sensor_offset_m` ahead of wheel 1 (negative = behind).
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        vehicle: Vehicle,
+        hertz_n_per_m: f64,
+        track: &Track,
+        method: TrackMethod,
+        irregularity: Irregularity,
+        speed_mps: f64,
+        contact_phase_m: f64,
+        sensor_offset_m: f64,
+    ) -> Result<Self, SolveError> {
+        let x = vehicle.wheel_offsets_m();
+        let contact_positions_m = x.map(|xj| contact_phase_m - (x[0] - xj));
+        let sensor_position_m = contact_phase_m + sensor_offset_m;
+        let points = [contact_positions_m[0], contact_positions_m[1], contact_positions_m[2], contact_positions_m[3], sensor_position_m];
+        let solver = match method {
+            TrackMethod::Symplectic => TrackSolver::Symplectic(InfiniteTrack::new(track, &points)),
+            TrackMethod::Fem { spans } => TrackSolver::Fem(FiniteTrack::new(track, &points, spans)?),
+            TrackMethod::Rigid => TrackSolver::Rigid,
+        };
+        Ok(CoupledModel {
+            matrices: vehicle.matrices(),
+            vehicle,
+            hertz_n_per_m,
+            solver,
+            irregularity,
+            speed_mps,
+            contact_positions_m,
+            sensor_position_m,
+        })
+    }
+
+    /// Rail receptances: contact–contact H (4×4) and sensor–contact row h_s (m/N).
+    pub fn track_receptance(&self, freq_hz: f64) -> Result<(SMatrix<C64, 4, 4>, [C64; 4]), SolveError> {
+        let h = match &self.solver {
+            TrackSolver::Symplectic(t) => t.receptance(freq_hz, &[0, 1, 2, 3])?,
+            TrackSolver::Fem(t) => t.receptance(freq_hz, &[0, 1, 2, 3])?,
+            TrackSolver::Rigid => return Ok((SMatrix::zeros(), [C64::new(0.0, 0.0); 4])),
+        };
+        Ok((SMatrix::from_fn(|i, j| h[(i, j)]), [h[(4, 0)], h[(4, 1)], h[(4, 2)], h[(4, 3)]]))
+    }
+
+    /// Pseudo excitation r̃_j = √S_r(f) e^{−iωt_j} (m/√Hz).
+    pub fn pseudo_excitation(&self, freq_hz: f64) -> [C64; 4] {
+        let amp = self.irregularity.temporal_psd(freq_hz, self.speed_mps).sqrt();
+        let omega = 2.0 * PI * freq_hz;
+        self.vehicle.time_lags_s(self.speed_mps).map(|t| C64::from_polar(amp, -omega * t))
+    }
+
+    /// Response to the given irregularity amplitudes at the four wheels.
+    pub fn solve(&self, freq_hz: f64, r: [C64; 4]) -> Result<PseudoResponse, SolveError> {
+        let (h, hs) = self.track_receptance(freq_hz)?;
+        self.solve_with(freq_hz, &h, &hs, r)
+    }
+
+    /// As [`solve`](Self::solve) with precomputed rail receptances.
+    pub fn solve_with(
+        &self,
+        freq_hz: f64,
+        h: &SMatrix<C64, 4, 4>,
+        hs: &[C64; 4],
+        r: [C64; 4],
+    ) -> Result<PseudoResponse, SolveError> {
+        let omega = 2.0 * PI * freq_hz;
+        let (k, c, m) = &self.matrices;
+        let dv = dynamic_stiffness(k, c, m, omega);
+        let mut a = SMatrix::<C64, 14, 14>::zeros();
+        a.fixed_view_mut::<10, 10>(0, 0).copy_from(&dv);
+        let one = C64::new(1.0, 0.0);
+        for j in 0..4 {
+            a[(6 + j, 10 + j)] = one;
+            a[(10 + j, 6 + j)] = -one;
+            for i in 0..4 {
+                a[(10 + i, 10 + j)] = h[(i, j)];
+            }
+            a[(10 + j, 10 + j)] += one / self.hertz_n_per_m;
+        }
+        let mut b = SVector::<C64, 14>::zeros();
+        for j in 0..4 {
+            b[10 + j] = -r[j];
+        }
+        let x = a.lu().solve(&b).ok_or(SolveError::Singular(freq_hz))?;
+        let mut vehicle = [C64::new(0.0, 0.0); 10];
+        vehicle.copy_from_slice(&x.as_slice()[..10]);
+        let contact_force = [x[10], x[11], x[12], x[13]];
+        let p = SVector::<C64, 4>::from_column_slice(&contact_force);
+        let zr = h * p;
+        let rail_sensor = hs.iter().zip(&contact_force).map(|(a, b)| a * b).sum();
+        Ok(PseudoResponse { freq_hz, vehicle, contact_force, rail_contact: [zr[0], zr[1], zr[2], zr[3]], rail_sensor })
+    }
+
+    /// Pseudo response to the random irregularity at `freq_hz`.
+    pub fn pseudo_response(&self, freq_hz: f64) -> Result<PseudoResponse, SolveError> {
+        self.solve(freq_hz, self.pseudo_excitation(freq_hz))
+    }
+}
