@@ -1,2 +1,4 @@
+pub mod bag;
 pub mod model;
+pub mod ros;
 pub mod spectra;

@@ -1,0 +1,1 @@
+//! MCAP recording (ROS 2 bag layout), reading and recovery.

@@ -1,0 +1,1 @@
+//! ROS 2 interface types (symtrack_msgs) and their CDR encoding.
