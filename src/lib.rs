@@ -1,4 +1,5 @@
 pub mod bag;
+pub mod config;
 pub mod model;
 pub mod ros;
 pub mod spectra;

@@ -1,0 +1,66 @@
+use super::*;
+
+fn paper() -> String {
+    std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/config/paper.yaml")).unwrap()
+}
+
+fn err(overrides: &[&str]) -> ConfigError {
+    let o: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+    load_str(&paper(), &o, Path::new(".")).unwrap_err()
+}
+
+#[test]
+fn paper_file_loads_and_builds() {
+    let p = load_str(&paper(), &[], Path::new(".")).unwrap();
+    let e = p.build(None);
+    assert!(e.track.generator.is_none());
+    assert!(p.build(Some(true)).track.generator.is_some());
+    assert!((e.hertz_n_per_m / 1.189e9 - 1.0).abs() < 5e-4);
+    assert_eq!(e.vehicle.car_body_mass_kg, 19000.0, "full vehicle halved per rail");
+    assert!((e.contact_phase_m - 0.2142).abs() < 1e-12);
+}
+
+#[test]
+fn errors_name_key_value_and_range() {
+    let cases: &[(&[&str], &str)] = &[
+        (&["track.pad.k0_n_per_m=-1"], "track.pad.k0_n_per_m = -1: must be > 0 (N/m)"),
+        (&["vehicle.speed_mps=0"], "vehicle.speed_mps = 0"),
+        (&["track.pad.f0_hz=0"], "track.pad.f0_hz = 0: must be > 0"),
+        (&["irregularity.grade=7"], "irregularity.grade = 7: AAR grade must be an integer in [1, 6]"),
+        (&["analysis.fmin_hz=2000"], "analysis.fmin_hz = 2000: must be < analysis.fmax_hz"),
+        (&["vehicle.bogie_mass_kg=.nan"], "vehicle.bogie_mass_kg = NaN: must be a finite number"),
+        (&["track.support_spacing_m=.inf"], "track.support_spacing_m = inf: must be a finite number"),
+        (&["vehicle.wheelset_mass_kg=0"], "vehicle.wheelset_mass_kg = 0: must be > 0 (kg)"),
+        (&["track.calibration.derived_spacing_m=0.5"], "track.calibration.derived_spacing_m = 0.5"),
+        (&["track.pad.bogus=1"], "track.pad.bogus: unknown field `bogus`, expected one of `k0_n_per_m`"),
+        (&["vehicle.speed_mps=fast"], "vehicle.speed_mps: invalid type"),
+    ];
+    for (o, expected) in cases {
+        let msg = err(o).to_string();
+        assert!(msg.starts_with(expected), "{o:?}: got '{msg}', expected '{expected}…'");
+    }
+}
+
+#[test]
+fn missing_key_is_reported_with_its_section() {
+    let text = paper().replace("      wheelset_mass_kg: 1500.0               # kg; assumed: same data\n", "");
+    let msg = load_str(&text, &[], Path::new(".")).unwrap_err().to_string();
+    assert!(msg.starts_with("vehicle: missing field `wheelset_mass_kg`"), "{msg}");
+}
+
+#[test]
+fn calibration_recomputes_the_spacing() {
+    // Changing K0 without re-deriving the spacing is refused.
+    let msg = err(&["track.pad.k0_n_per_m=2.0e7"]).to_string();
+    assert!(msg.starts_with("track.calibration.derived_spacing_m = 0.4284: disagrees"), "{msg}");
+    // Switching the calibration off allows it.
+    let o = ["track.pad.k0_n_per_m=2.0e7".to_string(), "track.calibration.method=none".to_string()];
+    assert!(load_str(&paper(), &o, Path::new(".")).is_ok());
+}
+
+#[test]
+fn override_of_a_valid_value_is_applied() {
+    let o = ["vehicle.speed_mps=30".to_string()];
+    let p = load_str(&paper(), &o, Path::new(".")).unwrap();
+    assert_eq!(p.params.vehicle.speed_mps, 30.0);
+}
