@@ -2,14 +2,14 @@
 //! batch, gaps, and bad input.
 
 use rand::SeedableRng;
-use rand::rngs::StdRng;
+use rand::rngs::SmallRng;
 use rand_distr::{Distribution, StandardNormal};
 use symtrack::spectra::edof::{hann50_edof, overlap_correlation, welch_edof};
 use symtrack::spectra::window::enbw_bins;
 use symtrack::spectra::*;
 
 fn noise(seed: u64, len: usize, sigma: f64) -> Vec<f64> {
-    let mut rng = StdRng::seed_from_u64(seed);
+    let mut rng = SmallRng::seed_from_u64(seed);
     (0..len)
         .map(|_| {
             let z: f64 = StandardNormal.sample(&mut rng);
@@ -197,7 +197,7 @@ fn streaming_equals_batch_bit_for_bit() {
         cfg(333, 0.0, WindowKind::Rectangular, Detrend::None),
     ] {
         let batch = welch(&x, fs, &c, &q()).unwrap();
-        let mut rng = StdRng::seed_from_u64(11);
+        let mut rng = SmallRng::seed_from_u64(11);
         let sizes: [&mut dyn FnMut() -> usize; 5] = [
             &mut || 1,
             &mut || 7,

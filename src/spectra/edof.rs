@@ -96,10 +96,16 @@ pub fn band_edof_rule_of_thumb(bin_edof: f64, n_bins: f64) -> f64 {
 /// overlapping lags), each band evaluation one FFT.
 pub struct BandEdofModel {
     n: usize,
+    /// `C_j(d)`, `d = 0..N`, for lags `j = 0..=L`.
+    corr: Vec<Vec<f64>>,
     /// Real DFT of `C_j(·)` for lags `j = 0..=L`.
     corr_spectra: Vec<Vec<f64>>,
     fft: Arc<dyn Fft<f64>>,
 }
+
+/// Bands with at most this many bins use the direct `O(n²)` quadratic form,
+/// wider ones the `O(N log N)` circulant form (same value up to round-off).
+const DIRECT_MAX_BINS: usize = 48;
 
 impl std::fmt::Debug for BandEdofModel {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -120,6 +126,7 @@ impl BandEdofModel {
             return None;
         }
         let fft = FftPlanner::new().plan_fft_forward(n);
+        let mut corr = Vec::new();
         let mut corr_spectra = Vec::new();
         let mut lag = 0;
         while lag < n {
@@ -138,12 +145,14 @@ impl BandEdofModel {
             for z in buf.iter_mut() {
                 *z = Complex64::new(z.norm_sqr() / (energy * energy), 0.0);
             }
+            corr.push(buf.iter().map(|z| z.re).collect());
             fft.process(&mut buf);
             corr_spectra.push(buf.iter().map(|z| z.re).collect());
             lag += hop_len;
         }
         Some(BandEdofModel {
             n,
+            corr,
             corr_spectra,
             fft,
         })
@@ -158,24 +167,52 @@ impl BandEdofModel {
         if k_total == 0.0 || !(w_sum > 0.0) || first_bin + weights.len() > self.n {
             return 0.0;
         }
+        let q = self.quadratic_forms(first_bin, weights);
+        let mut var = k_total * q[0];
+        for (j, qj) in q.iter().enumerate().skip(1) {
+            var += pairs_at_lag(segments_per_run, j) * qj;
+        }
+        2.0 * w_sum * w_sum * k_total * k_total / var
+    }
+
+    /// `Q_j = Σ_{k,l} c_k c_l C_j(k − l)` for every lag `j`.
+    fn quadratic_forms(&self, first_bin: usize, weights: &[f64]) -> Vec<f64> {
+        if weights.len() <= DIRECT_MAX_BINS {
+            self.quadratic_forms_direct(weights)
+        } else {
+            self.quadratic_forms_fft(first_bin, weights)
+        }
+    }
+
+    fn quadratic_forms_direct(&self, weights: &[f64]) -> Vec<f64> {
+        // C_j depends on k − l only (mod N; C_j(−d) = C_j(N − d) = C_j(d)).
+        self.corr
+            .iter()
+            .map(|cj| {
+                let mut q = 0.0;
+                for (k, &ck) in weights.iter().enumerate() {
+                    q += ck * ck * cj[0];
+                    for (d, &cl) in weights[k + 1..].iter().enumerate() {
+                        q += 2.0 * ck * cl * cj[d + 1];
+                    }
+                }
+                q
+            })
+            .collect()
+    }
+
+    fn quadratic_forms_fft(&self, first_bin: usize, weights: &[f64]) -> Vec<f64> {
         let mut c = vec![Complex64::new(0.0, 0.0); self.n];
         for (i, &w) in weights.iter().enumerate() {
             c[first_bin + i] = Complex64::new(w, 0.0);
         }
         self.fft.process(&mut c);
         let power: Vec<f64> = c.iter().map(|z| z.norm_sqr()).collect();
-        // Q_j = c^T C_j c = (1/N) Σ_m Ĉ_j(m) |ĉ(m)|².
-        let q = |spec: &[f64]| -> f64 {
-            spec.iter().zip(&power).map(|(a, b)| a * b).sum::<f64>() / self.n as f64
-        };
-        let mut var = k_total * q(&self.corr_spectra[0]);
-        for (j, spec) in self.corr_spectra.iter().enumerate().skip(1) {
-            let pairs = pairs_at_lag(segments_per_run, j);
-            if pairs > 0.0 {
-                var += pairs * q(spec);
-            }
-        }
-        2.0 * w_sum * w_sum * k_total * k_total / var
+        // c^T C_j c = (1/N) Σ_m Ĉ_j(m) |ĉ(m)|² (circulant quadratic form).
+        self.corr_spectra
+            .iter()
+            .map(|spec| spec.iter().zip(&power).map(|(a, b)| a * b).sum::<f64>() / self.n as f64)
+            .collect()
     }
 }
 
@@ -271,6 +308,28 @@ mod tests {
                 "n_bins={n_bins}: ratio {ratio}"
             );
             assert!(exact >= nu);
+        }
+    }
+
+    #[test]
+    fn direct_and_fft_quadratic_forms_agree() {
+        let w = WindowKind::Hann.samples(256);
+        let model = BandEdofModel::new(&w, 128).unwrap();
+        for n_bins in [1usize, 2, 7, 47, 48, 49, 100] {
+            let mut weights = vec![1.0; n_bins];
+            weights[0] = 0.3;
+            if n_bins > 1 {
+                weights[n_bins - 1] = 0.8;
+            }
+            let direct = model.quadratic_forms_direct(&weights);
+            let fft = model.quadratic_forms_fft(10, &weights);
+            for (a, b) in direct.iter().zip(&fft) {
+                // Round-off of length-256 FFTs: 1e-12 relative.
+                assert!(
+                    (a - b).abs() < 1e-12 * b.abs().max(1e-300),
+                    "n={n_bins}: {a} vs {b}"
+                );
+            }
         }
     }
 }

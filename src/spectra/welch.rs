@@ -350,26 +350,41 @@ impl WelchEstimate {
     /// Aggregate bins into the whole bands of `kind` lying in
     /// `[fmin_hz, min(fmax_hz, f_s/2)]`.
     pub fn band_spectrum(&self, kind: BandKind, fmin_hz: f64, fmax_hz: f64) -> BandSpectrum {
-        let fmax = fmax_hz.min(self.sample_rate_hz / 2.0);
-        let bands = bands_between(kind, fmin_hz, fmax);
-        let model = BandEdofModel::new(
+        self.band_spectrum_with_model(kind, fmin_hz, fmax_hz, self.band_edof_model().as_ref())
+    }
+
+    /// The band-EDOF model for this estimate's window and hop (`None` only for
+    /// a degenerate window). Build it once and pass it to
+    /// [`WelchEstimate::band_spectrum_with_model`] when aggregating many
+    /// estimates with the same configuration.
+    pub fn band_edof_model(&self) -> Option<BandEdofModel> {
+        BandEdofModel::new(
             &self.config.window.samples(self.config.segment_len),
             self.config.hop_len(),
-        );
-        let bands = bands
+        )
+    }
+
+    /// As [`WelchEstimate::band_spectrum`], reusing `model` (which must come from
+    /// an estimate with the same window, segment length and hop; with `None`
+    /// the band EDOF falls back to the bin EDOF).
+    pub fn band_spectrum_with_model(
+        &self,
+        kind: BandKind,
+        fmin_hz: f64,
+        fmax_hz: f64,
+        model: Option<&BandEdofModel>,
+    ) -> BandSpectrum {
+        let fmax = fmax_hz.min(self.sample_rate_hz / 2.0);
+        let bands = bands_between(kind, fmin_hz, fmax)
             .into_iter()
-            .map(|band| self.band_estimate(band, model.as_ref()))
+            .map(|band| self.band_estimate(band, model))
             .collect();
         BandSpectrum { kind, bands }
     }
 
     /// Aggregate bins into an arbitrary band (see [`BandEstimate`]).
     pub fn band_estimate_for(&self, band: Band) -> BandEstimate {
-        let model = BandEdofModel::new(
-            &self.config.window.samples(self.config.segment_len),
-            self.config.hop_len(),
-        );
-        self.band_estimate(band, model.as_ref())
+        self.band_estimate(band, self.band_edof_model().as_ref())
     }
 
     fn band_estimate(&self, band: Band, model: Option<&BandEdofModel>) -> BandEstimate {
