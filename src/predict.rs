@@ -1,0 +1,297 @@
+//! The prediction pipeline shared by the CLI and the node: build the coupled model for one
+//! speed, evaluate the pseudo responses on a frequency grid, and summarise them as PSDs,
+//! peaks and 1/3-octave bands.
+
+use crate::config::EngineInputs;
+use crate::model::irregularity::Extrapolate;
+use crate::model::pem::{CoupledModel, PseudoResponse, SolveError};
+use crate::spectra::{BandKind, band_mean_square_from_grid, bands_between};
+use serde::ser::{Serialize, SerializeMap, Serializer};
+use std::f64::consts::PI;
+
+/// Schema tag of `predict --json`.
+pub const PREDICT_SCHEMA: &str = "symtrack.predict/1";
+
+/// Frequency grid (Hz).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FrequencyGrid {
+    pub fmin_hz: f64,
+    pub fmax_hz: f64,
+    pub points: usize,
+    pub log: bool,
+}
+
+impl FrequencyGrid {
+    pub fn frequencies(&self) -> Vec<f64> {
+        let n = self.points.max(2);
+        (0..n)
+            .map(|i| {
+                let s = i as f64 / (n - 1) as f64;
+                if self.log {
+                    self.fmin_hz * (self.fmax_hz / self.fmin_hz).powf(s)
+                } else {
+                    self.fmin_hz + s * (self.fmax_hz - self.fmin_hz)
+                }
+            })
+            .collect()
+    }
+}
+
+/// A response the engine reports: JSON name, unit, and how it is read from the pseudo
+/// response (accelerations are −ω² × displacement).
+#[derive(Clone, Copy, Debug)]
+pub struct Output {
+    pub name: &'static str,
+    pub unit: &'static str,
+    source: Source,
+}
+
+#[derive(Clone, Copy, Debug)]
+enum Source {
+    Vehicle(usize),
+    RailContact(usize),
+    RailSensor,
+    Force(usize),
+}
+
+const ACC: &str = "(m/s^2)^2/Hz";
+const ANG: &str = "(rad/s^2)^2/Hz";
+const FORCE: &str = "N^2/Hz";
+
+/// All outputs, in the order of the JSON schema.
+pub const OUTPUTS: [Output; 19] = [
+    Output { name: "car_body_bounce_accel", unit: ACC, source: Source::Vehicle(0) },
+    Output { name: "car_body_pitch_accel", unit: ANG, source: Source::Vehicle(1) },
+    Output { name: "bogie1_bounce_accel", unit: ACC, source: Source::Vehicle(2) },
+    Output { name: "bogie1_pitch_accel", unit: ANG, source: Source::Vehicle(3) },
+    Output { name: "bogie2_bounce_accel", unit: ACC, source: Source::Vehicle(4) },
+    Output { name: "bogie2_pitch_accel", unit: ANG, source: Source::Vehicle(5) },
+    Output { name: "wheelset1_accel", unit: ACC, source: Source::Vehicle(6) },
+    Output { name: "wheelset2_accel", unit: ACC, source: Source::Vehicle(7) },
+    Output { name: "wheelset3_accel", unit: ACC, source: Source::Vehicle(8) },
+    Output { name: "wheelset4_accel", unit: ACC, source: Source::Vehicle(9) },
+    Output { name: "rail_contact1_accel", unit: ACC, source: Source::RailContact(0) },
+    Output { name: "rail_contact2_accel", unit: ACC, source: Source::RailContact(1) },
+    Output { name: "rail_contact3_accel", unit: ACC, source: Source::RailContact(2) },
+    Output { name: "rail_contact4_accel", unit: ACC, source: Source::RailContact(3) },
+    Output { name: "rail_sensor_accel", unit: ACC, source: Source::RailSensor },
+    Output { name: "contact_force1", unit: FORCE, source: Source::Force(0) },
+    Output { name: "contact_force2", unit: FORCE, source: Source::Force(1) },
+    Output { name: "contact_force3", unit: FORCE, source: Source::Force(2) },
+    Output { name: "contact_force4", unit: FORCE, source: Source::Force(3) },
+];
+
+impl Output {
+    /// PSD value of this output from one pseudo response.
+    fn psd(&self, r: &PseudoResponse) -> f64 {
+        let w2 = (2.0 * PI * r.freq_hz).powi(2);
+        let acc = |z: num_complex::Complex64| w2 * w2 * z.norm_sqr();
+        match self.source {
+            Source::Vehicle(i) => acc(r.vehicle[i]),
+            Source::RailContact(i) => acc(r.rail_contact[i]),
+            Source::RailSensor => acc(r.rail_sensor),
+            Source::Force(i) => r.contact_force[i].norm_sqr(),
+        }
+    }
+}
+
+/// Looks an output up by its JSON name.
+pub fn output(name: &str) -> Option<&'static Output> {
+    OUTPUTS.iter().find(|o| o.name == name)
+}
+
+/// A map serialised in insertion order.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct Ordered<T>(pub Vec<(String, T)>);
+
+impl<T> Ordered<T> {
+    pub fn get(&self, key: &str) -> Option<&T> {
+        self.0.iter().find(|(k, _)| k == key).map(|(_, v)| v)
+    }
+}
+
+impl<T: Serialize> Serialize for Ordered<T> {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        let mut m = s.serialize_map(Some(self.0.len()))?;
+        for (k, v) in &self.0 {
+            m.serialize_entry(k, v)?;
+        }
+        m.end()
+    }
+}
+
+/// A spectral peak.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct Peak {
+    pub frequency_hz: f64,
+    pub psd: f64,
+}
+
+/// 1/3-octave band summary of every output.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct BandTable {
+    pub kind: &'static str,
+    pub label: Vec<String>,
+    pub center_hz: Vec<f64>,
+    pub lower_hz: Vec<f64>,
+    pub upper_hz: Vec<f64>,
+    /// Band-averaged PSD (output unit).
+    pub mean_psd: Ordered<Vec<f64>>,
+    /// Band RMS (√ of the band mean square: m/s², rad/s² or N).
+    pub rms: Ordered<Vec<f64>>,
+}
+
+/// The full result of one prediction (`symtrack.predict/1`).
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Prediction {
+    pub schema: &'static str,
+    pub speed_mps: f64,
+    pub generator: bool,
+    pub track_method: String,
+    pub hertz_stiffness_n_per_m: f64,
+    pub frequency_hz: Vec<f64>,
+    pub psd: Ordered<Vec<f64>>,
+    pub units: Ordered<&'static str>,
+    pub peaks: Ordered<Vec<Peak>>,
+    pub bands: BandTable,
+    /// Overall RMS of each output over the grid (√∫S df, trapezoid).
+    pub rms: Ordered<f64>,
+    pub warnings: Vec<String>,
+}
+
+impl Prediction {
+    pub fn psd_of(&self, name: &str) -> Option<&[f64]> {
+        self.psd.get(name).map(Vec::as_slice)
+    }
+
+    /// Largest PSD value of `name` within [f_lo, f_hi] (Hz).
+    pub fn max_in(&self, name: &str, f_lo: f64, f_hi: f64) -> Option<Peak> {
+        let psd = self.psd_of(name)?;
+        self.frequency_hz
+            .iter()
+            .zip(psd)
+            .filter(|(f, _)| **f >= f_lo && **f <= f_hi)
+            .map(|(f, p)| Peak { frequency_hz: *f, psd: *p })
+            .max_by(|a, b| a.psd.total_cmp(&b.psd))
+    }
+}
+
+/// Pseudo responses on a grid.
+pub fn pseudo_responses(model: &CoupledModel, freq_hz: &[f64]) -> Result<Vec<PseudoResponse>, SolveError> {
+    freq_hz.iter().map(|&f| model.pseudo_response(f)).collect()
+}
+
+/// Builds the coupled model for `inputs` at `speed_mps`.
+pub fn coupled_model(inputs: &EngineInputs, speed_mps: f64) -> Result<CoupledModel, SolveError> {
+    CoupledModel::new(
+        inputs.vehicle,
+        inputs.hertz_n_per_m,
+        &inputs.track,
+        inputs.track_method,
+        inputs.irregularity.clone(),
+        speed_mps,
+        inputs.contact_phase_m,
+        inputs.sensor_offset_m,
+    )
+}
+
+/// Number of peaks reported per output.
+pub const PEAKS_PER_OUTPUT: usize = 5;
+
+/// Runs the prediction at `speed_mps` on `grid`.
+pub fn predict(
+    inputs: &EngineInputs,
+    speed_mps: f64,
+    grid: &FrequencyGrid,
+    pad_valid_max_hz: f64,
+) -> Result<Prediction, SolveError> {
+    let freq = grid.frequencies();
+    let model = coupled_model(inputs, speed_mps)?;
+    let responses = pseudo_responses(&model, &freq)?;
+    let mut psd = Vec::with_capacity(OUTPUTS.len());
+    for o in &OUTPUTS {
+        psd.push((o.name.to_string(), responses.iter().map(|r| o.psd(r)).collect::<Vec<f64>>()));
+    }
+    let peaks = psd.iter().map(|(n, p)| (n.clone(), find_peaks(&freq, p, PEAKS_PER_OUTPUT))).collect();
+    let rms = psd.iter().map(|(n, p)| (n.clone(), trapezoid(&freq, p).sqrt())).collect();
+    let bands = band_table(&freq, &psd);
+    let mut warnings = Vec::new();
+    let (lo, hi) = inputs.irregularity.valid_band_hz(speed_mps);
+    if grid.fmin_hz < lo || grid.fmax_hz > hi {
+        let (lmin, lmax) = inputs.irregularity.spectrum.valid_wavelengths_m();
+        let action = match inputs.irregularity.extrapolate {
+            Extrapolate::Formula => "evaluated by its formula outside it",
+            Extrapolate::None => "set to zero outside it",
+        };
+        warnings.push(format!(
+            "irregularity spectrum valid for wavelengths {lmin}–{lmax} m, i.e. {lo:.3}–{hi:.2} Hz at {speed_mps:.2} m/s; \
+             the grid spans {:.3}–{:.1} Hz, so the spectrum is {action}",
+            grid.fmin_hz, grid.fmax_hz
+        ));
+    }
+    if grid.fmax_hz > pad_valid_max_hz && inputs.track.pad.exponent > 0.0 {
+        warnings.push(format!(
+            "pad stiffness law measured up to {pad_valid_max_hz} Hz, extrapolated up to {:.0} Hz",
+            grid.fmax_hz
+        ));
+    }
+    let track_method = match inputs.track_method {
+        crate::model::pem::TrackMethod::Symplectic => "symplectic".to_string(),
+        crate::model::pem::TrackMethod::Fem { spans } => format!("fem ({spans} spans)"),
+        crate::model::pem::TrackMethod::Rigid => "rigid".to_string(),
+    };
+    Ok(Prediction {
+        schema: PREDICT_SCHEMA,
+        speed_mps,
+        generator: inputs.track.generator.is_some(),
+        track_method,
+        hertz_stiffness_n_per_m: inputs.hertz_n_per_m,
+        frequency_hz: freq,
+        psd: Ordered(psd),
+        units: Ordered(OUTPUTS.iter().map(|o| (o.name.to_string(), o.unit)).collect()),
+        peaks: Ordered(peaks),
+        bands,
+        rms: Ordered(rms),
+        warnings,
+    })
+}
+
+/// ∫ y dx by the trapezoid rule.
+pub fn trapezoid(x: &[f64], y: &[f64]) -> f64 {
+    x.windows(2).zip(y.windows(2)).map(|(xw, yw)| 0.5 * (yw[0] + yw[1]) * (xw[1] - xw[0])).sum()
+}
+
+/// Local maxima (strictly above both neighbours; plateaus count once), largest first.
+pub fn find_peaks(freq: &[f64], psd: &[f64], max: usize) -> Vec<Peak> {
+    let mut peaks: Vec<Peak> = (1..psd.len().saturating_sub(1))
+        .filter(|&i| psd[i] > psd[i - 1] && psd[i] >= psd[i + 1])
+        .map(|i| Peak { frequency_hz: freq[i], psd: psd[i] })
+        .collect();
+    peaks.sort_by(|a, b| b.psd.total_cmp(&a.psd));
+    peaks.truncate(max);
+    peaks
+}
+
+fn band_table(freq: &[f64], psd: &[(String, Vec<f64>)]) -> BandTable {
+    let (f0, f1) = (freq[0], freq[freq.len() - 1]);
+    let bands: Vec<_> = bands_between(BandKind::ThirdOctave, f0, f1)
+        .into_iter()
+        .filter(|b| freq.iter().filter(|f| **f >= b.lower_hz && **f <= b.upper_hz).count() >= 2)
+        .collect();
+    let mut mean_psd = Vec::new();
+    let mut rms = Vec::new();
+    for (name, p) in psd {
+        let ms: Vec<f64> = bands.iter().map(|b| band_mean_square_from_grid(freq, p, b).unwrap_or(f64::NAN)).collect();
+        mean_psd.push((name.clone(), ms.iter().zip(&bands).map(|(m, b)| m / (b.upper_hz - b.lower_hz)).collect()));
+        rms.push((name.clone(), ms.iter().map(|m| m.sqrt()).collect()));
+    }
+    BandTable {
+        kind: "third_octave",
+        label: bands.iter().map(|b| b.label.clone()).collect(),
+        center_hz: bands.iter().map(|b| b.center_hz).collect(),
+        lower_hz: bands.iter().map(|b| b.lower_hz).collect(),
+        upper_hz: bands.iter().map(|b| b.upper_hz).collect(),
+        mean_psd: Ordered(mean_psd),
+        rms: Ordered(rms),
+    }
+}
