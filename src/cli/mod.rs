@@ -75,13 +75,13 @@ struct PredictArgs {
     #[arg(long, value_enum)]
     generator: Option<OnOff>,
     /// Speed in m/s, or a sweep START:STOP:STEP (inclusive), e.g. 10:40:2.
-    #[arg(long, value_name = "V|START:STOP:STEP")]
+    #[arg(long, value_name = "V|START:STOP:STEP", allow_hyphen_values = true)]
     speed_mps: Option<String>,
     /// Lowest frequency (Hz).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     fmin: Option<f64>,
     /// Highest frequency (Hz).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     fmax: Option<f64>,
     /// Number of frequencies.
     #[arg(long)]

@@ -270,7 +270,9 @@ impl Params {
         }
         c.non_negative("vehicle.primary_damping_n_s_per_m", v.primary_damping_n_s_per_m, "N·s/m");
         c.non_negative("vehicle.secondary_damping_n_s_per_m", v.secondary_damping_n_s_per_m, "N·s/m");
-        c.range("vehicle.speed_mps", v.speed_mps, f64::MIN_POSITIVE, 150.0, "m/s, > 0");
+        if c.finite("vehicle.speed_mps", v.speed_mps) && !(v.speed_mps > 0.0 && v.speed_mps <= 150.0) {
+            c.fail("vehicle.speed_mps", v.speed_mps, "must be > 0 and ≤ 150 (m/s)");
+        }
         if v.half_wheelbase_m.is_finite() && v.half_bogie_distance_m.is_finite() && v.half_wheelbase_m >= v.half_bogie_distance_m {
             c.fail("vehicle.half_wheelbase_m", v.half_wheelbase_m, format!("must be < vehicle.half_bogie_distance_m = {} (m)", v.half_bogie_distance_m));
         }
