@@ -1,0 +1,96 @@
+//! Errors of the bag module.
+
+use std::io;
+use std::path::PathBuf;
+
+use crate::ros::CdrError;
+
+/// What went wrong while recording, reading or recovering a bag.
+#[derive(Debug, thiserror::Error)]
+pub enum BagError {
+    /// File system error on `path`.
+    #[error("{path}: {source}")]
+    Io {
+        /// File or directory concerned.
+        path: PathBuf,
+        /// Cause.
+        #[source]
+        source: io::Error,
+    },
+    /// The MCAP library rejected data or failed on `path`.
+    #[error("{path}: MCAP: {source}")]
+    Mcap {
+        /// File concerned.
+        path: PathBuf,
+        /// Cause.
+        #[source]
+        source: mcap::McapError,
+    },
+    /// A recorder setting is out of range.
+    #[error("invalid recorder config: {0}")]
+    InvalidConfig(String),
+    /// A topic was written with a type other than the one it was declared with.
+    #[error("topic {topic} is recorded as {existing}, cannot also record {requested}")]
+    TopicTypeMismatch {
+        /// Topic.
+        topic: String,
+        /// Type it was declared with.
+        existing: String,
+        /// Type of the rejected write.
+        requested: String,
+    },
+    /// The recorder was used after a failed write left it without a writable file.
+    #[error("recorder is closed after an earlier error")]
+    Closed,
+    /// A bag path names neither an `.mcap` file nor a directory containing some.
+    #[error("{0}: no .mcap file found")]
+    NoMcapFiles(PathBuf),
+    /// Strict reading: a file ends early (crash, copy cut short).
+    #[error("{path}: truncated after {messages} messages: {error}")]
+    Truncated {
+        /// File.
+        path: PathBuf,
+        /// Messages read before the damage.
+        messages: u64,
+        /// Reader's complaint.
+        error: String,
+    },
+    /// A message could not be decoded as the requested type.
+    #[error("topic {topic}: message of type {found} requested as {requested}")]
+    WrongType {
+        /// Topic.
+        topic: String,
+        /// Type recorded on the channel.
+        found: String,
+        /// Type asked for.
+        requested: String,
+    },
+    /// CDR decoding failed.
+    #[error("topic {topic}: {source}")]
+    Cdr {
+        /// Topic.
+        topic: String,
+        /// Cause.
+        #[source]
+        source: CdrError,
+    },
+    /// Recovery would overwrite its input or an existing file.
+    #[error("refusing to write {0}: {1}")]
+    Refused(PathBuf, &'static str),
+}
+
+impl BagError {
+    pub(crate) fn io(path: impl Into<PathBuf>, source: io::Error) -> BagError {
+        BagError::Io {
+            path: path.into(),
+            source,
+        }
+    }
+
+    pub(crate) fn mcap(path: impl Into<PathBuf>, source: mcap::McapError) -> BagError {
+        BagError::Mcap {
+            path: path.into(),
+            source,
+        }
+    }
+}

@@ -1,0 +1,6 @@
+# Orientation as a unit quaternion (x, y, z, w); the defaults are the identity.
+
+float64 x 0
+float64 y 0
+float64 z 0
+float64 w 1
