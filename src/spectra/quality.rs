@@ -118,22 +118,35 @@ impl QualityTracker {
     }
 
     /// Feed finite samples; `first_index` is the received-sample index of `x[0]`.
-    #[inline]
     pub(crate) fn feed(&mut self, x: &[f64], first_index: u64) {
-        let mut max_abs = self.max_abs;
-        for (i, &v) in x.iter().enumerate() {
-            max_abs = max_abs.max(v.abs());
-            if v == self.run_value {
+        let Some((&first, rest)) = x.split_first() else {
+            return;
+        };
+        self.max_abs = max_abs_lanes(x, self.max_abs);
+        self.n_valid += x.len() as u64;
+        if first == self.run_value {
+            self.run_len += 1;
+        } else {
+            self.close_run();
+            (self.run_value, self.run_start, self.run_len) = (first, first_index, 1);
+        }
+        // Runs of equal samples are rare in real data: scan for equal
+        // neighbours and only then do bookkeeping.
+        let mut prev = first;
+        for (i, &v) in rest.iter().enumerate() {
+            if v == prev {
                 self.run_len += 1;
             } else {
-                self.close_run();
-                self.run_value = v;
-                self.run_start = first_index + i as u64;
+                if self.run_len > 1 {
+                    self.run_value = prev;
+                    self.close_run();
+                }
+                self.run_start = first_index + i as u64 + 1;
                 self.run_len = 1;
             }
+            prev = v;
         }
-        self.max_abs = max_abs;
-        self.n_valid += x.len() as u64;
+        self.run_value = prev;
     }
 
     /// Contiguity broken by `n_bad` non-finite samples or a gap: end the run.
@@ -185,6 +198,34 @@ impl QualityTracker {
             clipping,
         }
     }
+}
+
+/// `max(init, max |x|)` with 4 independent lanes (vectorisable).
+fn max_abs_lanes(x: &[f64], init: f64) -> f64 {
+    let mut lanes = [init; 4];
+    let chunks = x.chunks_exact(4);
+    let tail = chunks.remainder().iter().fold(init, |m, v| m.max(v.abs()));
+    for c in chunks {
+        for (l, v) in lanes.iter_mut().zip(c) {
+            *l = l.max(v.abs());
+        }
+    }
+    lanes.iter().fold(tail, |m, &l| m.max(l))
+}
+
+/// Index of the first non-finite sample, scanning in chunks without early
+/// exit inside a chunk (vectorisable).
+pub(crate) fn first_non_finite(x: &[f64]) -> Option<usize> {
+    const CHUNK: usize = 256;
+    for (c, chunk) in x.chunks(CHUNK).enumerate() {
+        if !chunk.iter().fold(true, |ok, v| ok & v.is_finite()) {
+            return chunk
+                .iter()
+                .position(|v| !v.is_finite())
+                .map(|i| c * CHUNK + i);
+        }
+    }
+    None
 }
 
 #[cfg(test)]
@@ -268,5 +309,35 @@ mod tests {
                 .to_string()
                 .contains("full_scale")
         );
+    }
+
+    #[test]
+    fn runs_at_record_start_end_and_counted() {
+        // Runs of 9 at −1 (start), 8 at +1 (middle, split over blocks), 10 at −1 (end).
+        let mut x = vec![-1.0; 9];
+        x.extend([0.5, 0.2]);
+        x.extend([1.0; 8]);
+        x.extend([0.3, -0.2]);
+        x.extend([-1.0; 10]);
+        let cfg = QualityConfig::default();
+        for split in [0, 5, 12, 15, 25, x.len()] {
+            let mut t = QualityTracker::new(&cfg);
+            t.feed(&x[..split], 0);
+            t.feed(&x[split..], split as u64);
+            let c = t.report().clipping.unwrap();
+            assert_eq!(
+                (c.value, c.run_len, c.start_sample, c.n_runs),
+                (-1.0, 10, 21, 3),
+                "split {split}"
+            );
+            assert_eq!(t.report().max_abs, 1.0);
+            assert_eq!(t.report().n_valid_samples, x.len() as u64);
+        }
+        assert_eq!(first_non_finite(&x), None);
+        let mut y = vec![0.0; 1000];
+        y[777] = f64::NAN;
+        y[900] = f64::INFINITY;
+        assert_eq!(first_non_finite(&y), Some(777));
+        assert_eq!(max_abs_lanes(&[1.0, -3.0, 2.0, 0.0, -5.0], 0.0), 5.0);
     }
 }

@@ -17,7 +17,7 @@
 use serde::Serialize;
 
 use super::error::SpectraError;
-use super::quality::{QualityConfig, QualityTracker};
+use super::quality::{QualityConfig, QualityTracker, first_non_finite};
 use super::welch::{SegmentAccumulator, WelchConfig, WelchEstimate, assemble, check_sample_rate};
 
 /// Gap events kept in memory; further gaps are counted in
@@ -238,10 +238,7 @@ impl WelchStream {
     fn ingest(&mut self, samples: &[f64], report: &mut BlockReport) {
         let mut rest = samples;
         while !rest.is_empty() {
-            let good = rest
-                .iter()
-                .position(|v| !v.is_finite())
-                .unwrap_or(rest.len());
+            let good = first_non_finite(rest).unwrap_or(rest.len());
             self.feed_contiguous(&rest[..good], report);
             rest = &rest[good..];
             if !rest.is_empty() {

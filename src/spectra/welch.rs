@@ -21,7 +21,7 @@ use super::bands::{Band, BandKind, bands_between};
 use super::confidence::{ConfidenceFactors, confidence_factors};
 use super::edof::{BandEdofModel, overlap_correlation, welch_edof};
 use super::error::SpectraError;
-use super::quality::{QualityConfig, QualityReport};
+use super::quality::{QualityConfig, QualityReport, first_non_finite};
 use super::stream::{Gap, WelchStream};
 use super::window::WindowKind;
 
@@ -106,10 +106,56 @@ pub(crate) fn check_sample_rate(sample_rate_hz: f64) -> Result<(), SpectraError>
     }
 }
 
+/// Sum with 8 independent accumulators (lets the compiler vectorise; the
+/// rounding differs from a sequential sum only at the 1e-16 level).
+fn sum_lanes(x: &[f64]) -> f64 {
+    let mut lanes = [0.0f64; 8];
+    let chunks = x.chunks_exact(8);
+    let tail: f64 = chunks.remainder().iter().sum();
+    for c in chunks {
+        for (l, v) in lanes.iter_mut().zip(c) {
+            *l += v;
+        }
+    }
+    lanes.iter().sum::<f64>() + tail
+}
+
+/// Windows kept per thread (the FFT planner caches its plans itself).
+const WINDOW_CACHE_LEN: usize = 8;
+
+type WindowCache = Vec<((WindowKind, usize), Arc<[f64]>)>;
+
+thread_local! {
+    static PLAN_CACHE: std::cell::RefCell<(FftPlanner<f64>, WindowCache)> =
+        std::cell::RefCell::new((FftPlanner::new(), Vec::new()));
+}
+
+/// FFT plan and window of length `n`, reused across estimators on this thread
+/// (planning and evaluating `n` cosines would otherwise dominate short records).
+fn cached_plan_and_window(kind: WindowKind, n: usize) -> (Arc<dyn Fft<f64>>, Arc<[f64]>) {
+    PLAN_CACHE.with(|cache| {
+        let mut cache = cache.borrow_mut();
+        let (planner, windows) = &mut *cache;
+        let fft = planner.plan_fft_forward(n);
+        let window = match windows.iter().find(|(key, _)| *key == (kind, n)) {
+            Some((_, w)) => Arc::clone(w),
+            None => {
+                let w: Arc<[f64]> = kind.samples(n).into();
+                if windows.len() == WINDOW_CACHE_LEN {
+                    windows.remove(0);
+                }
+                windows.push(((kind, n), Arc::clone(&w)));
+                w
+            }
+        };
+        (fft, window)
+    })
+}
+
 /// Windowed-FFT engine accumulating periodogram sums (internal).
 pub(crate) struct SegmentAccumulator {
     n: usize,
-    window: Vec<f64>,
+    window: Arc<[f64]>,
     detrend: Detrend,
     /// Σ (n − n̄)² for linear detrending.
     lin_denominator: f64,
@@ -127,7 +173,7 @@ impl Clone for SegmentAccumulator {
     fn clone(&self) -> Self {
         SegmentAccumulator {
             n: self.n,
-            window: self.window.clone(),
+            window: Arc::clone(&self.window),
             detrend: self.detrend,
             lin_denominator: self.lin_denominator,
             fft: Arc::clone(&self.fft),
@@ -144,12 +190,12 @@ impl SegmentAccumulator {
     /// `cfg` must be valid.
     pub(crate) fn new(cfg: &WelchConfig) -> Self {
         let n = cfg.segment_len;
-        let fft = FftPlanner::new().plan_fft_forward(n);
+        let (fft, window) = cached_plan_and_window(cfg.window, n);
         let scratch = vec![Complex64::new(0.0, 0.0); fft.get_inplace_scratch_len()];
         let nbar = (n as f64 - 1.0) / 2.0;
         SegmentAccumulator {
             n,
-            window: cfg.window.samples(n),
+            window,
             detrend: cfg.detrend,
             lin_denominator: (0..n).map(|i| (i as f64 - nbar).powi(2)).sum(),
             fft,
@@ -173,12 +219,27 @@ impl SegmentAccumulator {
     pub(crate) fn add_segment(&mut self, seg: &[f64]) {
         debug_assert_eq!(seg.len(), self.n);
         let n = self.n as f64;
-        let (offset, slope, nbar) = match self.detrend {
-            Detrend::None => (0.0, 0.0, 0.0),
-            Detrend::Mean => (seg.iter().sum::<f64>() / n, 0.0, 0.0),
+        let window = &self.window[..];
+        let pending = self.pending;
+        // Write the windowed value into the real part (first of a pair) or the
+        // imaginary part (second of a pair) of the FFT buffer.
+        let mut put = |i: usize, v: f64| {
+            let z = &mut self.buf[i];
+            if pending {
+                z.im = v * window[i];
+            } else {
+                *z = Complex64::new(v * window[i], 0.0);
+            }
+        };
+        match self.detrend {
+            Detrend::None => seg.iter().enumerate().for_each(|(i, &v)| put(i, v)),
+            Detrend::Mean => {
+                let mean = sum_lanes(seg) / n;
+                seg.iter().enumerate().for_each(|(i, &v)| put(i, v - mean));
+            }
             Detrend::Linear => {
                 let nbar = (n - 1.0) / 2.0;
-                let mean = seg.iter().sum::<f64>() / n;
+                let mean = sum_lanes(seg) / n;
                 let sxy: f64 = seg
                     .iter()
                     .enumerate()
@@ -189,22 +250,15 @@ impl SegmentAccumulator {
                 } else {
                     0.0
                 };
-                (mean, slope, nbar)
+                seg.iter()
+                    .enumerate()
+                    .for_each(|(i, &v)| put(i, v - mean - slope * (i as f64 - nbar)));
             }
-        };
-        let staged = seg.iter().zip(&self.window);
-        if self.pending {
-            for (i, (z, (&v, &w))) in self.buf.iter_mut().zip(staged).enumerate() {
-                z.im = (v - offset - slope * (i as f64 - nbar)) * w;
-            }
-            self.transform_and_accumulate();
-            self.pending = false;
-        } else {
-            for (i, (z, (&v, &w))) in self.buf.iter_mut().zip(staged).enumerate() {
-                *z = Complex64::new((v - offset - slope * (i as f64 - nbar)) * w, 0.0);
-            }
-            self.pending = true;
         }
+        if pending {
+            self.transform_and_accumulate();
+        }
+        self.pending = !pending;
         self.n_segments += 1;
     }
 
@@ -447,8 +501,11 @@ pub fn welch(
     check_sample_rate(sample_rate_hz)?;
     config.validate()?;
     quality.validate()?;
-    if let Some((index, &value)) = samples.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-        return Err(SpectraError::NonFiniteSample { index, value });
+    if let Some(index) = first_non_finite(samples) {
+        return Err(SpectraError::NonFiniteSample {
+            index,
+            value: samples[index],
+        });
     }
     if samples.len() < config.segment_len {
         return Err(SpectraError::NotEnoughSamples {
