@@ -119,7 +119,7 @@ impl QualityTracker {
 
     /// Feed finite samples; `first_index` is the received-sample index of `x[0]`.
     pub(crate) fn feed(&mut self, x: &[f64], first_index: u64) {
-        let Some((&first, rest)) = x.split_first() else {
+        let Some(&first) = x.first() else {
             return;
         };
         self.max_abs = max_abs_lanes(x, self.max_abs);
@@ -130,22 +130,42 @@ impl QualityTracker {
             self.close_run();
             (self.run_value, self.run_start, self.run_len) = (first, first_index, 1);
         }
-        // Runs of equal samples are rare in real data: scan for equal
-        // neighbours and only then do bookkeeping.
-        let mut prev = first;
-        for (i, &v) in rest.iter().enumerate() {
-            if v == prev {
-                self.run_len += 1;
-            } else {
-                if self.run_len > 1 {
-                    self.run_value = prev;
+        // Runs of equal samples are rare in real data: test chunks for any
+        // equal neighbours (vectorisable) and do per-sample bookkeeping only
+        // in chunks that have some.
+        const CHUNK: usize = 64;
+        let (mut run_start, mut run_len) = (self.run_start, self.run_len);
+        let mut i = 1;
+        while i < x.len() {
+            let end = (i + CHUNK).min(x.len());
+            let any_equal = x[i - 1..end - 1]
+                .iter()
+                .zip(&x[i..end])
+                .fold(false, |a, (p, q)| a | (p == q));
+            if !any_equal {
+                if run_len > 1 {
+                    (self.run_value, self.run_start, self.run_len) = (x[i - 1], run_start, run_len);
                     self.close_run();
                 }
-                self.run_start = first_index + i as u64 + 1;
-                self.run_len = 1;
+                (run_start, run_len) = (first_index + end as u64 - 1, 1);
+            } else {
+                for j in i..end {
+                    if x[j] == x[j - 1] {
+                        run_len += 1;
+                    } else {
+                        if run_len > 1 {
+                            (self.run_value, self.run_start, self.run_len) =
+                                (x[j - 1], run_start, run_len);
+                            self.close_run();
+                        }
+                        (run_start, run_len) = (first_index + j as u64, 1);
+                    }
+                }
             }
-            prev = v;
+            i = end;
         }
+        (self.run_start, self.run_len) = (run_start, run_len);
+        let prev = x[x.len() - 1];
         self.run_value = prev;
     }
 
@@ -339,5 +359,80 @@ mod tests {
         y[900] = f64::INFINITY;
         assert_eq!(first_non_finite(&y), Some(777));
         assert_eq!(max_abs_lanes(&[1.0, -3.0, 2.0, 0.0, -5.0], 0.0), 5.0);
+    }
+
+    /// Straightforward reference: longest run at the largest |value| among
+    /// runs ≥ min_len, and the count of such runs at that |value|.
+    fn naive(x: &[f64], min_len: u64) -> Option<(f64, u64, u64, u64)> {
+        let mut runs = Vec::new();
+        let mut i = 0;
+        while i < x.len() {
+            let mut j = i + 1;
+            while j < x.len() && x[j] == x[i] {
+                j += 1;
+            }
+            if (j - i) as u64 >= min_len {
+                runs.push((x[i], i as u64, (j - i) as u64));
+            }
+            i = j;
+        }
+        let top = runs
+            .iter()
+            .map(|r| r.0.abs())
+            .fold(f64::NEG_INFINITY, f64::max);
+        let at_top: Vec<_> = runs.iter().filter(|r| r.0.abs() == top).collect();
+        let best = at_top
+            .iter()
+            .fold(None::<&&(f64, u64, u64)>, |b, r| match b {
+                Some(b) if b.2 >= r.2 => Some(b),
+                _ => Some(r),
+            })?;
+        Some((best.0, best.2, best.1, at_top.len() as u64))
+    }
+
+    #[test]
+    fn chunked_run_tracking_matches_naive_reference() {
+        // Pseudo-random sequences over a small alphabet (many runs, some across
+        // the 64-sample chunks and block boundaries), random block splits.
+        let mut state = 12345u64;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 33) as usize
+        };
+        let cfg = QualityConfig {
+            clip_run_len: 3,
+            full_scale: Some(1e-9),
+            reject_clipped: false,
+        };
+        for _ in 0..300 {
+            let len = next() % 400;
+            let mut x = Vec::with_capacity(len);
+            while x.len() < len {
+                let v = [-2.0, -1.0, 0.5, 1.0, 2.0][next() % 5];
+                let rep = 1 + next() % 6;
+                x.extend(std::iter::repeat_n(v, rep.min(len - x.len())));
+            }
+            let mut t = QualityTracker::new(&cfg);
+            let mut i = 0;
+            while i < x.len() {
+                let n = (1 + next() % 150).min(x.len() - i);
+                t.feed(&x[i..i + n], i as u64);
+                i += n;
+            }
+            let got = t
+                .report()
+                .clipping
+                .map(|c| (c.value, c.run_len, c.start_sample, c.n_runs));
+            let expected = naive(&x, 3);
+            // Ties in |value| and length may pick a different but equivalent run.
+            match (got, expected) {
+                (Some(g), Some(e)) => {
+                    assert_eq!((g.0.abs(), g.1, g.3), (e.0.abs(), e.1, e.3), "{x:?}");
+                }
+                (g, e) => assert_eq!(g, e, "{x:?}"),
+            }
+        }
     }
 }
