@@ -261,17 +261,38 @@ impl WelchStream {
         self.samples_received += x.len() as u64;
         self.run_len += x.len() as u64;
         self.longest_run = self.longest_run.max(self.run_len);
-        let n = self.config.segment_len;
+        let (n, hop) = (self.config.segment_len, self.hop);
         while !x.is_empty() {
+            if self.seg_buf.is_empty() && x.len() >= n {
+                // Whole segments inside the block: transform them in place,
+                // buffer only the tail that starts the next segment.
+                let mut start = 0;
+                while start + n <= x.len() {
+                    self.acc.add_segment(&x[start..start + n]);
+                    start += hop;
+                }
+                let done = start / hop;
+                *self.runs.last_mut().expect("runs is never empty") += done;
+                report.segments_completed += done;
+                self.seg_buf.extend_from_slice(&x[start..]);
+                break;
+            }
             let take = (n - self.seg_buf.len()).min(x.len());
             self.seg_buf.extend_from_slice(&x[..take]);
-            x = &x[take..];
             if self.seg_buf.len() == n {
                 self.acc.add_segment(&self.seg_buf);
                 *self.runs.last_mut().expect("runs is never empty") += 1;
                 report.segments_completed += 1;
-                self.seg_buf.drain(..self.hop);
+                if take >= n - hop {
+                    // The next segment starts inside this block, at
+                    // take − (n − hop): continue from there without copying.
+                    self.seg_buf.clear();
+                    x = &x[take - (n - hop)..];
+                    continue;
+                }
+                self.seg_buf.drain(..hop);
             }
+            x = &x[take..];
         }
     }
 
