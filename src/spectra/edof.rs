@@ -19,7 +19,12 @@
 //! across the band*, from the window's cross-spectral correlation
 //! `C_j(d) = |Σ_n w[n] w[n−jD] e^{−2πi d n/N}|² / (Σ w²)²` between bins `d`
 //! apart in segments `j` hops apart. The quadratic form `Σ_{k,l} c_k c_l C_j(k−l)`
-//! is evaluated as a circulant form with FFTs. The correlation between a bin
+//! is summed directly for narrow bands and evaluated as a circulant form with
+//! FFTs for wide ones. This exact value replaces the rule of thumb
+//! `ν_b ≈ ν·n_bins/2` of physics.md §11.4 ([`band_edof_rule_of_thumb`]), which
+//! for Hann 50 % bands of 5–50 whole bins the rule is conservative by 1–12 %
+//! (exact/(ν·n_bins) = 0.561, 0.529, 0.514, 0.506 for 5, 10, 20, 50 bins).
+//! Band estimates floor the exact value at the bin EDOF `ν`. The correlation between a bin
 //! and its negative-frequency image (relevant only within a few bins of DC or
 //! Nyquist) is neglected; those bins have about half the EDOF.
 
@@ -296,15 +301,17 @@ mod tests {
 
     #[test]
     fn rule_of_thumb_brackets_exact_hann50() {
-        // physics.md §11.4: exact/ (ν·n_bins) is 0.46–0.57 for n_bins = 5–50.
+        // physics.md §11.4: exact/(ν·n_bins) is 0.46–0.57 for n_bins = 5–50 in
+        // the prototype; here 0.561 … 0.506 (printed), so [0.50, 0.57] must hold.
         let w = WindowKind::Hann.samples(512);
         let model = BandEdofModel::new(&w, 256).unwrap();
         let nu = hann50_edof(40);
         for n_bins in [5usize, 10, 20, 50] {
             let exact = model.band_edof(30, &vec![1.0; n_bins], &[40]);
             let ratio = exact / (nu * n_bins as f64);
+            eprintln!("n_bins={n_bins}: exact/(nu n) = {ratio:.3}");
             assert!(
-                (0.44..=0.60).contains(&ratio),
+                (0.50..=0.57).contains(&ratio),
                 "n_bins={n_bins}: ratio {ratio}"
             );
             assert!(exact >= nu);
