@@ -156,8 +156,20 @@ pub fn verify(files: &[PathBuf], expect: &Path, partial: bool) -> Value {
 }
 
 /// Exact JSON comparison where numbers compare by value (an f64 `5.0` equals an integer `5`).
+/// An expected string `"f64:<decimal>"` (written by scripts/write_rosbags_bag.py) is a float
+/// parsed here with `str::parse` (correctly rounded), compared exactly with an actual number.
 pub fn json_eq(expected: &Value, actual: &Value, at: &str) -> Result<(), String> {
     match (expected, actual) {
+        (Value::String(e), Value::Number(a)) if e.starts_with("f64:") => {
+            let want: f64 = e[4..]
+                .parse()
+                .map_err(|err| format!("{at}: bad expected float {e}: {err}"))?;
+            if a.as_f64() == Some(want) {
+                Ok(())
+            } else {
+                Err(format!("{at}: {a} != expected {want:?}"))
+            }
+        }
         (Value::Object(e), Value::Object(a)) => {
             let (ek, ak): (Vec<_>, Vec<_>) = (e.keys().collect(), a.keys().collect());
             if ek != ak {
@@ -194,6 +206,42 @@ pub fn json_eq(expected: &Value, actual: &Value, at: &str) -> Result<(), String>
                 Err(format!("{at}: {a} != expected {e}"))
             }
         }
+    }
+}
+
+/// Decodes CDR data of one of the recorded types into its Rust struct and returns the struct
+/// as JSON (field names = .msg names).
+pub fn decode_json(type_name: &str, cdr: &[u8]) -> Result<Value, String> {
+    fn j<M: RosMessage>(cdr: &[u8]) -> Result<Value, String> {
+        let m = M::from_cdr(cdr).map_err(|e| e.to_string())?;
+        serde_json::to_value(m).map_err(|e| e.to_string())
+    }
+    match type_name {
+        AccelerationBlock::TYPE_NAME => j::<AccelerationBlock>(cdr),
+        Imu::TYPE_NAME => j::<Imu>(cdr),
+        TrainPassage::TYPE_NAME => j::<TrainPassage>(cdr),
+        TrackState::TYPE_NAME => j::<TrackState>(cdr),
+        PsdBands::TYPE_NAME => j::<PsdBands>(cdr),
+        SpectrumDeviation::TYPE_NAME => j::<SpectrumDeviation>(cdr),
+        DiagnosticArray::TYPE_NAME => j::<DiagnosticArray>(cdr),
+        other => Err(format!("no Rust type for {other}")),
+    }
+}
+
+/// Re-encodes CDR data through the Rust struct (to compare bytes with the original).
+pub fn reencode(type_name: &str, cdr: &[u8]) -> Vec<u8> {
+    fn r<M: RosMessage>(cdr: &[u8]) -> Vec<u8> {
+        M::from_cdr(cdr).unwrap().to_cdr()
+    }
+    match type_name {
+        AccelerationBlock::TYPE_NAME => r::<AccelerationBlock>(cdr),
+        Imu::TYPE_NAME => r::<Imu>(cdr),
+        TrainPassage::TYPE_NAME => r::<TrainPassage>(cdr),
+        TrackState::TYPE_NAME => r::<TrackState>(cdr),
+        PsdBands::TYPE_NAME => r::<PsdBands>(cdr),
+        SpectrumDeviation::TYPE_NAME => r::<SpectrumDeviation>(cdr),
+        DiagnosticArray::TYPE_NAME => r::<DiagnosticArray>(cdr),
+        other => panic!("no Rust type for {other}"),
     }
 }
 
@@ -411,26 +459,9 @@ fn probe_messages_cover_every_recorded_type_and_round_trip_through_cdr() {
     assert_eq!(topics.len(), 7);
     assert_eq!(sent.len(), 21);
     for s in &sent {
-        // Round trip Rust → CDR → Rust for the decodable types, via the JSON view.
-        let back: Value = match s.type_name.as_str() {
-            AccelerationBlock::TYPE_NAME => {
-                serde_json::to_value(AccelerationBlock::from_cdr(&s.cdr).unwrap())
-            }
-            Imu::TYPE_NAME => serde_json::to_value(Imu::from_cdr(&s.cdr).unwrap()),
-            TrainPassage::TYPE_NAME => {
-                serde_json::to_value(TrainPassage::from_cdr(&s.cdr).unwrap())
-            }
-            TrackState::TYPE_NAME => serde_json::to_value(TrackState::from_cdr(&s.cdr).unwrap()),
-            PsdBands::TYPE_NAME => serde_json::to_value(PsdBands::from_cdr(&s.cdr).unwrap()),
-            SpectrumDeviation::TYPE_NAME => {
-                serde_json::to_value(SpectrumDeviation::from_cdr(&s.cdr).unwrap())
-            }
-            DiagnosticArray::TYPE_NAME => {
-                serde_json::to_value(DiagnosticArray::from_cdr(&s.cdr).unwrap())
-            }
-            other => panic!("unexpected type {other}"),
-        }
-        .unwrap();
+        // Round trip Rust → CDR → Rust, via the JSON view.
+        let back = decode_json(&s.type_name, &s.cdr).unwrap();
+        assert_eq!(reencode(&s.type_name, &s.cdr), s.cdr);
         json_eq(&s.json, &back, &s.topic).unwrap();
     }
 }
