@@ -114,7 +114,10 @@ pub fn bands_between(kind: BandKind, fmin_hz: f64, fmax_hz: f64) -> Vec<Band> {
 /// the (closed) band, or any PSD value used is not finite.
 pub fn band_mean_square_from_grid(freq_hz: &[f64], psd: &[f64], band: &Band) -> Option<f64> {
     let (lower, upper) = (band.lower_hz, band.upper_hz);
-    if freq_hz.len() != psd.len() || freq_hz.len() < 2 || !(lower < upper) {
+    if freq_hz.len() != psd.len()
+        || freq_hz.len() < 2
+        || lower.partial_cmp(&upper) != Some(std::cmp::Ordering::Less)
+    {
         return None;
     }
     if freq_hz.iter().any(|f| !f.is_finite()) || freq_hz.windows(2).any(|w| w[1] <= w[0]) {
@@ -184,7 +187,7 @@ fn nominal_label(third_index: i32) -> String {
 /// Exact decimal rendering of `m · 10^e` without trailing zeros.
 fn decimal_string(m: u64, e: i64) -> String {
     let digits = m.to_string();
-    let s = if e >= 0 {
+    if e >= 0 {
         let mut s = digits;
         s.extend(std::iter::repeat_n('0', e as usize));
         s
@@ -205,8 +208,7 @@ fn decimal_string(m: u64, e: i64) -> String {
         } else {
             format!("{int_part}.{frac}")
         }
-    };
-    s
+    }
 }
 
 #[cfg(test)]

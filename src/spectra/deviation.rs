@@ -364,7 +364,7 @@ pub fn evaluate_channel(
             if m.band.lower_hz < cfg.min_freq_hz || m.band.upper_hz > f_max || !valid_prediction(*p)
             {
                 Err(DeviationFlag::Excluded)
-            } else if !m.resolved || !(m.edof > 0.0) {
+            } else if !m.resolved || m.edof.is_nan() || m.edof <= 0.0 {
                 Err(DeviationFlag::Unresolved)
             } else {
                 Ok(())
@@ -422,11 +422,11 @@ pub fn evaluate_channel(
                 let r = ratio_db.expect("tested bands have a prediction");
                 d.lower_db = Some(lower);
                 d.upper_db = Some(upper);
-                // `!(r >= lower)` also catches NaN ratios (0/0 cannot occur: prediction > 0).
+                // A NaN ratio (0/0 cannot occur: prediction > 0) counts as Low.
                 if r > upper {
                     d.flag = DeviationFlag::High;
                     d.excess_db = r - upper;
-                } else if !(r >= lower) {
+                } else if r < lower || r.is_nan() {
                     d.flag = DeviationFlag::Low;
                     d.excess_db = lower - r;
                 }

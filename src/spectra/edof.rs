@@ -169,7 +169,7 @@ impl BandEdofModel {
     pub fn band_edof(&self, first_bin: usize, weights: &[f64], segments_per_run: &[usize]) -> f64 {
         let k_total = segments_per_run.iter().sum::<usize>() as f64;
         let w_sum: f64 = weights.iter().sum();
-        if k_total == 0.0 || !(w_sum > 0.0) || first_bin + weights.len() > self.n {
+        if k_total == 0.0 || w_sum.is_nan() || w_sum <= 0.0 || first_bin + weights.len() > self.n {
             return 0.0;
         }
         let q = self.quadratic_forms(first_bin, weights);

@@ -48,14 +48,14 @@ impl QualityConfig {
                 allowed: "≥ 2 samples",
             });
         }
-        if let Some(fs) = self.full_scale {
-            if !(fs.is_finite() && fs > 0.0) {
-                return Err(SpectraError::InvalidConfig {
-                    field: "full_scale",
-                    value: fs.to_string(),
-                    allowed: "finite and > 0 (or absent)",
-                });
-            }
+        if let Some(fs) = self.full_scale
+            && !(fs.is_finite() && fs > 0.0)
+        {
+            return Err(SpectraError::InvalidConfig {
+                field: "full_scale",
+                value: fs.to_string(),
+                allowed: "finite and > 0 (or absent)",
+            });
         }
         Ok(())
     }

@@ -181,10 +181,10 @@ impl WelchStream {
     ) -> Result<BlockReport, SpectraError> {
         let mut report = BlockReport::default();
         let mut gap = None;
-        if let Some(t) = meta.start_time_s {
-            if !t.is_finite() {
-                return Err(SpectraError::NonFiniteTimestamp { value: t });
-            }
+        if let Some(t) = meta.start_time_s
+            && !t.is_finite()
+        {
+            return Err(SpectraError::NonFiniteTimestamp { value: t });
         }
         if let (Some(seq), Some(prev)) = (meta.seq, self.last_seq) {
             if seq <= prev {

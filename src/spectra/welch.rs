@@ -288,7 +288,7 @@ impl SegmentAccumulator {
         };
         let energy: f64 = self.window.iter().map(|w| w * w).sum();
         let scale = 1.0 / (sample_rate_hz * energy * self.n_segments as f64);
-        let even = self.n % 2 == 0;
+        let even = self.n.is_multiple_of(2);
         let last = acc.len() - 1;
         Some(
             acc.iter()
@@ -380,7 +380,7 @@ impl WelchEstimate {
         let last = self.psd.len().saturating_sub(1);
         if k > last {
             0.0
-        } else if k == 0 || (self.config.segment_len % 2 == 0 && k == last) {
+        } else if k == 0 || (self.config.segment_len.is_multiple_of(2) && k == last) {
             self.edof / 2.0
         } else {
             self.edof
@@ -469,7 +469,7 @@ impl WelchEstimate {
 /// Fractions of Welch bins (width `df`, centres `k·df`, `k < n_bins`) inside
 /// `band`: returns the first bin index and the weights of consecutive bins.
 pub fn bin_weights(band: &Band, df: f64, n_bins: usize) -> (usize, Vec<f64>) {
-    if !(df > 0.0) || n_bins == 0 {
+    if df.is_nan() || df <= 0.0 || n_bins == 0 {
         return (0, Vec::new());
     }
     let first = (((band.lower_hz / df) + 0.5).floor().max(0.0) as usize).min(n_bins);
@@ -597,7 +597,7 @@ mod tests {
         acc.iter()
             .enumerate()
             .map(|(k, a)| {
-                let c = if k == 0 || (n % 2 == 0 && k == n / 2) {
+                let c = if k == 0 || (n.is_multiple_of(2) && k == n / 2) {
                     1.0
                 } else {
                     2.0
