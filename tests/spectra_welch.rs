@@ -299,6 +299,13 @@ fn dropped_block_is_reported_and_segments_never_straddle_it() {
     assert_eq!(est.segments_per_run, runs);
     assert_close(&est.psd, &psd, 1e-12);
     assert_eq!(est.gaps, gaps);
+    // Estimates serialise (e.g. for reports); the gap reason is tagged.
+    let json = serde_json::to_string(&est).unwrap();
+    assert!(
+        json.contains(r#""reason":{"kind":"missing_blocks","expected_seq":10,"got_seq":11}"#),
+        "{}",
+        &json[..200]
+    );
     let rho = overlap_correlation(&WindowKind::Hann.samples(1024), 512);
     assert!((est.edof - welch_edof(&rho, &runs)).abs() < 1e-12 * est.edof);
     assert!(est.edof > hann50_edof(est.n_segments)); // runs are independent

@@ -19,6 +19,8 @@
 //! 5. [`deviation`] — per-band comparison with a prediction: flags
 //!    (Low/High/Consistent/Unresolved/Excluded), severities, a passage verdict
 //!    with the most deviating bands, and escalation of persistent deviations.
+//! 6. [`SpectraConfig`] — all settings in one `serde` block
+//!    (`deny_unknown_fields`, every field defaulted).
 //!
 //! # Example
 //!
@@ -74,6 +76,7 @@ pub mod deviation;
 pub mod edof;
 pub mod error;
 pub mod quality;
+pub mod settings;
 pub mod stream;
 pub mod welch;
 pub mod window;
@@ -87,6 +90,7 @@ pub use deviation::{
 };
 pub use error::SpectraError;
 pub use quality::{ClipEvent, QualityConfig, QualityReport};
+pub use settings::SpectraConfig;
 pub use stream::{BlockMeta, BlockReport, Gap, GapReason, WelchStream};
 pub use welch::{BandEstimate, BandSpectrum, Detrend, WelchConfig, WelchEstimate, welch};
 pub use window::WindowKind;
