@@ -14,8 +14,10 @@ pub type M2 = Matrix2<C64>;
 #[inline]
 pub fn inv2(m: &M2) -> Option<M2> {
     let det = m[(0, 0)] * m[(1, 1)] - m[(0, 1)] * m[(1, 0)];
-    let scale = m.iter().map(|v| v.norm()).fold(0.0, f64::max);
-    if !(det.norm() > 1e-300 && det.norm() > scale * scale * 1e-30) {
+    // L1 magnitudes: as good for a singularity test and without hypot's cost.
+    let scale = max_abs(m);
+    let d = det.l1_norm();
+    if !(d > 1e-300 && d > scale * scale * 1e-30) {
         return None;
     }
     let inv = det.inv();
@@ -27,10 +29,10 @@ pub fn inv2(m: &M2) -> Option<M2> {
     ))
 }
 
-/// Largest absolute entry (a cheap matrix norm for convergence tests).
+/// Largest entry by L1 magnitude |re| + |im| (a cheap matrix norm for convergence tests).
 #[inline]
 pub fn max_abs(m: &M2) -> f64 {
-    m.iter().map(|v| v.norm()).fold(0.0, f64::max)
+    m.iter().map(|v| v.l1_norm()).fold(0.0, f64::max)
 }
 
 /// Dynamic stiffness of a beam piece condensed onto its two end nodes `a` and `b`:
@@ -45,7 +47,8 @@ pub struct TwoPort {
 
 impl TwoPort {
     /// Joins `self` (a→b) and `next` (b→c) at node b, with an extra `shunt` stiffness to
-    /// ground at b, and eliminates b. Both pieces must be reciprocal (`ba = abᵀ`). `None` if the joint block is singular (a resonance
+    /// ground at b, and eliminates b. Both pieces must be reciprocal (`ba = abᵀ`, `aa` and
+    /// `bb` symmetric), as every piece of rail is. `None` if the joint block is singular (a resonance
     /// of the joined piece with both outer ends clamped).
     #[inline]
     pub fn then(&self, next: &TwoPort, shunt: Option<&M2>) -> Option<TwoPort> {
@@ -54,16 +57,26 @@ impl TwoPort {
             d += s;
         }
         let g = inv2(&d)?;
-        let g_self_ba = g * self.ba;
-        let g_next_ab = g * next.ab;
-        let ab = -(self.ab * g_next_ab);
+        // X = G·self.ba, Y = G·next.ab; then aa' = aa − ab X, ab' = −self.ab Y,
+        // bb' = next.bb − next.ba Y. aa' and bb' are symmetric for reciprocal pieces, so
+        // only their upper triangles are computed; ba' = ab'ᵀ.
+        let x = g * self.ba;
+        let y = g * next.ab;
+        let (a, b) = (&self.ab, &next.ba);
+        let aa00 = self.aa[(0, 0)] - (a[(0, 0)] * x[(0, 0)] + a[(0, 1)] * x[(1, 0)]);
+        let aa01 = self.aa[(0, 1)] - (a[(0, 0)] * x[(0, 1)] + a[(0, 1)] * x[(1, 1)]);
+        let aa11 = self.aa[(1, 1)] - (a[(1, 0)] * x[(0, 1)] + a[(1, 1)] * x[(1, 1)]);
+        let bb00 = next.bb[(0, 0)] - (b[(0, 0)] * y[(0, 0)] + b[(0, 1)] * y[(1, 0)]);
+        let bb01 = next.bb[(0, 1)] - (b[(0, 0)] * y[(0, 1)] + b[(0, 1)] * y[(1, 1)]);
+        let bb11 = next.bb[(1, 1)] - (b[(1, 0)] * y[(0, 1)] + b[(1, 1)] * y[(1, 1)]);
+        let ab = -(a * y);
         Some(TwoPort {
-            aa: self.aa - self.ab * g_self_ba,
+            aa: M2::new(aa00, aa01, aa01, aa11),
             ab,
             // Reciprocity: −next.ba·G·self.ba = abᵀ exactly when both pieces are reciprocal;
             // taking the transpose keeps the assembled chain exactly symmetric.
             ba: ab.transpose(),
-            bb: next.bb - next.ba * g_next_ab,
+            bb: M2::new(bb00, bb01, bb01, bb11),
         })
     }
 

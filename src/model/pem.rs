@@ -137,7 +137,51 @@ impl CoupledModel {
     }
 
     /// As [`solve`](Self::solve) with precomputed rail receptances.
+    ///
+    /// The sprung DOFs are condensed first (their block D_ss is regular at every ω because
+    /// the suspension ties them to the wheels), giving the vehicle's dynamic stiffness at
+    /// the wheels K_w = D_ww − D_ws D_ss⁻¹ D_sw. With P = −K_w z_w and the contact law,
+    /// ((I + k_h H) K_w + k_h I) z_w = k_h r̃ — a 4×4 system that stays regular at ω → 0
+    /// where K_w (the free vehicle) is singular. Equivalent to the 14×14 block system of
+    /// [`solve_block`](Self::solve_block), at a fraction of the cost.
     pub fn solve_with(
+        &self,
+        freq_hz: f64,
+        h: &SMatrix<C64, 4, 4>,
+        hs: &[C64; 4],
+        r: [C64; 4],
+    ) -> Result<PseudoResponse, SolveError> {
+        let omega = 2.0 * PI * freq_hz;
+        let (k, c, m) = &self.matrices;
+        let dv = dynamic_stiffness(k, c, m, omega);
+        let dss = dv.fixed_view::<6, 6>(0, 0).into_owned();
+        let dsw = dv.fixed_view::<6, 4>(0, 6).into_owned();
+        let dww = dv.fixed_view::<4, 4>(6, 6).into_owned();
+        let lu = dss.lu();
+        let x = lu.solve(&dsw).ok_or(SolveError::Singular(freq_hz))?; // D_ss⁻¹ D_sw
+        let kw = dww - dsw.transpose() * x;
+        let kh = C64::new(self.hertz_n_per_m, 0.0);
+        let eye = SMatrix::<C64, 4, 4>::identity();
+        let a = (eye + h * kh) * kw + eye * kh;
+        let rv = SVector::<C64, 4>::from_column_slice(&r) * kh;
+        let zw = a.lu().solve(&rv).ok_or(SolveError::Singular(freq_hz))?;
+        let p = -(kw * zw);
+        let zs = -(x * zw);
+        let mut vehicle = [C64::new(0.0, 0.0); 10];
+        vehicle[..6].copy_from_slice(zs.as_slice());
+        vehicle[6..].copy_from_slice(zw.as_slice());
+        Ok(self.response(freq_hz, vehicle, p, h, hs))
+    }
+
+    fn response(&self, freq_hz: f64, vehicle: [C64; 10], p: SVector<C64, 4>, h: &SMatrix<C64, 4, 4>, hs: &[C64; 4]) -> PseudoResponse {
+        let zr = h * p;
+        let contact_force = [p[0], p[1], p[2], p[3]];
+        let rail_sensor = hs.iter().zip(&contact_force).map(|(a, b)| a * b).sum();
+        PseudoResponse { freq_hz, vehicle, contact_force, rail_contact: [zr[0], zr[1], zr[2], zr[3]], rail_sensor }
+    }
+
+    /// Reference form: the full 14×14 block system of the module docs, solved directly.
+    pub fn solve_block(
         &self,
         freq_hz: f64,
         h: &SMatrix<C64, 4, 4>,
@@ -165,11 +209,8 @@ impl CoupledModel {
         let x = a.lu().solve(&b).ok_or(SolveError::Singular(freq_hz))?;
         let mut vehicle = [C64::new(0.0, 0.0); 10];
         vehicle.copy_from_slice(&x.as_slice()[..10]);
-        let contact_force = [x[10], x[11], x[12], x[13]];
-        let p = SVector::<C64, 4>::from_column_slice(&contact_force);
-        let zr = h * p;
-        let rail_sensor = hs.iter().zip(&contact_force).map(|(a, b)| a * b).sum();
-        Ok(PseudoResponse { freq_hz, vehicle, contact_force, rail_contact: [zr[0], zr[1], zr[2], zr[3]], rail_sensor })
+        let p = SVector::<C64, 4>::from_column_slice(&x.as_slice()[10..]);
+        Ok(self.response(freq_hz, vehicle, p, h, hs))
     }
 
     /// Pseudo response to the random irregularity at `freq_hz`.
