@@ -244,3 +244,26 @@ fn pem_matches_time_domain_monte_carlo() {
         assert!(mean_db.abs() < 0.25, "{name}: {mean_db} dB");
     }
 }
+
+/// The condensed 4×4 solve used in production equals the 14×14 block system of
+/// physics.md §9.2 solved directly (round-off level, 0.5 Hz – 2 kHz).
+#[test]
+fn condensed_solve_equals_block_system() {
+    let m = model(metro_vehicle(), HERTZ_N_PER_M, TrackMethod::Symplectic, SPEED_MPS);
+    let mut f = 0.5;
+    while f < 2000.0 {
+        let (h, hs) = m.track_receptance(f).unwrap();
+        let r = m.pseudo_excitation(f);
+        let a = m.solve_with(f, &h, &hs, r).unwrap();
+        let b = m.solve_block(f, &h, &hs, r).unwrap();
+        let close = |x: C64, y: C64| (x - y).norm() <= 1e-9 * y.norm().max(1e-300);
+        for j in 0..4 {
+            assert!(close(a.contact_force[j], b.contact_force[j]), "{f} Hz P{j}");
+            assert!(close(a.rail_contact[j], b.rail_contact[j]));
+        }
+        for i in 0..10 {
+            assert!(close(a.vehicle[i], b.vehicle[i]), "{f} Hz dof {i}: {} vs {}", a.vehicle[i], b.vehicle[i]);
+        }
+        f *= 1.19;
+    }
+}
