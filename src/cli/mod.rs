@@ -2,6 +2,7 @@
 //! [`crate::model::modes`]. Exit status: 0 success, 2 bad input (configuration or usage),
 //! 1 any other failure.
 
+mod check;
 mod compare;
 pub mod plot;
 mod tables;
@@ -39,18 +40,20 @@ enum Command {
     Compare(CompareArgs),
     /// Print the validated parameter set.
     Config(ConfigArgs),
+    /// Compare a wayside passage (measured or synthetic) with the prediction, band by band.
+    Check(check::CheckArgs),
 }
 
 /// Parameter file and single-value overrides, shared by all subcommands.
 #[derive(Args, Debug, Clone)]
-struct ParamArgs {
+pub struct ParamArgs {
     /// ROS 2 parameter file (YAML).
     #[arg(long, value_name = "FILE", default_value = "config/paper.yaml")]
-    params: PathBuf,
+    pub params: PathBuf,
     /// Override one value, KEY relative to ros__parameters (repeatable),
     /// e.g. --set vehicle.speed_mps=22.2 --set track.pad.k0_n_per_m=2e7.
     #[arg(long = "set", value_name = "KEY=VALUE")]
-    set: Vec<String>,
+    pub set: Vec<String>,
 }
 
 #[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
@@ -166,9 +169,9 @@ impl std::fmt::Display for CliError {
     }
 }
 
-type CliResult<T> = Result<T, CliError>;
+pub(crate) type CliResult<T> = Result<T, CliError>;
 
-fn runtime<E: std::fmt::Display>(what: &str) -> impl FnOnce(E) -> CliError + '_ {
+pub(crate) fn runtime<E: std::fmt::Display>(what: &str) -> impl FnOnce(E) -> CliError + '_ {
     move |e| CliError::Runtime(format!("{what}: {e}"))
 }
 
@@ -193,10 +196,11 @@ fn run(cli: Cli) -> CliResult<()> {
         Command::Modes(a) => cmd_modes(a),
         Command::Compare(a) => compare::run(&a.params.params, &a.params.set, a.json),
         Command::Config(a) => cmd_config(a),
+        Command::Check(a) => check::run(a),
     }
 }
 
-fn load(p: &ParamArgs, extra: &[String]) -> CliResult<LoadedParams> {
+pub(crate) fn load(p: &ParamArgs, extra: &[String]) -> CliResult<LoadedParams> {
     let mut o = p.set.clone();
     o.extend_from_slice(extra);
     Ok(config::load(&p.params, &o)?)
