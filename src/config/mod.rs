@@ -328,6 +328,9 @@ impl Params {
         if m.count > 2 * (m.spans * m.elements_per_span + 1) {
             c.fail("modes.count", m.count, "must not exceed the finite rail's DOF count");
         }
+        if let Err(e) = self.monitoring.validate() {
+            c.fail("monitoring", e.to_string(), "see the monitoring settings in README");
+        }
         match c.0.into_iter().next() {
             Some(e) => Err(e),
             None => Ok(()),

@@ -29,6 +29,10 @@ pub struct Params {
     pub analysis: AnalysisConfig,
     #[serde(default)]
     pub modes: ModesConfig,
+    /// Measured-spectrum statistics and the deviation rule (Welch, bands, bounds); all
+    /// fields have defaults, see [`crate::spectra::SpectraConfig`].
+    #[serde(default)]
+    pub monitoring: crate::spectra::SpectraConfig,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
