@@ -59,7 +59,9 @@ pub struct RecoverReport {
     pub orphan_messages: u64,
     /// First and last log time of the copied messages (ns).
     pub log_time_range: Option<(u64, u64)>,
-    /// Why reading stopped before the end of the data section (`None`: read to its end).
+    /// Why reading stopped before the end of the data section (`None`: read up to its
+    /// data-end record). A crashed recording ends either inside a record (the reader's error)
+    /// or at a record boundary without data-end record.
     pub stopped_at: Option<String>,
     /// Input size (bytes).
     pub input_bytes: u64,
@@ -165,6 +167,7 @@ fn copy(input: &Path, tmp: &Path, opts: &RecoverOptions) -> Result<RecoverReport
             .create(out)
             .map_err(|e| BagError::mcap(tmp, e))
     };
+    let mut saw_data_end = false;
     let mut lr =
         LinearReader::new_with_options(LinearReaderOptions::default().with_skip_end_magic(true));
     while let Some(ev) = lr.next_event() {
@@ -195,6 +198,7 @@ fn copy(input: &Path, tmp: &Path, opts: &RecoverOptions) -> Result<RecoverReport
             continue;
         }
         if matches!(rec, Record::DataEnd(_)) {
+            saw_data_end = true;
             break;
         }
         let w = match writer.as_mut() {
@@ -274,6 +278,10 @@ fn copy(input: &Path, tmp: &Path, opts: &RecoverOptions) -> Result<RecoverReport
             }
             _ => {} // chunks are expanded by the reader; indexes and statistics are rebuilt
         }
+    }
+    if !saw_data_end && report.stopped_at.is_none() {
+        report.stopped_at =
+            Some("end of file at a record boundary, before the data-end record".into());
     }
     let mut w = match writer {
         Some(w) => w,
