@@ -212,6 +212,12 @@ fn sigkill_leaves_a_readable_prefix_and_recover_completes_it() {
     // Recovery: a complete bag with the same messages, accepted by both Python readers.
     let recovered = dir.join("recovered.mcap");
     let report = recover(&crashed, &recovered).unwrap();
+    let text = report.to_string();
+    eprintln!("{text}");
+    assert!(
+        text.contains("unfinished") && text.contains(&format!("{n} messages")),
+        "{text}"
+    );
     assert!(!report.input_was_finished);
     assert!(report.stopped_at.is_some());
     assert_eq!(

@@ -379,3 +379,11 @@ fn dropping_a_recorder_finishes_its_file_and_flush_makes_data_durable() {
         assert_eq!(g.data, s.cdr);
     }
 }
+
+#[test]
+fn recorder_and_reader_can_move_to_other_threads() {
+    fn send<T: Send>() {}
+    send::<Recorder>();
+    send::<BagReader>();
+    send::<BagMessage>();
+}

@@ -69,6 +69,49 @@ pub struct RecoverReport {
     pub output_bytes: u64,
 }
 
+impl std::fmt::Display for RecoverReport {
+    /// A few lines for a CLI: what was read, what was written, why reading stopped.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        writeln!(
+            f,
+            "{} ({} bytes, {}) -> {} ({} bytes)",
+            self.input.display(),
+            self.input_bytes,
+            if self.input_was_finished {
+                "finished"
+            } else {
+                "unfinished"
+            },
+            self.output.display(),
+            self.output_bytes
+        )?;
+        write!(
+            f,
+            "profile {:?}: {} messages, {} channels, {} schemas, {} attachments, {} metadata records",
+            self.profile,
+            self.messages,
+            self.channels,
+            self.schemas,
+            self.attachments,
+            self.metadata
+        )?;
+        if let Some((a, b)) = self.log_time_range {
+            write!(f, ", log time {a}..={b} ns")?;
+        }
+        if self.orphan_messages > 0 {
+            write!(
+                f,
+                "\n{} messages dropped: their channel record was lost",
+                self.orphan_messages
+            )?;
+        }
+        match &self.stopped_at {
+            Some(why) => write!(f, "\nstopped at the damaged end: {why}"),
+            None => write!(f, "\nread to the end of the data section"),
+        }
+    }
+}
+
 /// Rewrites `input` — typically a bag cut short by a crash — into `output` with
 /// [`RecoverOptions::default`]. See [`recover_with`].
 pub fn recover(
