@@ -5,7 +5,8 @@
 use crate::config::EngineInputs;
 use crate::model::irregularity::Extrapolate;
 use crate::model::pem::{CoupledModel, PseudoResponse, SolveError};
-use crate::spectra::{BandKind, band_mean_square_from_grid, bands_between};
+use crate::spectra::bands::band_mean_square_on_increasing_grid;
+use crate::spectra::{BandKind, bands_between};
 use serde::ser::{Serialize, SerializeMap, Serializer};
 use std::f64::consts::PI;
 
@@ -273,6 +274,7 @@ pub fn find_peaks(freq: &[f64], psd: &[f64], max: usize) -> Vec<Peak> {
 }
 
 fn band_table(freq: &[f64], psd: &[(String, Vec<f64>)]) -> BandTable {
+    // The grid comes from FrequencyGrid: finite and strictly increasing by construction.
     let (f0, f1) = (freq[0], freq[freq.len() - 1]);
     let bands: Vec<_> = bands_between(BandKind::ThirdOctave, f0, f1)
         .into_iter()
@@ -281,7 +283,7 @@ fn band_table(freq: &[f64], psd: &[(String, Vec<f64>)]) -> BandTable {
     let mut mean_psd = Vec::new();
     let mut rms = Vec::new();
     for (name, p) in psd {
-        let ms: Vec<f64> = bands.iter().map(|b| band_mean_square_from_grid(freq, p, b).unwrap_or(f64::NAN)).collect();
+        let ms: Vec<f64> = bands.iter().map(|b| band_mean_square_on_increasing_grid(freq, p, b).unwrap_or(f64::NAN)).collect();
         mean_psd.push((name.clone(), ms.iter().zip(&bands).map(|(m, b)| m / (b.upper_hz - b.lower_hz)).collect()));
         rms.push((name.clone(), ms.iter().map(|m| m.sqrt()).collect()));
     }

@@ -132,9 +132,27 @@ impl SpanSolution {
 /// For a reciprocal span (`ba = abᵀ`, symmetric `aa`, `bb`) the coupling blocks stay
 /// transposes of each other (B = Aᵀ) and E, Eₛ stay symmetric, which halves the work.
 pub fn doubling(span: &TwoPort, max_steps: usize) -> Option<(M2, usize)> {
+    doubling_with_powers(span, max_steps, 0, None)
+}
+
+/// [`doubling`] that also records the span powers it passes through: after step k the
+/// decimated chain consists of identical blocks of 2^k spans, whose two-port is
+/// (aa, ab, bb) = (Eₛ, A, E − Eₛ). `powers[k]` receives the 2^k-span two-port for
+/// k = 0 … max(steps, `min_powers` − 1), iterating past convergence if needed.
+pub fn doubling_with_powers(
+    span: &TwoPort,
+    max_steps: usize,
+    min_powers: usize,
+    mut powers: Option<&mut Vec<TwoPort>>,
+) -> Option<(M2, usize)> {
     let mut es = span.aa;
     let mut e = span.aa + span.bb;
     let mut a = span.ab;
+    if let Some(p) = powers.as_deref_mut() {
+        p.clear();
+        p.push(*span);
+    }
+    let mut converged = None;
     for step in 1..=max_steps {
         let g = inv2(&e)?;
         let ag = a * g; // A G
@@ -144,12 +162,20 @@ pub fn doubling(span: &TwoPort, max_steps: usize) -> Option<(M2, usize)> {
         es -= agb;
         e -= agb + bga;
         a = -(ag * a);
+        if let Some(p) = powers.as_deref_mut() {
+            p.push(TwoPort { aa: es, ab: a, ba: a.transpose(), bb: e - es });
+        }
         let tol = 1e-15 * max_abs(&e);
-        if max_abs(&a) < tol {
-            return Some((es, step));
+        if converged.is_none() && max_abs(&a) < tol {
+            converged = Some((es, step));
+        }
+        if let Some(done) = converged
+            && step + 1 >= min_powers
+        {
+            return Some(done);
         }
     }
-    None
+    converged
 }
 
 /// X Yᵀ for a product known to be symmetric (upper triangle computed).
@@ -311,12 +337,13 @@ impl InfiniteTrack {
         Ok(acc)
     }
 
-    fn span_from(&self, upow: &[TwoPort], freq_hz: f64) -> Result<SpanSolution, TrackError> {
+    fn span_from(&self, upow: &[TwoPort], freq_hz: f64, powers: Option<&mut Vec<TwoPort>>) -> Result<SpanSolution, TrackError> {
         let half = self.track.support_stiffness(freq_hz) * 0.5;
         let mut span = upow[upow.len() - 1];
         span.aa[(0, 0)] += half;
         span.bb[(0, 0)] += half;
-        let (k_right, steps) = doubling(&span, MAX_DOUBLING_STEPS).ok_or(TrackError::NotConverged { freq_hz })?;
+        let (k_right, steps) = doubling_with_powers(&span, MAX_DOUBLING_STEPS, self.layout.max_power, powers)
+            .ok_or(TrackError::NotConverged { freq_hz })?;
         // Mirror symmetry of the span: K_L = T K_R T, T = diag(1, −1).
         let k_left = M2::new(k_right[(0, 0)], -k_right[(0, 1)], -k_right[(1, 0)], k_right[(1, 1)]);
         Ok(SpanSolution { span, k_right, k_left, doubling_steps: steps })
@@ -325,7 +352,7 @@ impl InfiniteTrack {
     /// Span condensation and semi-infinite chain stiffnesses at one frequency.
     pub fn span_solution(&self, freq_hz: f64) -> Result<SpanSolution, TrackError> {
         let upow = self.uniform_powers(self.bending(), 2.0 * PI * freq_hz, freq_hz)?;
-        self.span_from(&upow, freq_hz)
+        self.span_from(&upow, freq_hz, None)
     }
 
     /// Receptance (m/N) at one frequency: entry (p, s) is the vertical displacement at point
@@ -335,17 +362,10 @@ impl InfiniteTrack {
         let ei = self.bending();
         let half = self.track.support_stiffness(freq_hz) * 0.5;
         let upow = self.uniform_powers(ei, omega, freq_hz)?;
-        let sol = self.span_from(&upow, freq_hz)?;
+        // Span powers 2^k come free with the doubling iterates.
+        let mut powers = Vec::with_capacity(self.layout.max_power.max(8));
+        let sol = self.span_from(&upow, freq_hz, Some(&mut powers))?;
         let sing = |what| TrackError::Singular { freq_hz, what };
-
-        let mut powers = Vec::with_capacity(self.layout.max_power);
-        if self.layout.max_power > 0 {
-            powers.push(sol.span);
-            for k in 1..self.layout.max_power {
-                let p: &TwoPort = &powers[k - 1];
-                powers.push(p.then(p, None).ok_or(sing("span power"))?);
-            }
-        }
         let piece = |part: &Part| -> Result<TwoPort, TrackError> {
             match part {
                 Part::Left(el) => {

@@ -123,6 +123,16 @@ pub fn band_mean_square_from_grid(freq_hz: &[f64], psd: &[f64], band: &Band) -> 
     if freq_hz.iter().any(|f| !f.is_finite()) || freq_hz.windows(2).any(|w| w[1] <= w[0]) {
         return None;
     }
+    band_mean_square_on_increasing_grid(freq_hz, psd, band)
+}
+
+/// [`band_mean_square_from_grid`] for a grid the caller has already checked to be finite
+/// and strictly increasing (saves the O(n) check when integrating many bands).
+pub fn band_mean_square_on_increasing_grid(freq_hz: &[f64], psd: &[f64], band: &Band) -> Option<f64> {
+    let (lower, upper) = (band.lower_hz, band.upper_hz);
+    if freq_hz.len() != psd.len() || freq_hz.len() < 2 || !(lower < upper) {
+        return None;
+    }
     if freq_hz[0] > lower || freq_hz[freq_hz.len() - 1] < upper {
         return None;
     }
