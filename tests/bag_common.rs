@@ -245,16 +245,16 @@ pub fn reencode(type_name: &str, cdr: &[u8]) -> Vec<u8> {
     }
 }
 
+/// Topic → (type name, offered QoS profiles).
+pub type Topics = BTreeMap<String, (String, Vec<QosProfile>)>;
+
 pub const T0: u64 = 1_700_000_000_123_456_789;
 
 /// Deterministic probe messages of every recorded type, each field a distinct value. float32
 /// values are multiples of 1/64 (exact in binary), float64 values are not representable as
 /// float32 (e.g. 0.1, 1/3) so a float32/float64 mix-up shows as a mismatch. Returns
 /// `(topic, type, QoS)` for each topic and the messages in log-time order.
-pub fn probe_messages(
-    t0: u64,
-    rounds: usize,
-) -> (BTreeMap<String, (String, Vec<QosProfile>)>, Vec<Sent>) {
+pub fn probe_messages(t0: u64, rounds: usize) -> (Topics, Vec<Sent>) {
     let mut topics = BTreeMap::new();
     let mut sent = Vec::new();
     let sensor = QosProfile::sensor_data();
@@ -346,7 +346,7 @@ pub fn probe_messages(
             axle_loads_n: if r % 2 == 0 {
                 vec![]
             } else {
-                vec![1.0e5 / 3.0, 98_765.4321, 0.1]
+                vec![1.0e5 / 3.0, 98_765.432_1, 0.1]
             },
         };
         add(

@@ -46,12 +46,12 @@ fn merges_files_in_log_time_order_with_ties_by_file_order() {
     // third file C that repeats A's log times exactly (ties).
     let a: Vec<Sent> = sent
         .iter()
-        .filter(|s| (s.log_time - T0) / 1_000_000_000 % 2 == 0)
+        .filter(|s| ((s.log_time - T0) / 1_000_000_000).is_multiple_of(2))
         .cloned()
         .collect();
     let b: Vec<Sent> = sent
         .iter()
-        .filter(|s| (s.log_time - T0) / 1_000_000_000 % 2 == 1)
+        .filter(|s| !((s.log_time - T0) / 1_000_000_000).is_multiple_of(2))
         .cloned()
         .collect();
     let fa = record_all(&dir.join("a"), "a", &a, BagCompression::Zstd);

@@ -57,7 +57,7 @@ fn check(zstd: bool) {
         let reader = BagReader::open([&source]).unwrap();
         assert_eq!(
             reader.files(),
-            [mcap_file.clone()],
+            std::slice::from_ref(&mcap_file),
             "the directory resolves to its .mcap file"
         );
         assert!(reader.damage().is_empty());
