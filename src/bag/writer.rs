@@ -283,7 +283,15 @@ impl Recorder {
         );
         if let Some(f) = self.current.as_mut() {
             let t = &self.topics[topic];
-            let id = add_channel(&mut f.writer, &f.path, topic, t)?;
+            let id = match add_channel(&mut f.writer, &f.path, topic, t) {
+                Ok(id) => id,
+                Err(e) => {
+                    // The mcap writer cannot continue after an I/O error; keep what is on disk.
+                    self.failed = true;
+                    self.current = None;
+                    return Err(e);
+                }
+            };
             f.channels.insert(topic.to_string(), id);
         }
         Ok(())
