@@ -2,6 +2,8 @@
 //! (1) a long finite-element rail solved directly (physics.md §5.2),
 //! (2) the Winkler-beam closed form as the support spacing shrinks (§5.1).
 
+mod common;
+
 use num_complex::Complex64 as C64;
 use symtrack::model::fem::FiniteTrack;
 use symtrack::model::pad::{Pad, PadDamping};
@@ -12,21 +14,11 @@ fn rail(eta: f64) -> Rail {
     Rail { youngs_modulus_pa: 2.059e11, second_moment_m4: 3.217e-5, mass_per_length_kg_per_m: 60.64, loss_factor: eta }
 }
 
+/// The paper track with rail damping η_r = 0.01 (see the first test for why).
 fn paper_track(l: f64) -> Track {
-    Track {
-        rail: rail(0.01),
-        generator: None,
-        spacing_m: l,
-        elements_per_span: 7,
-        pad: Pad {
-            k0_n_per_m: 1.6e7,
-            f0_hz: 4.0,
-            exponent: 0.131,
-            damping: PadDamping::ViscousHysteretic { viscous_n_s_per_m: 5e4, loss_factor: 0.0 },
-            temperature: None,
-        },
-        sleeper: None,
-    }
+    let mut t = common::paper_track(l, false);
+    t.rail.loss_factor = 0.01;
+    t
 }
 
 fn log_grid(f0: f64, f1: f64, n: usize) -> Vec<f64> {
