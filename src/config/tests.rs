@@ -64,3 +64,30 @@ fn override_of_a_valid_value_is_applied() {
     let p = load_str(&paper(), &o, Path::new(".")).unwrap();
     assert_eq!(p.params.vehicle.speed_mps, 30.0);
 }
+
+#[test]
+fn table_spectrum_loads_wavelength_csv_and_rejects_bad_rows() {
+    let dir = std::env::temp_dir().join(format!("symtrack-table-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let csv = dir.join("rough.csv");
+    // Wavelength (m) vs PSD in mm²/(1/m): converted to n = 1/λ and m²/(1/m), sorted by n.
+    std::fs::write(&csv, "wavelength_m,psd_mm2_per_inv_m\n100,1000\n10,10\n1,0.1\n").unwrap();
+    let o = |f: &str| {
+        vec![
+            "irregularity.spectrum=table".to_string(),
+            format!("irregularity.table={{file: {f}, abscissa: wavelength_m, psd_unit: mm2_per_inv_m}}"),
+        ]
+    };
+    let p = load_str(&paper(), &o(csv.to_str().unwrap()), Path::new(".")).unwrap();
+    let (n, s) = p.table.clone().unwrap();
+    assert_eq!(n, vec![0.01, 0.1, 1.0]);
+    assert!((s[0] - 1e-3).abs() < 1e-15 && (s[2] - 1e-7).abs() < 1e-19);
+    let e = p.build(None);
+    // Inside the table: S_r(f) = S(f/v)/v exactly at a node (n = 0.1 ⇒ f = 0.1 v).
+    let v = e.speed_mps;
+    assert!((e.irregularity.temporal_psd(0.1 * v, v) - 1e-5 / v).abs() < 1e-18);
+    std::fs::write(&csv, "wavelength_m,psd\n100,1000\n10,-5\n").unwrap();
+    let err = load_str(&paper(), &o(csv.to_str().unwrap()), Path::new(".")).unwrap_err().to_string();
+    assert!(err.contains("rough.csv:3 = 10,-5: both columns must be finite and > 0"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
