@@ -2,9 +2,12 @@
 //! [`crate::model::modes`]. Exit status: 0 success, 2 bad input (configuration or usage),
 //! 1 any other failure.
 
+mod bag;
 mod check;
 mod compare;
 pub mod plot;
+mod replay;
+mod simulate;
 mod tables;
 
 use crate::config::{self, ConfigError, LoadedParams};
@@ -42,6 +45,12 @@ enum Command {
     Config(ConfigArgs),
     /// Compare a wayside passage (measured or synthetic) with the prediction, band by band.
     Check(check::CheckArgs),
+    /// Replay recorded MCAP bags through the monitoring pipeline.
+    Replay(replay::ReplayArgs),
+    /// Bag maintenance (recover a bag cut short by a crash).
+    Bag(bag::BagArgs),
+    /// Write a demo bag of synthetic wayside passages.
+    Simulate(simulate::SimulateArgs),
 }
 
 /// Parameter file and single-value overrides, shared by all subcommands.
@@ -197,6 +206,9 @@ fn run(cli: Cli) -> CliResult<()> {
         Command::Compare(a) => compare::run(&a.params.params, &a.params.set, a.json),
         Command::Config(a) => cmd_config(a),
         Command::Check(a) => check::run(a),
+        Command::Replay(a) => replay::run(a),
+        Command::Bag(a) => bag::run(a),
+        Command::Simulate(a) => simulate::run(a),
     }
 }
 
