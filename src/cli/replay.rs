@@ -1,11 +1,283 @@
-//! `symtrack replay` (see README).
+//! `symtrack replay`: recorded bags through the monitoring pipeline ([`crate::monitor`]).
 
-use super::CliResult;
+use super::plot::{Highlight, Panel, Series, plot_panels};
+use super::{CliError, CliResult, ParamArgs};
+use crate::bag::BagReader;
+use crate::monitor::demo::write_bag;
+use crate::monitor::{
+    BadCause, Event, Monitor, MonitorConfig, Output, PassageResult, decode_event, severity_name,
+};
+use crate::ros::{AccelerationBlock, RosMessage};
+use crate::spectra::{DeviationFlag, Severity};
 use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
 
 #[derive(Args, Debug)]
-pub struct ReplayArgs {}
+pub struct ReplayArgs {
+    /// Bag files or bag directories (ours, rosbag2's, any MCAP), merged in log-time order.
+    #[arg(required = true, value_name = "IN.mcap")]
+    inputs: Vec<PathBuf>,
+    #[command(flatten)]
+    params: ParamArgs,
+    /// Write a new bag with the original messages plus the derived topics.
+    #[arg(long, value_name = "OUT.mcap")]
+    out: Option<PathBuf>,
+    /// Write the per-passage results as JSON (schema symtrack.replay/1).
+    #[arg(long, value_name = "FILE.json")]
+    report: Option<PathBuf>,
+    /// Write one SVG per passage and sensor (measured vs predicted bands) into DIR.
+    #[arg(long, value_name = "DIR")]
+    plot: Option<PathBuf>,
+    /// Sensor ids to accept (repeatable); default: every sensor found in the bags.
+    #[arg(long = "sensor", value_name = "ID")]
+    sensors: Vec<String>,
+    /// Diagnostics period (s of log time).
+    #[arg(long, default_value_t = 1.0)]
+    tick_s: f64,
+    /// Republish to ROS 2 at R× recorded speed (not available yet).
+    #[arg(long, value_name = "R")]
+    rate: Option<f64>,
+}
 
-pub fn run(_a: ReplayArgs) -> CliResult<()> {
-    Err(super::CliError::Runtime("replay: not implemented yet".into()))
+/// Totals printed at the end.
+struct Counts {
+    messages: u64,
+    other: u64,
+}
+
+pub fn run(a: ReplayArgs) -> CliResult<()> {
+    if a.rate.is_some() {
+        return Err(CliError::Usage(
+            "replay --rate: republishing to ROS 2 is not available yet (replay offline without --rate)".into(),
+        ));
+    }
+    if !(a.tick_s.is_finite() && a.tick_s > 0.0) {
+        return Err(CliError::Usage(format!("--tick-s {}: must be > 0", a.tick_s)));
+    }
+    for p in &a.inputs {
+        if !p.exists() {
+            return Err(CliError::Usage(format!("replay: {} does not exist", p.display())));
+        }
+    }
+    let loaded = super::load(&a.params, &[])?;
+    let open = || BagReader::open(&a.inputs).map_err(super::runtime("opening the bags"));
+
+    // Pass 1: message count (progress) and sensor ids.
+    let mut total = 0u64;
+    let mut found = BTreeSet::new();
+    for m in open()? {
+        let Ok(m) = m else { break };
+        total += 1;
+        if a.sensors.is_empty()
+            && m.type_name() == AccelerationBlock::TYPE_NAME
+            && let Ok(b) = m.decode::<AccelerationBlock>()
+            && !b.sensor_id.is_empty()
+        {
+            found.insert(b.sensor_id);
+        }
+    }
+    let sensors: Vec<String> = if a.sensors.is_empty() { found.into_iter().collect() } else { a.sensors.clone() };
+    if sensors.is_empty() {
+        return Err(CliError::Runtime("replay: no AccelerationBlock messages in the bags".into()));
+    }
+    let spectra = loaded.params.monitoring.clone();
+    let cfg = MonitorConfig::from_params(&loaded, sensors);
+    let mut monitor = Monitor::new(loaded, spectra, cfg).map_err(CliError::Runtime)?;
+
+    let bar = ProgressBar::new(total);
+    bar.set_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} messages {elapsed_precise} ETA {eta}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let mut written: Vec<(String, crate::ros::TypeInfo, u64, u64, Vec<u8>)> = Vec::new();
+    let keep = a.out.is_some();
+    let emit = |outs: Vec<Output>, t: u64, written: &mut Vec<_>| {
+        if keep {
+            for o in outs {
+                let (info, data) = match &o {
+                    Output::Predicted(m) | Output::Measured(m) => (m.type_info_dyn(), m.to_cdr()),
+                    Output::Deviation(m) => (m.type_info_dyn(), m.to_cdr()),
+                    Output::Diagnostics(m) => (m.type_info_dyn(), m.to_cdr()),
+                };
+                written.push((o.topic().to_string(), info, t, t, data));
+            }
+        }
+    };
+    let tick_ns = (a.tick_s * 1e9).round().max(1.0) as u64;
+    let mut next_tick: Option<u64> = None;
+    let mut counts = Counts { messages: 0, other: 0 };
+    let mut read_error = None;
+    let reader = open()?;
+    let damage: Vec<String> = reader.damage().iter().map(|d| format!("{}: {} ({} messages read)", d.path.display(), d.error, d.messages_read)).collect();
+    for m in reader {
+        let m = match m {
+            Ok(m) => m,
+            Err(e) => {
+                read_error = Some(e.to_string());
+                break;
+            }
+        };
+        bar.inc(1);
+        counts.messages += 1;
+        let t = m.log_time_ns;
+        let nt = next_tick.get_or_insert(t.div_ceil(tick_ns) * tick_ns);
+        while *nt <= t {
+            let at = *nt;
+            let outs = monitor.handle(Event::Tick, at);
+            emit(outs, at, &mut written);
+            *nt += tick_ns;
+        }
+        if keep {
+            written.push((m.topic().to_string(), m.channel.type_info(), t, m.publish_time_ns, m.data.clone()));
+        }
+        match decode_event(m.type_name(), &m.data) {
+            Ok(Some(ev)) => {
+                let outs = monitor.handle(ev, t);
+                emit(outs, t, &mut written);
+            }
+            Ok(None) => counts.other += 1,
+            Err(_) => monitor.count_bad(BadCause::Undecodable, None),
+        }
+    }
+    let last_t = written.last().map(|w| w.2).unwrap_or(0);
+    let outs = monitor.finish();
+    emit(outs, last_t, &mut written);
+    bar.finish_and_clear();
+
+    if let Some(out) = &a.out {
+        if out.exists() {
+            std::fs::remove_file(out).map_err(super::runtime("replacing --out"))?;
+        }
+        written.sort_by_key(|w| w.2);
+        write_bag(out, written).map_err(super::runtime("writing --out"))?;
+    }
+    let results = monitor.results();
+    if let Some(path) = &a.report {
+        let inputs: Vec<String> = a.inputs.iter().map(|p| p.display().to_string()).collect();
+        let doc = serde_json::json!({
+            "schema": "symtrack.replay/1",
+            "inputs": inputs,
+            "config": monitor.config(),
+            "summary": monitor.summary(),
+            "passages": results,
+        });
+        let text = serde_json::to_string_pretty(&doc).map_err(super::runtime("report"))?;
+        std::fs::write(path, text + "\n").map_err(super::runtime("writing --report"))?;
+    }
+    if let Some(dir) = &a.plot {
+        std::fs::create_dir_all(dir).map_err(super::runtime("creating --plot directory"))?;
+        for r in results {
+            plot_passage(dir, r).map_err(|e| CliError::Runtime(format!("plot: {e}")))?;
+        }
+    }
+    print_summary(&monitor, &counts, &damage, read_error.as_deref());
+    Ok(())
+}
+
+trait DynInfo {
+    fn type_info_dyn(&self) -> crate::ros::TypeInfo;
+}
+
+impl<M: RosMessage> DynInfo for M {
+    fn type_info_dyn(&self) -> crate::ros::TypeInfo {
+        M::type_info().clone()
+    }
+}
+
+fn safe(s: &str) -> String {
+    s.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c } else { '_' }).collect()
+}
+
+fn plot_passage(dir: &Path, r: &PassageResult) -> Result<(), String> {
+    for s in &r.sensors {
+        let pred: Vec<f64> = s.predicted_psd.iter().map(|v| v.unwrap_or(f64::NAN)).collect();
+        let keep = |f: &[f64], v: &[f64]| -> (Vec<f64>, Vec<f64>) {
+            f.iter().zip(v).filter(|(f, v)| **f > 0.0 && v.is_finite() && **v > 0.0).map(|(a, b)| (*a, *b)).unzip()
+        };
+        let (wf, wv) = keep(&s.welch_freq_hz, &s.welch_psd);
+        let (pf, pv) = keep(&r.predicted_freq_hz, &r.predicted_psd);
+        let (mf, mv) = keep(&s.band_centre_hz, &s.measured_psd);
+        let (bf, bv) = keep(&s.band_centre_hz, &pred);
+        let highlights = s
+            .flag
+            .iter()
+            .zip(&s.severity)
+            .enumerate()
+            .filter(|(_, (f, _))| matches!(f, DeviationFlag::Low | DeviationFlag::High))
+            .map(|(i, (_, sev))| Highlight {
+                lower_hz: s.band_lower_hz[i],
+                upper_hz: s.band_upper_hz[i],
+                level: u8::from(*sev == Severity::Error),
+            })
+            .collect();
+        let panel = Panel {
+            title: format!(
+                "{} {} at {:.1} m/s: {} ({} of {} bands flagged)",
+                r.passage_id,
+                s.sensor_id,
+                r.speed_mps,
+                severity_name(s.verdict),
+                s.n_flagged,
+                s.n_tested
+            ),
+            y_label: "PSD ((m/s²)²/Hz)".into(),
+            series: vec![
+                Series { label: "measured (Welch)".into(), freq_hz: wf, values: wv, dashed: false, color: 5 },
+                Series { label: "predicted".into(), freq_hz: pf, values: pv, dashed: true, color: 0 },
+                Series { label: "measured 1/3 octave".into(), freq_hz: mf, values: mv, dashed: false, color: 1 },
+                Series { label: "predicted 1/3 octave".into(), freq_hz: bf, values: bv, dashed: false, color: 2 },
+            ],
+            highlights,
+        };
+        let path = dir.join(format!("{}_{}.svg", safe(&r.passage_id), safe(&s.sensor_id)));
+        plot_panels(&path, &[panel])?;
+    }
+    Ok(())
+}
+
+fn print_summary(m: &Monitor, c: &Counts, damage: &[String], read_error: Option<&str>) {
+    let s = m.summary();
+    println!(
+        "replayed {} messages ({} of other types), {} acceleration blocks accepted, sensors: {}",
+        c.messages,
+        c.other,
+        s.blocks,
+        m.config().sensors.join(", ")
+    );
+    for d in damage {
+        println!("damaged input: {d}");
+    }
+    if let Some(e) = read_error {
+        println!("read stopped early: {e}");
+    }
+    println!("passages: {} received, {} evaluated", s.passages_received, s.passages_evaluated);
+    if !m.results().is_empty() {
+        println!("{:<12} {:>7} {:>6}  {:<8} worst bands", "passage", "speed", "gen", "verdict");
+    }
+    for r in m.results() {
+        let top: Vec<String> = r
+            .report
+            .top
+            .iter()
+            .take(3)
+            .map(|t| format!("{} {} {:+.1} dB", t.channel, t.label, t.ratio_db))
+            .collect();
+        println!(
+            "{:<12} {:>5.1} m/s {:>4}  {:<8} {}",
+            r.passage_id,
+            r.speed_mps,
+            if r.track.generator { "on" } else { "off" },
+            severity_name(r.verdict),
+            if top.is_empty() { "-".to_string() } else { top.join("; ") }
+        );
+        for p in &r.report.persistent {
+            println!("{:<12} persistent: {} {} flagged in {} of {}", "", p.channel, p.label, p.flagged_in, p.window);
+        }
+    }
+    let v: Vec<String> = s.verdicts.iter().map(|(k, n)| format!("{k} {n}")).collect();
+    println!("verdicts: {}", if v.is_empty() { "none".into() } else { v.join(", ") });
+    let b: Vec<String> = s.bad.iter().map(|(k, n)| format!("{k} {n}")).collect();
+    println!("bad messages: {}", if b.is_empty() { "none".into() } else { b.join(", ") });
 }
