@@ -6,3 +6,4 @@ pub mod monitor;
 pub mod predict;
 pub mod ros;
 pub mod spectra;
+pub mod synthetic;
