@@ -145,7 +145,8 @@ fn labels(bands: &[BandOutcome], e: Expect) -> Vec<&str> {
 
 #[test]
 fn fault_presets_are_flagged_where_the_physics_says() {
-    let default_rule = load(&[]).params.monitoring;
+    // The library's default rule (config/paper.yaml uses it): 99 % per band, 3 dB margin.
+    let default_rule = SpectraConfig::default();
     let mut zero = default_rule.clone();
     zero.deviation.model_margin_db = 0.0;
     let rules = [("default", default_rule), ("margin 0", zero)];

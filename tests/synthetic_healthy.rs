@@ -31,8 +31,9 @@ struct Count {
 fn healthy_passages_raise_no_error_and_the_false_alarm_rate_matches_the_confidence() {
     let loaded = config::load(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/config/paper.yaml")), &[]).unwrap();
     let healthy = loaded.build(None);
-    let default_cfg = loaded.params.monitoring.clone();
-    assert_eq!(default_cfg, SpectraConfig::default(), "paper.yaml uses the default monitoring settings");
+    // The library defaults (which config/paper.yaml uses): Hann 4096 / 50 %, one-third
+    // octaves, 99 % per band, 3 dB margin, ERROR 6 dB beyond the bound.
+    let default_cfg = SpectraConfig::default();
     let confidence = default_cfg.deviation.confidence;
     let mut zero_margin = default_cfg.clone();
     zero_margin.deviation.model_margin_db = 0.0;

@@ -181,9 +181,10 @@ impl PassageInterval {
 
     /// Sample indices `n` with `start_s ≤ n/f_s < end_s`, clipped to `0..len`.
     pub fn sample_range(&self, sample_rate_hz: f64, len: usize) -> Range<usize> {
-        // 1e-9 samples of slack so that interval ends computed as k/f_s select sample k.
-        let a = (self.start_s * sample_rate_hz - 1e-9).ceil().max(0.0) as usize;
-        let b = (self.end_s * sample_rate_hz - 1e-9).ceil().max(0.0) as usize;
+        // 1e-6 samples of slack so that interval ends computed as k/f_s (or with a sample
+        // rate inferred from rounded time stamps) select sample k.
+        let a = (self.start_s * sample_rate_hz - 1e-6).ceil().max(0.0) as usize;
+        let b = (self.end_s * sample_rate_hz - 1e-6).ceil().max(0.0) as usize;
         a.min(len)..b.min(len).max(a.min(len))
     }
 }

@@ -115,7 +115,17 @@ impl ModelSpectrum {
                 }
             }
         }
-        out.ok_or_else(|| SyntheticError::invalid("grid", format!("{fmin_hz}–{fmax_hz} Hz"), "empty grid"))
+        let mut out = out.ok_or_else(|| SyntheticError::invalid("grid", format!("{fmin_hz}–{fmax_hz} Hz"), "empty grid"))?;
+        // The kept warning quotes its own sub-grid; quote the whole grid instead.
+        const SPAN: &str = "the grid spans ";
+        for w in &mut out.warnings {
+            if let Some(i) = w.find(SPAN)
+                && let Some(j) = w[i + SPAN.len()..].find(" Hz")
+            {
+                w.replace_range(i + SPAN.len()..i + SPAN.len() + j, &format!("{fmin_hz:.3}–{fmax_hz:.1}"));
+            }
+        }
+        Ok(out)
     }
 
     /// PSD at `freq_hz`: log–log interpolation between the neighbouring grid points (linear
