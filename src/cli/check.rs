@@ -1,14 +1,563 @@
 //! `symtrack check`: compare a measured (or synthetic) wayside passage with the prediction.
+//!
+//! The prediction is always the *healthy configured* model (parameter file + `--set`); the
+//! record is either synthesised for a fault preset ([`crate::synthetic`]) or read from a CSV
+//! file. The Welch settings, band family and deviation rule are the parameter file's
+//! `monitoring` section (change them with `--set monitoring.…`). Deviations are a result,
+//! not an error: the exit status is 0 whatever the verdict, 2 for bad input.
 
-use super::{CliResult, ParamArgs};
+use super::plot::{Highlight, Panel, Series, plot_panels};
+use super::{CliError, CliResult, ParamArgs};
+use crate::spectra::{DeviationFlag, ExclusionReason, Severity, SpectraError};
+use crate::synthetic::{
+    self, Comparison, ComparisonConfig, DEFAULT_DURATION_S, DEFAULT_NOISE_FLOOR_PSD, DEFAULT_SAMPLE_RATE_HZ, Fault,
+    FaultPreset, MainsHum, PassageInterval, PassageRecord, PassageSpec, SensorMount, SyntheticError,
+};
 use clap::Args;
+use serde::Serialize;
+use std::fmt::Write as _;
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+
+/// Schema tag of `check --json`.
+pub const CHECK_SCHEMA: &str = "symtrack.check/1";
 
 #[derive(Args, Debug)]
+#[command(after_help = "Presets: healthy, pad-softening (K0 × 0.6), pad-hardening (K0 × 1.5), generator-missing \
+(track configured with a generator, record without), generator-added (the reverse), rough-track (AAR grade − 2), \
+loose-sensor (mount resonance 500 Hz, ζ = 0.1). The synthetic record is drawn from the model's predicted PSD \
+(random-phase FFT synthesis), not simulated in time. Welch/band/rule settings: the parameter file's monitoring \
+section, e.g. --set monitoring.deviation.model_margin_db=1. Exit status 0 whatever the verdict, 2 for bad input.")]
 pub struct CheckArgs {
     #[command(flatten)]
     pub params: ParamArgs,
+    /// Synthesise a passage with this fault preset (see below) and check it.
+    #[arg(long, value_name = "PRESET", conflicts_with = "record")]
+    synthetic: Option<String>,
+    /// Check a measured record instead: CSV with columns time_s,accel_mps2 (header line optional).
+    #[arg(long, value_name = "FILE.csv")]
+    record: Option<PathBuf>,
+    /// With --record: the passage interval START:END in s from the first sample (default: the whole record).
+    #[arg(long, value_name = "START:END", requires = "record")]
+    passage_s: Option<String>,
+    /// Vehicle speed (m/s); sets vehicle.speed_mps (default: the parameter file's).
+    #[arg(long, value_name = "V", allow_hyphen_values = true)]
+    speed_mps: Option<String>,
+    /// Seed of the synthetic record (same seed, same record).
+    #[arg(long, value_name = "N", default_value = "1", allow_hyphen_values = true, conflicts_with = "record")]
+    seed: String,
+    /// Passage interval (vehicle over the sensor) of the synthetic record, s [default: 20].
+    #[arg(long, value_name = "T", allow_hyphen_values = true, conflicts_with = "record")]
+    duration_s: Option<String>,
+    /// Sample rate of the synthetic record, Hz [default: 5120].
+    #[arg(long, value_name = "FS", allow_hyphen_values = true, conflicts_with = "record")]
+    sample_rate_hz: Option<String>,
+    /// Sensor noise floor, (m/s²)²/Hz: added to the synthetic record and to the prediction [default: 1e-6].
+    #[arg(long, value_name = "PSD", allow_hyphen_values = true)]
+    noise_floor: Option<String>,
+    /// Mains hum frequency of the synthetic record, Hz (with --hum-amplitude).
+    #[arg(long, value_name = "HZ", allow_hyphen_values = true, requires = "hum_amplitude", conflicts_with = "record")]
+    hum_hz: Option<String>,
+    /// Mains hum amplitude, m/s² peak.
+    #[arg(long, value_name = "A", allow_hyphen_values = true, requires = "hum_hz", conflicts_with = "record")]
+    hum_amplitude: Option<String>,
+    /// K0 multiplier of pad-softening / pad-hardening [default: 0.6 / 1.5].
+    #[arg(long, value_name = "X", allow_hyphen_values = true, conflicts_with = "record")]
+    pad_factor: Option<String>,
+    /// Mount resonance of loose-sensor, Hz [default: 500].
+    #[arg(long, value_name = "HZ", allow_hyphen_values = true, conflicts_with = "record")]
+    mount_hz: Option<String>,
+    /// Mount damping ratio of loose-sensor [default: 0.1].
+    #[arg(long, value_name = "ZETA", allow_hyphen_values = true, conflicts_with = "record")]
+    mount_damping: Option<String>,
+    /// Draw measured vs predicted band PSD and Welch vs predicted PSD, flagged bands shaded (.svg or .png).
+    #[arg(long, value_name = "FILE")]
+    plot: Option<PathBuf>,
+    /// Print the full report as JSON (schema symtrack.check/1) instead of the table.
+    #[arg(long)]
+    json: bool,
 }
 
-pub fn run(_a: CheckArgs) -> CliResult<()> {
-    Err(super::CliError::Runtime("check: not implemented yet".into()))
+/// Where the record came from (JSON `source`).
+#[derive(Clone, Debug, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+enum Source {
+    Synthetic { preset: FaultPreset, fault: Fault, description: String, spec: PassageSpec },
+    Record { file: String, samples: usize, start_time_s: f64 },
+}
+
+#[derive(Serialize)]
+struct CheckReport<'a> {
+    schema: &'static str,
+    source: &'a Source,
+    /// Generator state of the healthy configured model the record is compared with.
+    predicted_generator: bool,
+    verdict: Severity,
+    comparison: &'a Comparison,
+}
+
+fn usage(m: impl Into<String>) -> CliError {
+    CliError::Usage(m.into())
+}
+
+/// A number given on the command line; the library validates the range.
+fn number(flag: &str, v: &str) -> CliResult<f64> {
+    v.trim().parse::<f64>().map_err(|_| usage(format!("{flag} {v}: not a number")))
+}
+
+/// The command-line option of a library field, for messages.
+fn flag_of(field: &str) -> &str {
+    match field {
+        "sample_rate_hz" => "--sample-rate-hz",
+        "duration_s" => "--duration-s",
+        "speed_mps" => "--speed-mps",
+        "noise_floor_psd" => "--noise-floor",
+        "hum_frequency_hz" => "--hum-hz",
+        "hum_amplitude_mps2" => "--hum-amplitude",
+        "pad_factor" => "--pad-factor",
+        "mount_natural_hz" => "--mount-hz",
+        "mount_damping_ratio" => "--mount-damping",
+        "passage" => "--passage-s",
+        other => other,
+    }
+}
+
+fn lib_error(e: SyntheticError) -> CliError {
+    match e {
+        SyntheticError::Invalid { field, value, allowed } => usage(format!("{} {value}: {allowed}", flag_of(field))),
+        SyntheticError::NotApplicable { preset, reason } => usage(format!("--synthetic {preset}: {reason}")),
+        SyntheticError::Spectra(s) => spectra_error(s),
+        e @ SyntheticError::Solve(_) => CliError::Runtime(e.to_string()),
+    }
+}
+
+fn spectra_error(e: SpectraError) -> CliError {
+    match e {
+        // Problems of the record or of the monitoring settings: bad input.
+        SpectraError::NotEnoughSamples { .. }
+        | SpectraError::NonFiniteSample { .. }
+        | SpectraError::AllZero { .. }
+        | SpectraError::Clipped { .. }
+        | SpectraError::InvalidSampleRate { .. }
+        | SpectraError::InvalidConfig { .. } => usage(format!("record: {e}")),
+        other => CliError::Runtime(other.to_string()),
+    }
+}
+
+pub fn run(a: CheckArgs) -> CliResult<()> {
+    if a.synthetic.is_none() && a.record.is_none() {
+        return Err(usage(format!(
+            "check: give --synthetic PRESET (one of {}) or --record FILE.csv",
+            FaultPreset::names()
+        )));
+    }
+    if let Some(p) = &a.plot {
+        let ext = p.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+        if ext != "svg" && ext != "png" {
+            return Err(usage(format!("--plot {}: the file must end in .svg or .png", p.display())));
+        }
+    }
+    let preset = match &a.synthetic {
+        Some(name) => Some(
+            FaultPreset::from_name(name)
+                .ok_or_else(|| usage(format!("--synthetic {name}: unknown preset; allowed: {}", FaultPreset::names())))?,
+        ),
+        None => None,
+    };
+    let noise = match &a.noise_floor {
+        Some(v) => number("--noise-floor", v)?,
+        None => DEFAULT_NOISE_FLOOR_PSD,
+    };
+    if !(noise.is_finite() && noise >= 0.0) {
+        return Err(usage(format!("--noise-floor {noise}: must be finite and ≥ 0 ((m/s²)²/Hz)")));
+    }
+    let mut overrides = Vec::new();
+    if let Some(v) = &a.speed_mps {
+        overrides.push(format!("vehicle.speed_mps={v}"));
+    }
+    let loaded = super::load(&a.params, &overrides)?;
+    let healthy = loaded.build(None);
+    let spectra = &loaded.params.monitoring;
+    let cmp_cfg = ComparisonConfig {
+        model_fmin_hz: loaded.params.analysis.fmin_hz,
+        model_fmax_hz: loaded.params.analysis.fmax_hz,
+        noise_floor_psd: noise,
+        pad_valid_max_hz: loaded.params.track.pad.valid_max_hz,
+        ..Default::default()
+    };
+
+    let (source, samples, fs, passage) = match preset {
+        Some(preset) => {
+            let spec = synthetic_spec(&a, healthy.speed_mps, noise)?;
+            let segment = spectra.welch.segment_len;
+            if spec.duration_s * spec.sample_rate_hz < segment as f64 {
+                return Err(usage(format!(
+                    "--duration-s {}: the passage interval holds {:.0} samples at {} Hz, fewer than one Welch segment \
+                     (monitoring.welch.segment_len = {segment}); need ≥ {:.3} s",
+                    spec.duration_s,
+                    spec.duration_s * spec.sample_rate_hz,
+                    spec.sample_rate_hz,
+                    segment as f64 / spec.sample_rate_hz
+                )));
+            }
+            let fault = preset_fault(&a, preset, &loaded)?;
+            let rec = synthetic::synthesize(&healthy, &fault, &spec).map_err(lib_error)?;
+            let source = Source::Synthetic { preset, fault, description: fault.describe(), spec: spec.clone() };
+            (source, rec.samples, spec.sample_rate_hz, rec.passage)
+        }
+        None => {
+            let path = a.record.as_ref().expect("checked above");
+            let (t0, fs, samples) = read_record(path)?;
+            let record_s = samples.len() as f64 / fs;
+            let passage = match &a.passage_s {
+                Some(s) => parse_interval(s, record_s)?,
+                None => PassageInterval { start_s: 0.0, end_s: record_s },
+            };
+            let source = Source::Record { file: path.display().to_string(), samples: samples.len(), start_time_s: t0 };
+            (source, samples, fs, passage)
+        }
+    };
+    let record = PassageRecord { samples: &samples, sample_rate_hz: fs, passage, speed_mps: healthy.speed_mps };
+    let cmp = synthetic::compare_passage(&healthy, spectra, &record, &cmp_cfg).map_err(lib_error)?;
+
+    if let Some(path) = &a.plot {
+        plot_check(path, &cmp, &source)?;
+    }
+    let stdout = std::io::stdout();
+    let mut out = stdout.lock();
+    if a.json {
+        let report = CheckReport {
+            schema: CHECK_SCHEMA,
+            source: &source,
+            predicted_generator: healthy.track.generator.is_some(),
+            verdict: cmp.report.severity,
+            comparison: &cmp,
+        };
+        serde_json::to_writer(&mut out, &report).map_err(super::runtime("JSON output"))?;
+        writeln!(out).map_err(super::runtime("stdout"))?;
+    } else {
+        for w in &cmp.warnings {
+            eprintln!("warning: {w}");
+        }
+        let generator = healthy.track.generator.is_some();
+        write!(out, "{}", table(&cmp, &source, generator, spectra)).map_err(super::runtime("stdout"))?;
+    }
+    Ok(())
+}
+
+fn synthetic_spec(a: &CheckArgs, speed_mps: f64, noise: f64) -> CliResult<PassageSpec> {
+    let seed = a.seed.trim().parse::<u64>().map_err(|_| {
+        usage(format!("--seed {}: must be an integer in [0, {}]", a.seed, u64::MAX))
+    })?;
+    let mut spec = PassageSpec { seed, noise_floor_psd: noise, ..PassageSpec::new(speed_mps) };
+    spec.sample_rate_hz = match &a.sample_rate_hz {
+        Some(v) => number("--sample-rate-hz", v)?,
+        None => DEFAULT_SAMPLE_RATE_HZ,
+    };
+    spec.duration_s = match &a.duration_s {
+        Some(v) => number("--duration-s", v)?,
+        None => DEFAULT_DURATION_S,
+    };
+    if let (Some(f), Some(amp)) = (&a.hum_hz, &a.hum_amplitude) {
+        spec.mains_hum = Some(MainsHum {
+            frequency_hz: number("--hum-hz", f)?,
+            amplitude_mps2: number("--hum-amplitude", amp)?,
+        });
+    }
+    spec.validate().map_err(lib_error)?;
+    Ok(spec)
+}
+
+fn preset_fault(a: &CheckArgs, preset: FaultPreset, loaded: &crate::config::LoadedParams) -> CliResult<Fault> {
+    let configured_generator = loaded.build(Some(true)).track.generator;
+    let mut fault = preset.fault(configured_generator);
+    let only = |flag: &str, presets: &str| usage(format!("{flag} only applies to --synthetic {presets}"));
+    match (&mut fault, &a.pad_factor) {
+        (Fault::PadStiffness { factor }, Some(v)) => *factor = number("--pad-factor", v)?,
+        (_, Some(_)) => return Err(only("--pad-factor", "pad-softening or pad-hardening")),
+        _ => {}
+    }
+    match &mut fault {
+        Fault::LooseSensor(SensorMount { natural_hz, damping_ratio }) => {
+            if let Some(v) = &a.mount_hz {
+                *natural_hz = number("--mount-hz", v)?;
+            }
+            if let Some(v) = &a.mount_damping {
+                *damping_ratio = number("--mount-damping", v)?;
+            }
+        }
+        _ if a.mount_hz.is_some() => return Err(only("--mount-hz", "loose-sensor")),
+        _ if a.mount_damping.is_some() => return Err(only("--mount-damping", "loose-sensor")),
+        _ => {}
+    }
+    Ok(fault)
+}
+
+fn parse_interval(s: &str, record_s: f64) -> CliResult<PassageInterval> {
+    let bad = |why: String| usage(format!("--passage-s {s}: {why}"));
+    let (a, b) = s.split_once(':').ok_or_else(|| bad("expected START:END in s".into()))?;
+    let start: f64 = a.trim().parse().map_err(|_| bad("START is not a number".into()))?;
+    let end: f64 = b.trim().parse().map_err(|_| bad("END is not a number".into()))?;
+    if !(start.is_finite() && end.is_finite() && start >= 0.0 && end > start && end <= record_s * (1.0 + 1e-9)) {
+        return Err(bad(format!("need 0 ≤ START < END ≤ {record_s} s (the record's length)")));
+    }
+    Ok(PassageInterval { start_s: start, end_s: end })
+}
+
+/// Reads `time_s,accel_mps2` rows; returns (first time, sample rate, samples).
+fn read_record(path: &Path) -> CliResult<(f64, f64, Vec<f64>)> {
+    let name = path.display();
+    let text = std::fs::read_to_string(path).map_err(|e| usage(format!("--record {name}: cannot be read: {e}")))?;
+    let mut t = Vec::new();
+    let mut x = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        let line = line.trim();
+        if line.is_empty() || line.starts_with('#') {
+            continue;
+        }
+        let cells: Vec<&str> = line.split([',', ';', '\t']).map(str::trim).collect();
+        let nums: Option<Vec<f64>> = cells.iter().take(2).map(|c| c.parse::<f64>().ok()).collect();
+        match nums {
+            Some(v) if v.len() == 2 && v[0].is_finite() && v[1].is_finite() => {
+                t.push(v[0]);
+                x.push(v[1]);
+            }
+            _ if t.is_empty() && x.is_empty() && i < 5 && nums.is_none() => continue, // header
+            _ => {
+                return Err(usage(format!(
+                    "--record {name}:{}: expected two finite numbers time_s,accel_mps2, got '{line}'",
+                    i + 1
+                )));
+            }
+        }
+    }
+    if t.len() < 2 {
+        return Err(usage(format!("--record {name}: needs at least 2 samples, found {}", t.len())));
+    }
+    let n = t.len();
+    let dt = (t[n - 1] - t[0]) / (n - 1) as f64;
+    if !(dt.is_finite() && dt > 0.0) {
+        return Err(usage(format!("--record {name}: time_s must increase")));
+    }
+    // Uniform sampling: every step within 1 % of the mean step.
+    if let Some(k) = t.windows(2).position(|w| ((w[1] - w[0]) / dt - 1.0).abs() > 0.01) {
+        return Err(usage(format!(
+            "--record {name}: non-uniform sampling at sample {}: step {} s vs mean {dt} s (1 % allowed); resample first",
+            k + 1,
+            t[k + 1] - t[k]
+        )));
+    }
+    Ok((t[0], 1.0 / dt, x))
+}
+
+fn flag_name(flag: DeviationFlag) -> &'static str {
+    match flag {
+        DeviationFlag::High => "HIGH",
+        DeviationFlag::Low => "LOW",
+        DeviationFlag::Consistent => "ok",
+        DeviationFlag::Unresolved => "unresolved",
+        DeviationFlag::Excluded => "excluded",
+    }
+}
+
+fn severity_name(s: Severity) -> &'static str {
+    match s {
+        Severity::Ok => "OK",
+        Severity::Warn => "WARN",
+        Severity::Error => "ERROR",
+    }
+}
+
+/// The one-screen table.
+fn table(cmp: &Comparison, source: &Source, generator: bool, spectra: &crate::spectra::SpectraConfig) -> String {
+    let mut s = String::new();
+    let ch = &cmp.report.channels[0];
+    let w = &cmp.welch;
+    let dev = &spectra.deviation;
+    let p = cmp.passage;
+    match source {
+        Source::Synthetic { preset, description, spec, .. } => {
+            let _ = writeln!(
+                s,
+                "symtrack check: synthetic passage, preset {preset} ({description}), seed {}",
+                spec.seed
+            );
+            let _ = writeln!(
+                s,
+                "record: {:.1} s at {} Hz, passage interval {:.2}–{:.2} s ({} samples), {:.2} m/s ({:.1} km/h)",
+                spec.envelope().total_s(),
+                cmp.sample_rate_hz,
+                p.start_s,
+                p.end_s,
+                cmp.n_samples_analysed,
+                cmp.speed_mps,
+                cmp.speed_mps * 3.6
+            );
+        }
+        Source::Record { file, samples, .. } => {
+            let _ = writeln!(s, "symtrack check: record {file}");
+            let _ = writeln!(
+                s,
+                "record: {samples} samples at {:.2} Hz, passage interval {:.2}–{:.2} s ({} samples), {:.2} m/s ({:.1} km/h)",
+                cmp.sample_rate_hz,
+                p.start_s,
+                p.end_s,
+                cmp.n_samples_analysed,
+                cmp.speed_mps,
+                cmp.speed_mps * 3.6
+            );
+        }
+    }
+    let _ = writeln!(
+        s,
+        "prediction: healthy configured model (generator {}), {} + noise floor {:.1e} (m/s²)²/Hz",
+        if generator { "on" } else { "off" },
+        cmp.channel,
+        cmp.noise_floor_psd
+    );
+    let _ = writeln!(
+        s,
+        "Welch: {:?} {}, {:.0} % overlap, Δf = {:.3} Hz, {} segments, ν = {:.1}; rule: {:.0} % per band{}, margin {} dB, ERROR > {} dB beyond",
+        w.config.window,
+        w.config.segment_len,
+        100.0 * w.config.overlap_fraction,
+        w.bin_width_hz(),
+        w.n_segments,
+        w.edof,
+        100.0 * dev.confidence,
+        if dev.bonferroni { " (Bonferroni)" } else { "" },
+        dev.model_margin_db,
+        dev.error_extra_db
+    );
+    let _ = writeln!(
+        s,
+        "\n{:>7} {:>11} {:>11} {:>9} {:>17} {:>6} {:>8}",
+        "band", "measured", "predicted", "ratio", "bounds", "flag", "severity"
+    );
+    let _ = writeln!(s, "{:>7} {:>11} {:>11} {:>9} {:>17}", "Hz", "(m/s²)²/Hz", "(m/s²)²/Hz", "dB", "dB");
+    // Not-tested bands, grouped by reason.
+    let mut skipped: Vec<(String, Vec<&str>)> = Vec::new();
+    for (d, b) in ch.bands.iter().zip(&cmp.bands) {
+        let reason = match d.flag {
+            DeviationFlag::Unresolved => Some("unresolved (< 2 Welch bins)".to_string()),
+            DeviationFlag::Excluded if b.noise_dominated => Some("noise-dominated (noise > half the prediction)".to_string()),
+            DeviationFlag::Excluded => Some(
+                match d.excluded_reason {
+                    Some(ExclusionReason::BelowFloor) => "below monitoring.deviation.min_freq_hz",
+                    Some(ExclusionReason::AboveUsableBand) => "above the usable band",
+                    _ => "no valid prediction",
+                }
+                .to_string(),
+            ),
+            _ => None,
+        };
+        match reason {
+            Some(r) => match skipped.last_mut() {
+                Some((last, labels)) if *last == r => labels.push(&d.band.label),
+                _ => skipped.push((r, vec![&d.band.label])),
+            },
+            None => {
+                let _ = writeln!(
+                    s,
+                    "{:>7} {:>11.3e} {:>11.3e} {:>+9.2} {:>17} {:>6} {:>8}",
+                    d.band.label,
+                    d.measured_psd,
+                    d.predicted_psd.unwrap_or(f64::NAN),
+                    d.ratio_db.unwrap_or(f64::NAN),
+                    format!("[{:+.2}, {:+.2}]", d.lower_db.unwrap_or(f64::NAN), d.upper_db.unwrap_or(f64::NAN)),
+                    flag_name(d.flag),
+                    if d.severity == Severity::Ok { "" } else { severity_name(d.severity) }
+                );
+            }
+        }
+    }
+    if !skipped.is_empty() {
+        let parts: Vec<String> = skipped
+            .iter()
+            .map(|(r, l)| if l.len() == 1 { format!("{} Hz {r}", l[0]) } else { format!("{}–{} Hz {r}", l[0], l[l.len() - 1]) })
+            .collect();
+        let _ = writeln!(s, "not tested: {}", parts.join("; "));
+    }
+    let r = &cmp.report;
+    let _ = writeln!(
+        s,
+        "\nverdict: {} — {} of {} tested bands flagged",
+        severity_name(r.severity),
+        r.n_flagged,
+        r.n_tested
+    );
+    if !r.top.is_empty() {
+        let top: Vec<String> = r
+            .top
+            .iter()
+            .map(|t| {
+                format!(
+                    "{} {} {:+.1} dB ({:.1} dB beyond the bound, {})",
+                    t.label,
+                    flag_name(t.flag),
+                    t.ratio_db,
+                    t.excess_db,
+                    severity_name(t.severity)
+                )
+            })
+            .collect();
+        let _ = writeln!(s, "most deviating bands (Hz): {}", top.join("; "));
+    }
+    s
+}
+
+fn plot_check(path: &Path, cmp: &Comparison, source: &Source) -> CliResult<()> {
+    let ch = &cmp.report.channels[0];
+    let highlights: Vec<Highlight> = ch
+        .bands
+        .iter()
+        .filter(|d| matches!(d.flag, DeviationFlag::High | DeviationFlag::Low))
+        .map(|d| Highlight { lower_hz: d.band.lower_hz, upper_hz: d.band.upper_hz, level: u8::from(d.severity == Severity::Error) })
+        .collect();
+    let what = match source {
+        Source::Synthetic { preset, spec, .. } => format!("synthetic {preset}, seed {}", spec.seed),
+        Source::Record { file, .. } => file.clone(),
+    };
+    // Unresolved bands (< 2 bins) and the two lowest Welch bins are left out: the segment
+    // mean removal leaks broadband power into bins 0 and 1, and an unresolved band is
+    // dominated by one or two bins.
+    let first_bin_hz = 1.5 * cmp.welch.bin_width_hz();
+    let shown: Vec<usize> = (0..ch.bands.len())
+        .filter(|&i| ch.bands[i].flag != DeviationFlag::Unresolved && ch.bands[i].band.lower_hz >= first_bin_hz)
+        .collect();
+    let centers: Vec<f64> = shown.iter().map(|&i| ch.bands[i].band.center_hz).collect();
+    let measured: Vec<f64> = shown.iter().map(|&i| ch.bands[i].measured_psd).collect();
+    let predicted: Vec<f64> =
+        shown.iter().map(|&i| cmp.bands[i].model_psd.map_or(f64::NAN, |m| m + cmp.bands[i].noise_psd)).collect();
+    let (lo, hi) = cmp.band_range_hz;
+    let lo = lo.max(first_bin_hz);
+    let (wf, wp): (Vec<f64>, Vec<f64>) =
+        cmp.welch.freq_hz.iter().zip(&cmp.welch.psd).filter(|(f, _)| **f >= lo && **f <= hi).map(|(f, p)| (*f, *p)).unzip();
+    let panels = vec![
+        Panel {
+            title: format!("Band PSD, measured vs predicted (healthy model + noise) — {what}, {:.2} m/s", cmp.speed_mps),
+            y_label: "band PSD ((m/s²)²/Hz)".into(),
+            series: vec![
+                Series { label: "measured (passage interval)".into(), freq_hz: centers.clone(), values: measured, dashed: false, color: 0 },
+                Series { label: "predicted".into(), freq_hz: centers, values: predicted, dashed: true, color: 1 },
+            ],
+            highlights: highlights.clone(),
+        },
+        Panel {
+            title: format!("Welch PSD (Δf = {:.2} Hz) vs predicted PSD — flagged bands shaded (amber WARN, red ERROR)", cmp.welch.bin_width_hz()),
+            y_label: "PSD ((m/s²)²/Hz)".into(),
+            series: vec![
+                Series { label: "Welch, passage interval".into(), freq_hz: wf, values: wp, dashed: false, color: 0 },
+                Series {
+                    label: "predicted + noise floor".into(),
+                    freq_hz: cmp.model.freq_hz.clone(),
+                    values: cmp.predicted_psd_with_noise(),
+                    dashed: false,
+                    color: 1,
+                },
+            ],
+            highlights,
+        },
+    ];
+    plot_panels(path, &panels).map_err(CliError::Runtime)
 }
