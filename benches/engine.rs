@@ -13,10 +13,19 @@ use symtrack::model::modes::natural_frequencies;
 use symtrack::model::symplectic::InfiniteTrack;
 use symtrack::predict::{FrequencyGrid, coupled_model, predict};
 
-const GRID: FrequencyGrid = FrequencyGrid { fmin_hz: 0.5, fmax_hz: 2000.0, points: 4096, log: true };
+const GRID: FrequencyGrid = FrequencyGrid {
+    fmin_hz: 0.5,
+    fmax_hz: 2000.0,
+    points: 4096,
+    log: true,
+};
 
 fn inputs() -> config::EngineInputs {
-    let p = config::load(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/config/paper.yaml")), &[]).unwrap();
+    let p = config::load(
+        Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/config/paper.yaml")),
+        &[],
+    )
+    .unwrap();
     p.build(None)
 }
 
@@ -24,7 +33,9 @@ fn bench_predict(c: &mut Criterion) {
     let inp = inputs();
     let mut g = c.benchmark_group("predict");
     g.sample_size(30);
-    g.bench_function("full_4096_log_0.5-2000Hz", |b| b.iter(|| black_box(predict(&inp, inp.speed_mps, &GRID, 1000.0).unwrap())));
+    g.bench_function("full_4096_log_0.5-2000Hz", |b| {
+        b.iter(|| black_box(predict(&inp, inp.speed_mps, &GRID, 1000.0).unwrap()))
+    });
     g.finish();
 }
 
@@ -36,7 +47,10 @@ fn bench_receptance(c: &mut Criterion) {
     let freq = GRID.frequencies();
     let inf = InfiniteTrack::new(&inp.track, &points);
     let sources = [0, 1, 2, 3];
-    let reference: Vec<_> = freq.iter().map(|f| inf.receptance(*f, &sources).unwrap()).collect();
+    let reference: Vec<_> = freq
+        .iter()
+        .map(|f| inf.receptance(*f, &sources).unwrap())
+        .collect();
     // Shortest finite rail (doubling the span count) whose receptances agree with the
     // infinite track to ≤ 1 % in magnitude at every frequency of the grid.
     let mut spans = 50;
@@ -47,7 +61,10 @@ fn bench_receptance(c: &mut Criterion) {
             .zip(&reference)
             .map(|(f, h)| {
                 let g = fem.receptance(*f, &sources).unwrap();
-                h.iter().zip(g.iter()).map(|(a, b)| (a.norm() - b.norm()).abs() / a.norm()).fold(0.0, f64::max)
+                h.iter()
+                    .zip(g.iter())
+                    .map(|(a, b)| (a.norm() - b.norm()).abs() / a.norm())
+                    .fold(0.0, f64::max)
             })
             .fold(0.0, f64::max);
         eprintln!("finite-element rail of {spans} spans: worst magnitude error {worst:.2e}");
@@ -56,7 +73,10 @@ fn bench_receptance(c: &mut Criterion) {
         }
         spans *= 2;
     };
-    eprintln!("matched-accuracy finite rail: {spans} spans, {} DOFs", fem.dof_count());
+    eprintln!(
+        "matched-accuracy finite rail: {spans} spans, {} DOFs",
+        fem.dof_count()
+    );
     let mut g = c.benchmark_group("receptance_4096");
     g.sample_size(10);
     g.bench_function("symplectic", |b| {
@@ -80,7 +100,9 @@ fn bench_modes(c: &mut Criterion) {
     let inp = inputs();
     let mut g = c.benchmark_group("modes");
     g.sample_size(20);
-    g.bench_function("20_modes_fixed_point", |b| b.iter(|| black_box(natural_frequencies(&inp.track, &inp.modes).unwrap())));
+    g.bench_function("20_modes_fixed_point", |b| {
+        b.iter(|| black_box(natural_frequencies(&inp.track, &inp.modes).unwrap()))
+    });
     g.finish();
 }
 

@@ -61,25 +61,101 @@ const FORCE: &str = "N^2/Hz";
 
 /// All outputs, in the order of the JSON schema.
 pub const OUTPUTS: [Output; 19] = [
-    Output { name: "car_body_bounce_accel", unit: ACC, source: Source::Vehicle(0) },
-    Output { name: "car_body_pitch_accel", unit: ANG, source: Source::Vehicle(1) },
-    Output { name: "bogie1_bounce_accel", unit: ACC, source: Source::Vehicle(2) },
-    Output { name: "bogie1_pitch_accel", unit: ANG, source: Source::Vehicle(3) },
-    Output { name: "bogie2_bounce_accel", unit: ACC, source: Source::Vehicle(4) },
-    Output { name: "bogie2_pitch_accel", unit: ANG, source: Source::Vehicle(5) },
-    Output { name: "wheelset1_accel", unit: ACC, source: Source::Vehicle(6) },
-    Output { name: "wheelset2_accel", unit: ACC, source: Source::Vehicle(7) },
-    Output { name: "wheelset3_accel", unit: ACC, source: Source::Vehicle(8) },
-    Output { name: "wheelset4_accel", unit: ACC, source: Source::Vehicle(9) },
-    Output { name: "rail_contact1_accel", unit: ACC, source: Source::RailContact(0) },
-    Output { name: "rail_contact2_accel", unit: ACC, source: Source::RailContact(1) },
-    Output { name: "rail_contact3_accel", unit: ACC, source: Source::RailContact(2) },
-    Output { name: "rail_contact4_accel", unit: ACC, source: Source::RailContact(3) },
-    Output { name: "rail_sensor_accel", unit: ACC, source: Source::RailSensor },
-    Output { name: "contact_force1", unit: FORCE, source: Source::Force(0) },
-    Output { name: "contact_force2", unit: FORCE, source: Source::Force(1) },
-    Output { name: "contact_force3", unit: FORCE, source: Source::Force(2) },
-    Output { name: "contact_force4", unit: FORCE, source: Source::Force(3) },
+    Output {
+        name: "car_body_bounce_accel",
+        unit: ACC,
+        source: Source::Vehicle(0),
+    },
+    Output {
+        name: "car_body_pitch_accel",
+        unit: ANG,
+        source: Source::Vehicle(1),
+    },
+    Output {
+        name: "bogie1_bounce_accel",
+        unit: ACC,
+        source: Source::Vehicle(2),
+    },
+    Output {
+        name: "bogie1_pitch_accel",
+        unit: ANG,
+        source: Source::Vehicle(3),
+    },
+    Output {
+        name: "bogie2_bounce_accel",
+        unit: ACC,
+        source: Source::Vehicle(4),
+    },
+    Output {
+        name: "bogie2_pitch_accel",
+        unit: ANG,
+        source: Source::Vehicle(5),
+    },
+    Output {
+        name: "wheelset1_accel",
+        unit: ACC,
+        source: Source::Vehicle(6),
+    },
+    Output {
+        name: "wheelset2_accel",
+        unit: ACC,
+        source: Source::Vehicle(7),
+    },
+    Output {
+        name: "wheelset3_accel",
+        unit: ACC,
+        source: Source::Vehicle(8),
+    },
+    Output {
+        name: "wheelset4_accel",
+        unit: ACC,
+        source: Source::Vehicle(9),
+    },
+    Output {
+        name: "rail_contact1_accel",
+        unit: ACC,
+        source: Source::RailContact(0),
+    },
+    Output {
+        name: "rail_contact2_accel",
+        unit: ACC,
+        source: Source::RailContact(1),
+    },
+    Output {
+        name: "rail_contact3_accel",
+        unit: ACC,
+        source: Source::RailContact(2),
+    },
+    Output {
+        name: "rail_contact4_accel",
+        unit: ACC,
+        source: Source::RailContact(3),
+    },
+    Output {
+        name: "rail_sensor_accel",
+        unit: ACC,
+        source: Source::RailSensor,
+    },
+    Output {
+        name: "contact_force1",
+        unit: FORCE,
+        source: Source::Force(0),
+    },
+    Output {
+        name: "contact_force2",
+        unit: FORCE,
+        source: Source::Force(1),
+    },
+    Output {
+        name: "contact_force3",
+        unit: FORCE,
+        source: Source::Force(2),
+    },
+    Output {
+        name: "contact_force4",
+        unit: FORCE,
+        source: Source::Force(3),
+    },
 ];
 
 impl Output {
@@ -172,13 +248,19 @@ impl Prediction {
             .iter()
             .zip(psd)
             .filter(|(f, _)| **f >= f_lo && **f <= f_hi)
-            .map(|(f, p)| Peak { frequency_hz: *f, psd: *p })
+            .map(|(f, p)| Peak {
+                frequency_hz: *f,
+                psd: *p,
+            })
             .max_by(|a, b| a.psd.total_cmp(&b.psd))
     }
 }
 
 /// Pseudo responses on a grid.
-pub fn pseudo_responses(model: &CoupledModel, freq_hz: &[f64]) -> Result<Vec<PseudoResponse>, SolveError> {
+pub fn pseudo_responses(
+    model: &CoupledModel,
+    freq_hz: &[f64],
+) -> Result<Vec<PseudoResponse>, SolveError> {
     freq_hz.iter().map(|&f| model.pseudo_response(f)).collect()
 }
 
@@ -211,10 +293,19 @@ pub fn predict(
     let responses = pseudo_responses(&model, &freq)?;
     let mut psd = Vec::with_capacity(OUTPUTS.len());
     for o in &OUTPUTS {
-        psd.push((o.name.to_string(), responses.iter().map(|r| o.psd(r)).collect::<Vec<f64>>()));
+        psd.push((
+            o.name.to_string(),
+            responses.iter().map(|r| o.psd(r)).collect::<Vec<f64>>(),
+        ));
     }
-    let peaks = psd.iter().map(|(n, p)| (n.clone(), find_peaks(&freq, p, PEAKS_PER_OUTPUT))).collect();
-    let rms = psd.iter().map(|(n, p)| (n.clone(), trapezoid(&freq, p).sqrt())).collect();
+    let peaks = psd
+        .iter()
+        .map(|(n, p)| (n.clone(), find_peaks(&freq, p, PEAKS_PER_OUTPUT)))
+        .collect();
+    let rms = psd
+        .iter()
+        .map(|(n, p)| (n.clone(), trapezoid(&freq, p).sqrt()))
+        .collect();
     let bands = band_table(&freq, &psd);
     let mut warnings = Vec::new();
     let (lo, hi) = inputs.irregularity.valid_band_hz(speed_mps);
@@ -249,7 +340,12 @@ pub fn predict(
         hertz_stiffness_n_per_m: inputs.hertz_n_per_m,
         frequency_hz: freq,
         psd: Ordered(psd),
-        units: Ordered(OUTPUTS.iter().map(|o| (o.name.to_string(), o.unit)).collect()),
+        units: Ordered(
+            OUTPUTS
+                .iter()
+                .map(|o| (o.name.to_string(), o.unit))
+                .collect(),
+        ),
         peaks: Ordered(peaks),
         bands,
         rms: Ordered(rms),
@@ -259,14 +355,20 @@ pub fn predict(
 
 /// ∫ y dx by the trapezoid rule.
 pub fn trapezoid(x: &[f64], y: &[f64]) -> f64 {
-    x.windows(2).zip(y.windows(2)).map(|(xw, yw)| 0.5 * (yw[0] + yw[1]) * (xw[1] - xw[0])).sum()
+    x.windows(2)
+        .zip(y.windows(2))
+        .map(|(xw, yw)| 0.5 * (yw[0] + yw[1]) * (xw[1] - xw[0]))
+        .sum()
 }
 
 /// Local maxima (strictly above both neighbours; plateaus count once), largest first.
 pub fn find_peaks(freq: &[f64], psd: &[f64], max: usize) -> Vec<Peak> {
     let mut peaks: Vec<Peak> = (1..psd.len().saturating_sub(1))
         .filter(|&i| psd[i] > psd[i - 1] && psd[i] >= psd[i + 1])
-        .map(|i| Peak { frequency_hz: freq[i], psd: psd[i] })
+        .map(|i| Peak {
+            frequency_hz: freq[i],
+            psd: psd[i],
+        })
         .collect();
     peaks.sort_by(|a, b| b.psd.total_cmp(&a.psd));
     peaks.truncate(max);
@@ -278,13 +380,27 @@ fn band_table(freq: &[f64], psd: &[(String, Vec<f64>)]) -> BandTable {
     let (f0, f1) = (freq[0], freq[freq.len() - 1]);
     let bands: Vec<_> = bands_between(BandKind::ThirdOctave, f0, f1)
         .into_iter()
-        .filter(|b| freq.iter().filter(|f| **f >= b.lower_hz && **f <= b.upper_hz).count() >= 2)
+        .filter(|b| {
+            freq.iter()
+                .filter(|f| **f >= b.lower_hz && **f <= b.upper_hz)
+                .count()
+                >= 2
+        })
         .collect();
     let mut mean_psd = Vec::new();
     let mut rms = Vec::new();
     for (name, p) in psd {
-        let ms: Vec<f64> = bands.iter().map(|b| band_mean_square_on_increasing_grid(freq, p, b).unwrap_or(f64::NAN)).collect();
-        mean_psd.push((name.clone(), ms.iter().zip(&bands).map(|(m, b)| m / (b.upper_hz - b.lower_hz)).collect()));
+        let ms: Vec<f64> = bands
+            .iter()
+            .map(|b| band_mean_square_on_increasing_grid(freq, p, b).unwrap_or(f64::NAN))
+            .collect();
+        mean_psd.push((
+            name.clone(),
+            ms.iter()
+                .zip(&bands)
+                .map(|(m, b)| m / (b.upper_hz - b.lower_hz))
+                .collect(),
+        ));
         rms.push((name.clone(), ms.iter().map(|m| m.sqrt()).collect()));
     }
     BandTable {

@@ -3,14 +3,18 @@ mod common;
 
 use common::*;
 use nalgebra::DMatrix;
-use symtrack::model::modes::{Boundary, FiniteRail, ModeSettings, natural_frequencies, uniform_fixed_point_hz};
+use symtrack::model::modes::{
+    Boundary, FiniteRail, ModeSettings, natural_frequencies, uniform_fixed_point_hz,
+};
 
 #[test]
 fn uniform_mode_closed_form_and_fixed_point() {
     // f_c = √(K/(m l))/2π for K0 = 16 MN/m, m = 60.64 kg/m, l = 0.4284 m is 124.9 Hz.
     let t = paper_track(PAPER_SPACING_M, false);
     let fc = t.uniform_mode_hz(1.6e7);
-    assert!((fc - (1.6e7_f64 / (60.64 * 0.4284)).sqrt() / (2.0 * std::f64::consts::PI)).abs() < 1e-12);
+    assert!(
+        (fc - (1.6e7_f64 / (60.64 * 0.4284)).sqrt() / (2.0 * std::f64::consts::PI)).abs() < 1e-12
+    );
     assert!((fc - 124.9).abs() < 0.05, "{fc}");
     // The acceptance: f_const = 124.9 Hz, f0 = 4 Hz, k = 0.131 ⇒ 159 ± 1 Hz
     // (physics.md §6.3 hand arithmetic gives 158.97 Hz).
@@ -18,7 +22,11 @@ fn uniform_mode_closed_form_and_fixed_point() {
     assert!((fstar - 159.0).abs() < 1.0, "{fstar}");
     assert!((fstar - 158.97).abs() < 0.01, "{fstar}");
     // Adding 15 kg/m to 60.64 kg/m lowers it by 10–12 % (closed form: ×0.88846).
-    let fg = uniform_fixed_point_hz(t.uniform_mode_hz(1.6e7) * (60.64_f64 / 75.64).sqrt(), 4.0, 0.131);
+    let fg = uniform_fixed_point_hz(
+        t.uniform_mode_hz(1.6e7) * (60.64_f64 / 75.64).sqrt(),
+        4.0,
+        0.131,
+    );
     let drop = 1.0 - fg / fstar;
     assert!((0.10..=0.12).contains(&drop), "{drop}");
 }
@@ -34,20 +42,38 @@ fn finite_rail_fixed_point_reproduces_table_2() {
     assert!(normal.constant_hz[0] < normal.uniform_mode_hz);
     // Paper Table 2: 158.7 Hz with K(f); prototype FE 158.66 (±0.1 Hz: the iteration's own
     // tolerance is 0.1 Hz).
-    assert!((normal.frequency_dependent_hz[0] - 158.66).abs() < 0.1, "{:?}", normal.frequency_dependent_hz);
+    assert!(
+        (normal.frequency_dependent_hz[0] - 158.66).abs() < 0.1,
+        "{:?}",
+        normal.frequency_dependent_hz
+    );
     assert!((normal.frequency_dependent_hz[0] - 158.7).abs() < 1.0);
     // With the generator: prototype 141.0–141.3 Hz (paper 142.1 Hz).
     let g1 = gen_.frequency_dependent_hz[0];
     assert!((141.0 - 0.1..=141.3 + 0.1).contains(&g1), "{g1}");
     // 4–5 iterations reach 0.1 Hz (contraction factor ≲ k/2).
-    assert!(normal.iterations.iter().all(|&n| (2..=6).contains(&n)), "{:?}", normal.iterations);
+    assert!(
+        normal.iterations.iter().all(|&n| (2..=6).contains(&n)),
+        "{:?}",
+        normal.iterations
+    );
     // Fig. 7b: the generator-induced difference grows with mode order (17.7 → 54.4 Hz).
-    let diff: Vec<f64> = (0..20).map(|i| normal.frequency_dependent_hz[i] - gen_.frequency_dependent_hz[i]).collect();
-    assert!((diff[0] - 17.7).abs() < 0.3 && (diff[19] - 54.4).abs() < 1.0, "{diff:?}");
+    let diff: Vec<f64> = (0..20)
+        .map(|i| normal.frequency_dependent_hz[i] - gen_.frequency_dependent_hz[i])
+        .collect();
+    assert!(
+        (diff[0] - 17.7).abs() < 0.3 && (diff[19] - 54.4).abs() < 1.0,
+        "{diff:?}"
+    );
     // Prototype regression values for modes 10, 15, 20 (0.5 % — their rounding plus the
     // 0.1 Hz iteration tolerance).
     for (i, f) in [(9, 205.3), (14, 362.5), (19, 628.9)] {
-        assert!((normal.frequency_dependent_hz[i] / f - 1.0).abs() < 5e-3, "mode {} {}", i + 1, normal.frequency_dependent_hz[i]);
+        assert!(
+            (normal.frequency_dependent_hz[i] / f - 1.0).abs() < 5e-3,
+            "mode {} {}",
+            i + 1,
+            normal.frequency_dependent_hz[i]
+        );
     }
 }
 
@@ -57,7 +83,11 @@ fn finite_rail_fixed_point_reproduces_table_2() {
 fn sturm_bisection_matches_dense_eigensolver() {
     let track = paper_track(0.6, false);
     for boundary in [Boundary::FreeOverhang, Boundary::SupportedEnds] {
-        let s = ModeSettings { spans: 12, boundary, ..ModeSettings::default() };
+        let s = ModeSettings {
+            spans: 12,
+            boundary,
+            ..ModeSettings::default()
+        };
         let rail = FiniteRail::new(&track, &s);
         let n = rail.dof_count();
         let kk = 2.3e7;
@@ -74,7 +104,10 @@ fn sturm_bisection_matches_dense_eigensolver() {
             let dense = ev[i].max(0.0).sqrt() / (2.0 * std::f64::consts::PI);
             let bis = rail.frequency_hz(kk, i);
             // Dense eigen-solver accuracy ~1e-12·‖A‖ in λ; 1e-7 relative in f is ample.
-            assert!((bis / dense - 1.0).abs() < 1e-7, "{boundary:?} mode {i}: {bis} vs {dense}");
+            assert!(
+                (bis / dense - 1.0).abs() < 1e-7,
+                "{boundary:?} mode {i}: {bis} vs {dense}"
+            );
         }
     }
 }
@@ -82,7 +115,11 @@ fn sturm_bisection_matches_dense_eigensolver() {
 /// Dense stiffness (with supports K) and mass of the finite rail, from the textbook
 /// Hermite matrices in unscaled DOFs [z, θ] (the solver uses scaled θ̂; eigenvalues are
 /// invariant under that congruence).
-fn dense_rail(track: &symtrack::model::track::Track, s: &ModeSettings, k_sup: f64) -> (DMatrix<f64>, DMatrix<f64>) {
+fn dense_rail(
+    track: &symtrack::model::track::Track,
+    s: &ModeSettings,
+    k_sup: f64,
+) -> (DMatrix<f64>, DMatrix<f64>) {
     let l = track.spacing_m;
     let ne = s.elements_per_span;
     let le = l / ne as f64;
@@ -90,18 +127,50 @@ fn dense_rail(track: &symtrack::model::track::Track, s: &ModeSettings, k_sup: f6
     let n = 2 * (nel + 1);
     let ei = track.bending_stiffness();
     let m = track.mass_per_length();
-    let ke = DMatrix::from_row_slice(4, 4, &[
-        12.0, 6.0 * le, -12.0, 6.0 * le,
-        6.0 * le, 4.0 * le * le, -6.0 * le, 2.0 * le * le,
-        -12.0, -6.0 * le, 12.0, -6.0 * le,
-        6.0 * le, 2.0 * le * le, -6.0 * le, 4.0 * le * le,
-    ]) * (ei / le.powi(3));
-    let me = DMatrix::from_row_slice(4, 4, &[
-        156.0, 22.0 * le, 54.0, -13.0 * le,
-        22.0 * le, 4.0 * le * le, 13.0 * le, -3.0 * le * le,
-        54.0, 13.0 * le, 156.0, -22.0 * le,
-        -13.0 * le, -3.0 * le * le, -22.0 * le, 4.0 * le * le,
-    ]) * (m * le / 420.0);
+    let ke = DMatrix::from_row_slice(
+        4,
+        4,
+        &[
+            12.0,
+            6.0 * le,
+            -12.0,
+            6.0 * le,
+            6.0 * le,
+            4.0 * le * le,
+            -6.0 * le,
+            2.0 * le * le,
+            -12.0,
+            -6.0 * le,
+            12.0,
+            -6.0 * le,
+            6.0 * le,
+            2.0 * le * le,
+            -6.0 * le,
+            4.0 * le * le,
+        ],
+    ) * (ei / le.powi(3));
+    let me = DMatrix::from_row_slice(
+        4,
+        4,
+        &[
+            156.0,
+            22.0 * le,
+            54.0,
+            -13.0 * le,
+            22.0 * le,
+            4.0 * le * le,
+            13.0 * le,
+            -3.0 * le * le,
+            54.0,
+            13.0 * le,
+            156.0,
+            -22.0 * le,
+            -13.0 * le,
+            -3.0 * le * le,
+            -22.0 * le,
+            4.0 * le * le,
+        ],
+    ) * (m * le / 420.0);
     let mut kg = DMatrix::zeros(n, n);
     let mut mg = DMatrix::zeros(n, n);
     for e in 0..nel {
@@ -122,6 +191,8 @@ fn dense_rail(track: &symtrack::model::track::Track, s: &ModeSettings, k_sup: f6
     }
     // Scale rotations by 1/le so the dense solver works on O(1)-balanced matrices
     // (a congruence: eigenvalues unchanged).
-    let t = DMatrix::from_diagonal(&nalgebra::DVector::from_fn(n, |i, _| if i % 2 == 1 { 1.0 / le } else { 1.0 }));
+    let t = DMatrix::from_diagonal(&nalgebra::DVector::from_fn(n, |i, _| {
+        if i % 2 == 1 { 1.0 / le } else { 1.0 }
+    }));
     (&t * kg * &t, &t * mg * &t)
 }

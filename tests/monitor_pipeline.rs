@@ -5,17 +5,24 @@ use symtrack::bag::BagReader;
 use symtrack::config::{self, LoadedParams};
 use symtrack::monitor::demo::{BandFault, DemoPassage, DemoSpec, write_demo_bag};
 use symtrack::monitor::{BadCause, Event, Monitor, MonitorConfig, Output, decode_event};
-use symtrack::ros::{AccelerationBlock, DiagnosticStatus, Header, RosMessage, Time, TrackState, TrainPassage};
+use symtrack::ros::{
+    AccelerationBlock, DiagnosticStatus, Header, RosMessage, Time, TrackState, TrainPassage,
+};
 use symtrack::spectra::{DeviationFlag, Severity};
 
 const T0: i64 = 1_780_000_000_000_000_000;
 
 fn paper() -> LoadedParams {
-    config::load(concat!(env!("CARGO_MANIFEST_DIR"), "/config/paper.yaml").as_ref(), &[]).unwrap()
+    config::load(
+        concat!(env!("CARGO_MANIFEST_DIR"), "/config/paper.yaml").as_ref(),
+        &[],
+    )
+    .unwrap()
 }
 
 fn tmp(name: &str) -> std::path::PathBuf {
-    let d = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("monitor-{name}-{}", std::process::id()));
+    let d = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("monitor-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
@@ -32,7 +39,11 @@ fn replay(path: &std::path::Path, m: &mut Monitor) -> Vec<(u64, Output)> {
     for msg in BagReader::open([path]).unwrap() {
         let msg = msg.unwrap();
         if let Some(ev) = decode_event(msg.type_name(), &msg.data).unwrap() {
-            out.extend(m.handle(ev, msg.log_time_ns).into_iter().map(|o| (msg.log_time_ns, o)));
+            out.extend(
+                m.handle(ev, msg.log_time_ns)
+                    .into_iter()
+                    .map(|o| (msg.log_time_ns, o)),
+            );
         }
     }
     out.extend(m.finish().into_iter().map(|o| (u64::MAX, o)));
@@ -43,8 +54,16 @@ fn small_spec(loaded: &LoadedParams) -> DemoSpec {
     let g = loaded.params.track.generator.enabled;
     let mut spec = DemoSpec::demo(loaded, 7);
     spec.passages = vec![
-        DemoPassage { speed_mps: 18.0, generator: g, fault: None },
-        DemoPassage { speed_mps: 18.0, generator: g, fault: Some(BandFault::strong()) },
+        DemoPassage {
+            speed_mps: 18.0,
+            generator: g,
+            fault: None,
+        },
+        DemoPassage {
+            speed_mps: 18.0,
+            generator: g,
+            fault: Some(BandFault::strong()),
+        },
     ];
     spec
 }
@@ -87,11 +106,26 @@ fn recorded_passages_give_expected_verdicts() {
             let inside = s.band_lower_hz[i] >= 200.0 && s.band_upper_hz[i] <= 500.0;
             let outside = s.band_upper_hz[i] < 200.0 || s.band_lower_hz[i] > 500.0;
             if inside {
-                assert_eq!(s.flag[i], DeviationFlag::High, "{} band {}", s.sensor_id, s.band_label[i]);
+                assert_eq!(
+                    s.flag[i],
+                    DeviationFlag::High,
+                    "{} band {}",
+                    s.sensor_id,
+                    s.band_label[i]
+                );
                 assert_eq!(s.severity[i], Severity::Error);
             }
-            if outside && s.flag[i] != DeviationFlag::Excluded && s.flag[i] != DeviationFlag::Unresolved {
-                assert_eq!(s.flag[i], DeviationFlag::Consistent, "{} band {}", s.sensor_id, s.band_label[i]);
+            if outside
+                && s.flag[i] != DeviationFlag::Excluded
+                && s.flag[i] != DeviationFlag::Unresolved
+            {
+                assert_eq!(
+                    s.flag[i],
+                    DeviationFlag::Consistent,
+                    "{} band {}",
+                    s.sensor_id,
+                    s.band_label[i]
+                );
             }
         }
     }
@@ -102,7 +136,13 @@ fn recorded_passages_give_expected_verdicts() {
     assert_eq!(count(|o| matches!(o, Output::Deviation(_))), 4);
     let dev: Vec<_> = out
         .iter()
-        .filter_map(|(_, o)| if let Output::Deviation(d) = o { Some(d) } else { None })
+        .filter_map(|(_, o)| {
+            if let Output::Deviation(d) = o {
+                Some(d)
+            } else {
+                None
+            }
+        })
         .collect();
     assert_eq!(dev[0].verdict, 0);
     assert_eq!(dev[3].verdict, 2);
@@ -124,7 +164,10 @@ fn recorded_passages_give_expected_verdicts() {
 
 fn block(sensor: &str, seq: u64, t_ns: i64, fs: f64, samples: Vec<f32>) -> AccelerationBlock {
     AccelerationBlock {
-        header: Header { stamp: Time::from_nanos(t_ns), frame_id: String::new() },
+        header: Header {
+            stamp: Time::from_nanos(t_ns),
+            frame_id: String::new(),
+        },
         sensor_id: sensor.into(),
         axis: AccelerationBlock::AXIS_Z,
         sample_rate_hz: fs,
@@ -168,7 +211,10 @@ fn bad_messages_are_counted_and_processing_continues() {
         Event::Passage(passage("p1", 200.0, t, t + 1)),
         Event::Passage(passage("p2", f64::NAN, t, t + 1)),
         Event::Passage(passage("p3", 20.0, t + 10, t)),
-        Event::Track(TrackState { irregularity_class: "aar9".into(), ..Default::default() }),
+        Event::Track(TrackState {
+            irregularity_class: "aar9".into(),
+            ..Default::default()
+        }),
     ];
     for e in events {
         let out = m.handle(e, t as u64);
@@ -192,21 +238,34 @@ fn bad_messages_are_counted_and_processing_continues() {
     for j in 0..n_blocks {
         let samples: Vec<f32> = (0..512)
             .map(|_| {
-                state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                state = state
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
                 ((state >> 11) as f64 / (1u64 << 53) as f64 - 0.5) as f32
             })
             .collect();
         let stamp = start + (j as f64 * 512.0 / fs * 1e9) as i64;
-        m.handle(Event::Block(block("s1", j, stamp, fs, samples)), (stamp + 102_400_000) as u64);
+        m.handle(
+            Event::Block(block("s1", j, stamp, fs, samples)),
+            (stamp + 102_400_000) as u64,
+        );
     }
     let end = start + 4_000_000_000;
-    let out = m.handle(Event::Passage(passage("good", 20.0, start, end)), end as u64);
+    let out = m.handle(
+        Event::Passage(passage("good", 20.0, start, end)),
+        end as u64,
+    );
     assert!(matches!(out.as_slice(), [Output::Predicted(_)]));
     let out = m.finish();
     assert_eq!(m.summary().passages_evaluated, 1);
-    assert!(out.iter().any(|o| matches!(o, Output::Deviation(d) if d.passage_id == "good")));
+    assert!(
+        out.iter()
+            .any(|o| matches!(o, Output::Deviation(d) if d.passage_id == "good"))
+    );
     // Diagnostics report the bad counts: the input status is WARN and lists every cause.
-    let Some(Output::Diagnostics(d)) = out.last() else { panic!("no diagnostics") };
+    let Some(Output::Diagnostics(d)) = out.last() else {
+        panic!("no diagnostics")
+    };
     let input = d.status.iter().find(|s| s.name.ends_with("input")).unwrap();
     assert_eq!(input.level, DiagnosticStatus::WARN);
     assert_eq!(input.values.len(), 8);
@@ -223,9 +282,30 @@ fn silent_sensor_goes_stale() {
         [Output::Diagnostics(d)] => d.status.iter().map(|s| s.level).collect::<Vec<u8>>(),
         o => panic!("{o:?}"),
     };
-    assert_eq!(diag(m.handle(Event::Tick, t + 1_000_000_000)), [DiagnosticStatus::OK, DiagnosticStatus::STALE, DiagnosticStatus::OK]);
-    assert_eq!(diag(m.handle(Event::Tick, t + 5_000_000_000)), [DiagnosticStatus::OK, DiagnosticStatus::STALE, DiagnosticStatus::OK]);
-    assert_eq!(diag(m.handle(Event::Tick, t + 5_000_000_001)), [DiagnosticStatus::STALE, DiagnosticStatus::STALE, DiagnosticStatus::OK]);
+    assert_eq!(
+        diag(m.handle(Event::Tick, t + 1_000_000_000)),
+        [
+            DiagnosticStatus::OK,
+            DiagnosticStatus::STALE,
+            DiagnosticStatus::OK
+        ]
+    );
+    assert_eq!(
+        diag(m.handle(Event::Tick, t + 5_000_000_000)),
+        [
+            DiagnosticStatus::OK,
+            DiagnosticStatus::STALE,
+            DiagnosticStatus::OK
+        ]
+    );
+    assert_eq!(
+        diag(m.handle(Event::Tick, t + 5_000_000_001)),
+        [
+            DiagnosticStatus::STALE,
+            DiagnosticStatus::STALE,
+            DiagnosticStatus::OK
+        ]
+    );
 }
 
 /// TrackState switches generator and AAR grade of the next prediction; predicted bands
@@ -235,18 +315,43 @@ fn track_state_changes_the_prediction() {
     let loaded = paper();
     let mut m = monitor(&loaded, &["s1"]);
     let t = T0;
-    let pred = |m: &mut Monitor, id: &str| match m.handle(Event::Passage(passage(id, 20.0, t, t + 1_000_000_000)), t as u64).as_slice() {
+    let pred = |m: &mut Monitor, id: &str| match m
+        .handle(
+            Event::Passage(passage(id, 20.0, t, t + 1_000_000_000)),
+            t as u64,
+        )
+        .as_slice()
+    {
         [Output::Predicted(p)] => p.predicted_psd.clone(),
         o => panic!("{o:?}"),
     };
     let base = pred(&mut m, "a");
     let g = loaded.params.track.generator.enabled;
-    m.handle(Event::Track(TrackState { generator_installed: !g, irregularity_class: "".into(), ..Default::default() }), t as u64);
+    m.handle(
+        Event::Track(TrackState {
+            generator_installed: !g,
+            irregularity_class: "".into(),
+            ..Default::default()
+        }),
+        t as u64,
+    );
     let switched = pred(&mut m, "b");
     assert_ne!(base, switched);
-    m.handle(Event::Track(TrackState { generator_installed: g, irregularity_class: "AAR1".into(), ..Default::default() }), t as u64);
+    m.handle(
+        Event::Track(TrackState {
+            generator_installed: g,
+            irregularity_class: "AAR1".into(),
+            ..Default::default()
+        }),
+        t as u64,
+    );
     let rough = pred(&mut m, "c");
-    let finite: Vec<(f64, f64)> = base.iter().zip(&rough).filter(|(a, b)| a.is_finite() && b.is_finite()).map(|(a, b)| (*a, *b)).collect();
+    let finite: Vec<(f64, f64)> = base
+        .iter()
+        .zip(&rough)
+        .filter(|(a, b)| a.is_finite() && b.is_finite())
+        .map(|(a, b)| (*a, *b))
+        .collect();
     assert!(!finite.is_empty());
     // Grade 1 is the roughest AAR class: every band's prediction is higher than grade 5's.
     assert!(finite.iter().all(|(a, b)| b > a), "{finite:?}");

@@ -15,7 +15,17 @@ use symtrack::spectra::{QualityConfig, WelchConfig, welch};
 
 fn model(vehicle: Vehicle, kh: f64, method: TrackMethod, speed: f64) -> CoupledModel {
     let t = paper_track(PAPER_SPACING_M, false);
-    CoupledModel::new(vehicle, kh, &t, method, aar5(), speed, PAPER_SPACING_M / 2.0, 0.0).unwrap()
+    CoupledModel::new(
+        vehicle,
+        kh,
+        &t,
+        method,
+        aar5(),
+        speed,
+        PAPER_SPACING_M / 2.0,
+        0.0,
+    )
+    .unwrap()
 }
 
 fn unit(j: usize) -> [C64; 4] {
@@ -38,14 +48,21 @@ fn sign_checks_on_a_rigid_rail() {
     for f in [3.0, 40.0, 300.0] {
         let r = m.solve(f, unit(1)).unwrap();
         // |G_w| k_h ~ k_h/(ω² m_w) ≤ 1e-5 at 3 Hz.
-        assert!(rel(r.contact_force[1], C64::new(-HERTZ_N_PER_M, 0.0)) < 1e-4, "{f}");
+        assert!(
+            rel(r.contact_force[1], C64::new(-HERTZ_N_PER_M, 0.0)) < 1e-4,
+            "{f}"
+        );
         assert!(r.contact_force[0].norm() < 1e-4 * HERTZ_N_PER_M);
     }
     let stiff = model(metro_vehicle(), 1e18, TrackMethod::Rigid, SPEED_MPS);
     for f in [1.0, 50.0, 500.0] {
         let r = stiff.solve(f, unit(2)).unwrap();
         // Wheel 3 follows r = 1; others stay ≈ still relative to it (1e-6: 1/k_h vs G_w).
-        assert!((r.vehicle[8] - C64::new(1.0, 0.0)).norm() < 1e-6, "{f}: {}", r.vehicle[8]);
+        assert!(
+            (r.vehicle[8] - C64::new(1.0, 0.0)).norm() < 1e-6,
+            "{f}: {}",
+            r.vehicle[8]
+        );
         assert!(r.vehicle[6].norm() < 1e-6);
     }
 }
@@ -62,8 +79,16 @@ fn single_wheel_on_rigid_rail_is_the_one_dof_oscillator() {
         let w2 = (2.0 * PI * f).powi(2);
         let den = HERTZ_N_PER_M - w2 * v.wheel_mass_kg;
         let r = m.solve(f, unit(0)).unwrap();
-        assert!(rel(r.vehicle[6], C64::new(HERTZ_N_PER_M / den, 0.0)) < 1e-9, "{f}");
-        assert!(rel(r.contact_force[0], C64::new(HERTZ_N_PER_M * w2 * v.wheel_mass_kg / den, 0.0)) < 1e-9);
+        assert!(
+            rel(r.vehicle[6], C64::new(HERTZ_N_PER_M / den, 0.0)) < 1e-9,
+            "{f}"
+        );
+        assert!(
+            rel(
+                r.contact_force[0],
+                C64::new(HERTZ_N_PER_M * w2 * v.wheel_mass_kg / den, 0.0)
+            ) < 1e-9
+        );
     }
 }
 
@@ -72,17 +97,46 @@ fn single_wheel_on_rigid_rail_is_the_one_dof_oscillator() {
 #[test]
 fn very_stiff_track_tends_to_rigid_rail() {
     let mut t = paper_track(PAPER_SPACING_M, false);
-    t.pad = Pad::constant(1.6e13, PadDamping::ViscousHysteretic { viscous_n_s_per_m: 5e4, loss_factor: 0.0 });
+    t.pad = Pad::constant(
+        1.6e13,
+        PadDamping::ViscousHysteretic {
+            viscous_n_s_per_m: 5e4,
+            loss_factor: 0.0,
+        },
+    );
     t.rail.youngs_modulus_pa *= 1e6;
     let v = metro_vehicle();
-    let stiff = CoupledModel::new(v, HERTZ_N_PER_M, &t, TrackMethod::Symplectic, aar5(), SPEED_MPS, 0.2, 0.0).unwrap();
-    let rigid = CoupledModel::new(v, HERTZ_N_PER_M, &t, TrackMethod::Rigid, aar5(), SPEED_MPS, 0.2, 0.0).unwrap();
+    let stiff = CoupledModel::new(
+        v,
+        HERTZ_N_PER_M,
+        &t,
+        TrackMethod::Symplectic,
+        aar5(),
+        SPEED_MPS,
+        0.2,
+        0.0,
+    )
+    .unwrap();
+    let rigid = CoupledModel::new(
+        v,
+        HERTZ_N_PER_M,
+        &t,
+        TrackMethod::Rigid,
+        aar5(),
+        SPEED_MPS,
+        0.2,
+        0.0,
+    )
+    .unwrap();
     for f in [1.0, 10.0, 60.0, 300.0, 1000.0] {
         let a = stiff.pseudo_response(f).unwrap();
         let b = rigid.pseudo_response(f).unwrap();
         // Track receptance ~1e-15 m/N against 1/k_h = 8e-10 m/N ⇒ ~1e-6 relative.
         for j in 0..4 {
-            assert!(rel(a.contact_force[j], b.contact_force[j]) < 1e-4, "{f} Hz wheel {j}");
+            assert!(
+                rel(a.contact_force[j], b.contact_force[j]) < 1e-4,
+                "{f} Hz wheel {j}"
+            );
             assert!(rel(a.vehicle[6 + j], b.vehicle[6 + j]) < 1e-4);
         }
         assert!(rel(a.vehicle[0], b.vehicle[0]) < 1e-4);
@@ -105,7 +159,10 @@ fn vehicle_only_limit_matches_base_excited_sprung_system() {
         let rv = nalgebra::SVector::<C64, 4>::from_column_slice(&r);
         let zs = dss.lu().solve(&(-(dsw * rv))).unwrap();
         for i in 0..6 {
-            assert!((out.vehicle[i] - zs[i]).norm() <= 1e-8 * zs.norm(), "{f} Hz dof {i}");
+            assert!(
+                (out.vehicle[i] - zs[i]).norm() <= 1e-8 * zs.norm(),
+                "{f} Hz dof {i}"
+            );
         }
     }
 }
@@ -124,9 +181,15 @@ fn reciprocity_and_passivity_of_coupled_receptances() {
         for i in 0..4 {
             // Mobility Y = iωH; passive ⇔ Re Y ≥ 0 ⇔ Im H ≤ 0.
             let y = C64::new(0.0, 2.0 * PI * f) * h[(i, i)];
-            assert!(y.re >= -1e-12 * y.norm(), "track mobility {f} Hz contact {i}");
+            assert!(
+                y.re >= -1e-12 * y.norm(),
+                "track mobility {f} Hz contact {i}"
+            );
             for j in 0..4 {
-                assert!((h[(i, j)] - h[(j, i)]).norm() <= 1e-10 * scale, "reciprocity {f} Hz");
+                assert!(
+                    (h[(i, j)] - h[(j, i)]).norm() <= 1e-10 * scale,
+                    "reciprocity {f} Hz"
+                );
             }
         }
         // Free-vehicle wheel receptance G_w = B D_v⁻¹ Bᵀ (singular at 0 Hz only).
@@ -134,9 +197,15 @@ fn reciprocity_and_passivity_of_coupled_receptances() {
         let g = d.lu().try_inverse().unwrap();
         for i in 0..4 {
             let gw = g[(6 + i, 6 + i)];
-            assert!(gw.im <= 1e-12 * gw.norm(), "wheel mobility {f} Hz wheel {i}");
+            assert!(
+                gw.im <= 1e-12 * gw.norm(),
+                "wheel mobility {f} Hz wheel {i}"
+            );
             for j in 0..4 {
-                assert!((g[(6 + i, 6 + j)] - g[(6 + j, 6 + i)]).norm() <= 1e-10 * gw.norm().max(g[(6 + i, 6 + j)].norm()));
+                assert!(
+                    (g[(6 + i, 6 + j)] - g[(6 + j, 6 + i)]).norm()
+                        <= 1e-10 * gw.norm().max(g[(6 + i, 6 + j)].norm())
+                );
             }
         }
         f *= 1.25;
@@ -155,7 +224,12 @@ fn pem_matches_time_domain_monte_carlo() {
     // Lags (x1 − xj)/v·fs = {0, 2.2, 12.6, 14.8} m ·fs/v: v = 20.48 m/s ⇒ {0, 55, 315, 370}.
     let speed = 20.48;
     let lags = [0usize, 55, 315, 370];
-    let m = model(metro_vehicle(), HERTZ_N_PER_M, TrackMethod::Symplectic, speed);
+    let m = model(
+        metro_vehicle(),
+        HERTZ_N_PER_M,
+        TrackMethod::Symplectic,
+        speed,
+    );
     for (t, d) in m.vehicle.time_lags_s(speed).iter().zip(lags) {
         assert!((t * fs - d as f64).abs() < 1e-9);
     }
@@ -207,8 +281,14 @@ fn pem_matches_time_domain_monte_carlo() {
             o[n - k] = o[k].conj();
         }
     }
-    let cfg = WelchConfig { segment_len: 1024, ..WelchConfig::default() };
-    for (name, o) in ["wheelset1", "rail_contact1", "rail_contact4"].iter().zip(out) {
+    let cfg = WelchConfig {
+        segment_len: 1024,
+        ..WelchConfig::default()
+    };
+    for (name, o) in ["wheelset1", "rail_contact1", "rail_contact4"]
+        .iter()
+        .zip(out)
+    {
         let mut y = o;
         ifft.process(&mut y);
         let y: Vec<f64> = y.iter().map(|c| c.re / n as f64).collect();
@@ -224,7 +304,10 @@ fn pem_matches_time_domain_monte_carlo() {
             }
             let resp = m.pseudo_response(*f).unwrap();
             let yv = [resp.vehicle[6], resp.rail_contact[0], resp.rail_contact[3]];
-            let idx = ["wheelset1", "rail_contact1", "rail_contact4"].iter().position(|x| x == name).unwrap();
+            let idx = ["wheelset1", "rail_contact1", "rail_contact4"]
+                .iter()
+                .position(|x| x == name)
+                .unwrap();
             let pem = (2.0 * PI * f).powi(4) * yv[idx].norm_sqr();
             let ratio = s / pem;
             total += 1;
@@ -235,7 +318,9 @@ fn pem_matches_time_domain_monte_carlo() {
         }
         let frac = outside as f64 / total as f64;
         let mean_db = 10.0 * (log_ratio_sum / total as f64).exp().log10();
-        eprintln!("{name}: {outside}/{total} bins outside the 99 % band, mean ratio {mean_db:+.3} dB");
+        eprintln!(
+            "{name}: {outside}/{total} bins outside the 99 % band, mean ratio {mean_db:+.3} dB"
+        );
         // At most 1 % of bins fall outside a 99 % band when the PSDs agree; adjacent Hann
         // bins are correlated, so allow 3 % (a factor-2 PSD error puts ~100 % outside).
         assert!(frac < 0.03, "{name}: {frac}");
@@ -249,7 +334,12 @@ fn pem_matches_time_domain_monte_carlo() {
 /// physics.md §9.2 solved directly (round-off level, 0.5 Hz – 2 kHz).
 #[test]
 fn condensed_solve_equals_block_system() {
-    let m = model(metro_vehicle(), HERTZ_N_PER_M, TrackMethod::Symplectic, SPEED_MPS);
+    let m = model(
+        metro_vehicle(),
+        HERTZ_N_PER_M,
+        TrackMethod::Symplectic,
+        SPEED_MPS,
+    );
     let mut f = 0.5;
     while f < 2000.0 {
         let (h, hs) = m.track_receptance(f).unwrap();
@@ -262,7 +352,12 @@ fn condensed_solve_equals_block_system() {
             assert!(close(a.rail_contact[j], b.rail_contact[j]));
         }
         for i in 0..10 {
-            assert!(close(a.vehicle[i], b.vehicle[i]), "{f} Hz dof {i}: {} vs {}", a.vehicle[i], b.vehicle[i]);
+            assert!(
+                close(a.vehicle[i], b.vehicle[i]),
+                "{f} Hz dof {i}: {} vs {}",
+                a.vehicle[i],
+                b.vehicle[i]
+            );
         }
         f *= 1.19;
     }

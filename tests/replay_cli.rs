@@ -6,7 +6,8 @@ use symtrack::bag::BagReader;
 use symtrack::monitor::demo::write_bag;
 use symtrack::monitor::topics;
 use symtrack::ros::{
-    AccelerationBlock, DiagnosticArray, Header, PsdBands, RosMessage, SpectrumDeviation, Time, TrainPassage,
+    AccelerationBlock, DiagnosticArray, Header, PsdBands, RosMessage, SpectrumDeviation, Time,
+    TrainPassage,
 };
 
 fn run(args: &[&str]) -> Output {
@@ -18,12 +19,19 @@ fn run(args: &[&str]) -> Output {
 }
 
 fn ok(o: &Output) -> String {
-    assert!(o.status.success(), "status {:?}\nstdout:\n{}\nstderr:\n{}", o.status, String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    assert!(
+        o.status.success(),
+        "status {:?}\nstdout:\n{}\nstderr:\n{}",
+        o.status,
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
     String::from_utf8_lossy(&o.stdout).into_owned()
 }
 
 fn tmp(name: &str) -> PathBuf {
-    let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("replay-{name}-{}", std::process::id()));
+    let d = Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("replay-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
@@ -46,18 +54,45 @@ fn simulate_then_replay_round_trip() {
     let size = std::fs::metadata(&bag).unwrap().len();
     assert!(size < 5_000_000, "demo bag {size} bytes");
 
-    let (derived, report, plots) = (dir.join("derived.mcap"), dir.join("r1.json"), dir.join("plots"));
-    let text = ok(&run(&["replay", s(&bag), "--out", s(&derived), "--report", s(&report), "--plot", s(&plots)]));
+    let (derived, report, plots) = (
+        dir.join("derived.mcap"),
+        dir.join("r1.json"),
+        dir.join("plots"),
+    );
+    let text = ok(&run(&[
+        "replay",
+        s(&bag),
+        "--out",
+        s(&derived),
+        "--report",
+        s(&report),
+        "--plot",
+        s(&plots),
+    ]));
     assert!(text.contains("passages: 6 received, 6 evaluated"), "{text}");
     assert!(text.contains("verdicts: error 2, ok 4"), "{text}");
     assert!(text.contains("bad messages: none"), "{text}");
 
     let doc: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
     assert_eq!(doc["schema"], "symtrack.replay/1");
-    let verdicts: Vec<&str> = doc["passages"].as_array().unwrap().iter().map(|p| p["verdict"].as_str().unwrap()).collect();
+    let verdicts: Vec<&str> = doc["passages"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p["verdict"].as_str().unwrap())
+        .collect();
     assert_eq!(verdicts, ["ok", "ok", "ok", "ok", "error", "error"]);
-    let gen_: Vec<bool> = doc["passages"].as_array().unwrap().iter().map(|p| p["track"]["generator"].as_bool().unwrap()).collect();
-    assert_eq!(gen_, [false, false, false, true, true, true], "TrackState switches the generator");
+    let gen_: Vec<bool> = doc["passages"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p["track"]["generator"].as_bool().unwrap())
+        .collect();
+    assert_eq!(
+        gen_,
+        [false, false, false, true, true, true],
+        "TrackState switches the generator"
+    );
 
     // Derived bag: every input message plus the derived topics, all decodable.
     let n_in = BagReader::open([&bag]).unwrap().count();
@@ -85,14 +120,30 @@ fn simulate_then_replay_round_trip() {
     assert_eq!(n[topics::PREDICTED], 12);
     assert_eq!(n[topics::MEASURED], 12);
     assert_eq!(n[topics::DEVIATION], 12);
-    assert!(n[topics::DIAGNOSTICS] > 60, "one per second of log time at least");
+    assert!(
+        n[topics::DIAGNOSTICS] > 60,
+        "one per second of log time at least"
+    );
 
-    let svgs = std::fs::read_dir(&plots).unwrap().filter(|e| e.as_ref().unwrap().path().extension().is_some_and(|x| x == "svg")).count();
+    let svgs = std::fs::read_dir(&plots)
+        .unwrap()
+        .filter(|e| {
+            e.as_ref()
+                .unwrap()
+                .path()
+                .extension()
+                .is_some_and(|x| x == "svg")
+        })
+        .count();
     assert_eq!(svgs, 12);
 
     let report2 = dir.join("r2.json");
     ok(&run(&["replay", s(&bag), "--report", s(&report2)]));
-    assert_eq!(std::fs::read(&report).unwrap(), std::fs::read(&report2).unwrap(), "replay must be deterministic");
+    assert_eq!(
+        std::fs::read(&report).unwrap(),
+        std::fs::read(&report2).unwrap(),
+        "replay must be deterministic"
+    );
 
     // bag recover on a truncated copy: readable up to its last complete chunk.
     let bytes = std::fs::read(&bag).unwrap();
@@ -101,7 +152,10 @@ fn simulate_then_replay_round_trip() {
     let fixed = dir.join("fixed.mcap");
     let text = ok(&run(&["bag", "recover", s(&cut), s(&fixed)]));
     assert!(!text.trim().is_empty());
-    let got = BagReader::open([&fixed]).unwrap().map(Result::unwrap).count();
+    let got = BagReader::open([&fixed])
+        .unwrap()
+        .map(Result::unwrap)
+        .count();
     assert!(got > 0 && got < n_in, "recovered {got} of {n_in}");
     // And replay accepts the recovered bag.
     ok(&run(&["replay", s(&fixed)]));
@@ -115,7 +169,10 @@ fn replay_counts_bad_messages_and_continues() {
     let bag = dir.join("bad.mcap");
     let t0: u64 = 1_780_000_000_000_000_000;
     let blk = |sensor: &str, fs: f64, x: f32| AccelerationBlock {
-        header: Header { stamp: Time::from_nanos(t0 as i64), frame_id: String::new() },
+        header: Header {
+            stamp: Time::from_nanos(t0 as i64),
+            frame_id: String::new(),
+        },
         sensor_id: sensor.into(),
         sample_rate_hz: fs,
         samples_mps2: vec![x; 256],
@@ -131,17 +188,66 @@ fn replay_counts_bad_messages_and_continues() {
     let ai = AccelerationBlock::type_info().clone();
     let pi = TrainPassage::type_info().clone();
     let msgs = vec![
-        (topics::ACCELERATION.to_string(), ai.clone(), t0, t0, vec![0, 1, 0, 0, 9]),
-        (topics::ACCELERATION.to_string(), ai.clone(), t0 + 1, t0, blk("s1", 5000.0, f32::NAN).to_cdr()),
-        (topics::ACCELERATION.to_string(), ai.clone(), t0 + 2, t0, blk("s1", 0.0, 1.0).to_cdr()),
-        (topics::ACCELERATION.to_string(), ai.clone(), t0 + 3, t0, blk("ghost", 5000.0, 1.0).to_cdr()),
-        (topics::ACCELERATION.to_string(), ai.clone(), t0 + 4, t0, blk("s1", 5000.0, 1.0).to_cdr()),
-        (topics::PASSAGE.to_string(), pi.clone(), t0 + 5, t0, pas(-3.0, t0, t0 + 10).to_cdr()),
-        (topics::PASSAGE.to_string(), pi.clone(), t0 + 6, t0, pas(20.0, t0 + 10, t0).to_cdr()),
+        (
+            topics::ACCELERATION.to_string(),
+            ai.clone(),
+            t0,
+            t0,
+            vec![0, 1, 0, 0, 9],
+        ),
+        (
+            topics::ACCELERATION.to_string(),
+            ai.clone(),
+            t0 + 1,
+            t0,
+            blk("s1", 5000.0, f32::NAN).to_cdr(),
+        ),
+        (
+            topics::ACCELERATION.to_string(),
+            ai.clone(),
+            t0 + 2,
+            t0,
+            blk("s1", 0.0, 1.0).to_cdr(),
+        ),
+        (
+            topics::ACCELERATION.to_string(),
+            ai.clone(),
+            t0 + 3,
+            t0,
+            blk("ghost", 5000.0, 1.0).to_cdr(),
+        ),
+        (
+            topics::ACCELERATION.to_string(),
+            ai.clone(),
+            t0 + 4,
+            t0,
+            blk("s1", 5000.0, 1.0).to_cdr(),
+        ),
+        (
+            topics::PASSAGE.to_string(),
+            pi.clone(),
+            t0 + 5,
+            t0,
+            pas(-3.0, t0, t0 + 10).to_cdr(),
+        ),
+        (
+            topics::PASSAGE.to_string(),
+            pi.clone(),
+            t0 + 6,
+            t0,
+            pas(20.0, t0 + 10, t0).to_cdr(),
+        ),
     ];
     write_bag(&bag, msgs).unwrap();
     let report = dir.join("r.json");
-    let text = ok(&run(&["replay", s(&bag), "--sensor", "s1", "--report", s(&report)]));
+    let text = ok(&run(&[
+        "replay",
+        s(&bag),
+        "--sensor",
+        "s1",
+        "--report",
+        s(&report),
+    ]));
     assert!(text.contains("replayed 7 messages"), "{text}");
     let doc: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
     let bad = &doc["summary"]["bad"];

@@ -31,7 +31,11 @@ use symtrack::synthetic::*;
 
 fn load(overrides: &[&str]) -> LoadedParams {
     let o: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
-    config::load(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/config/paper.yaml")), &o).unwrap()
+    config::load(
+        Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/config/paper.yaml")),
+        &o,
+    )
+    .unwrap()
 }
 
 const SPEED: f64 = 22.2;
@@ -40,10 +44,24 @@ const NOISE: f64 = DEFAULT_NOISE_FLOOR_PSD;
 /// Band mean squares of the sensor output of `inputs` (× `gain(f)`) by `predict()` on a
 /// linear 0.1 Hz grid 0.5–1200 Hz (resolves the inter-wheel ripple).
 fn band_ms(inputs: &EngineInputs, bands: &[Band], gain: impl Fn(f64) -> f64) -> Vec<f64> {
-    let grid = FrequencyGrid { fmin_hz: 0.5, fmax_hz: 1200.0, points: 11_996, log: false };
+    let grid = FrequencyGrid {
+        fmin_hz: 0.5,
+        fmax_hz: 1200.0,
+        points: 11_996,
+        log: false,
+    };
     let p = predict(inputs, SPEED, &grid, f64::INFINITY).unwrap();
-    let s: Vec<f64> = p.psd_of(SENSOR_CHANNEL).unwrap().iter().zip(&p.frequency_hz).map(|(s, f)| s * gain(*f)).collect();
-    bands.iter().map(|b| band_mean_square_from_grid(&p.frequency_hz, &s, b).unwrap()).collect()
+    let s: Vec<f64> = p
+        .psd_of(SENSOR_CHANNEL)
+        .unwrap()
+        .iter()
+        .zip(&p.frequency_hz)
+        .map(|(s, f)| s * gain(*f))
+        .collect();
+    bands
+        .iter()
+        .map(|b| band_mean_square_from_grid(&p.frequency_hz, &s, b).unwrap())
+        .collect()
 }
 
 /// The test's own mount transmissibility |T|² = (1 + (2ζr)²)/((1 − r²)² + (2ζr)²).
@@ -77,22 +95,47 @@ struct Case {
     mount: Option<(f64, f64)>,
 }
 
-fn run_case(case: &Case, seeds: &[u64], rules: &[(&str, SpectraConfig)]) -> Vec<Vec<Vec<BandOutcome>>> {
+fn run_case(
+    case: &Case,
+    seeds: &[u64],
+    rules: &[(&str, SpectraConfig)],
+) -> Vec<Vec<Vec<BandOutcome>>> {
     let hl = load(&case.healthy);
     let healthy = hl.build(None);
     let faulty = load(&case.faulty).build(None);
-    let generator = load(&["track.generator.enabled=true"]).build(None).track.generator;
+    let generator = load(&["track.generator.enabled=true"])
+        .build(None)
+        .track
+        .generator;
     let fault = case.preset.fault(generator);
-    let cmp_cfg = ComparisonConfig { model_fmax_hz: hl.params.analysis.fmax_hz, ..Default::default() };
-    let pred = ModelSpectrum::predict_fine(&healthy, SENSOR_CHANNEL, SPEED, cmp_cfg.model_fmin_hz, cmp_cfg.model_fmax_hz, f64::INFINITY).unwrap();
+    let cmp_cfg = ComparisonConfig {
+        model_fmax_hz: hl.params.analysis.fmax_hz,
+        ..Default::default()
+    };
+    let pred = ModelSpectrum::predict_fine(
+        &healthy,
+        SENSOR_CHANNEL,
+        SPEED,
+        cmp_cfg.model_fmin_hz,
+        cmp_cfg.model_fmax_hz,
+        f64::INFINITY,
+    )
+    .unwrap();
     let mut out = Vec::new();
     for &seed in seeds {
-        let spec = PassageSpec { seed, ..PassageSpec::new(SPEED) };
+        let spec = PassageSpec {
+            seed,
+            ..PassageSpec::new(SPEED)
+        };
         let rec = synthesize(&healthy, &fault, &spec).unwrap();
         let mut per_rule = Vec::new();
         for (_, rule) in rules {
             let cmp = compare_with_model(&pred, rule, &rec.as_record(), &cmp_cfg).unwrap();
-            let tested: Vec<_> = cmp.report.channels[0].bands.iter().filter(|d| d.lower_db.is_some()).collect();
+            let tested: Vec<_> = cmp.report.channels[0]
+                .bands
+                .iter()
+                .filter(|d| d.lower_db.is_some())
+                .collect();
             let bands: Vec<Band> = tested.iter().map(|d| d.band.clone()).collect();
             let p_h = band_ms(&healthy, &bands, |_| 1.0);
             let p_f = match case.mount {
@@ -134,13 +177,22 @@ fn run_case(case: &Case, seeds: &[u64], rules: &[(&str, SpectraConfig)]) -> Vec<
 
 /// Frequency of the largest predicted sensor PSD value in [lo, hi] Hz.
 fn peak_hz(inputs: &EngineInputs, lo: f64, hi: f64) -> f64 {
-    let grid = FrequencyGrid { fmin_hz: lo, fmax_hz: hi, points: ((hi - lo) / 0.1) as usize + 1, log: false };
+    let grid = FrequencyGrid {
+        fmin_hz: lo,
+        fmax_hz: hi,
+        points: ((hi - lo) / 0.1) as usize + 1,
+        log: false,
+    };
     let p = predict(inputs, SPEED, &grid, f64::INFINITY).unwrap();
     p.max_in(SENSOR_CHANNEL, lo, hi).unwrap().frequency_hz
 }
 
 fn labels(bands: &[BandOutcome], e: Expect) -> Vec<&str> {
-    bands.iter().filter(|b| b.expect == e).map(|b| b.label.as_str()).collect()
+    bands
+        .iter()
+        .filter(|b| b.expect == e)
+        .map(|b| b.label.as_str())
+        .collect()
 }
 
 #[test]
@@ -156,8 +208,14 @@ fn fault_presets_are_flagged_where_the_physics_says() {
         faulty: faulty.to_vec(),
         mount,
     };
-    let soft = ["track.pad.k0_n_per_m=9.6e6", "track.calibration.method=none"];
-    let hard = ["track.pad.k0_n_per_m=2.4e7", "track.calibration.method=none"];
+    let soft = [
+        "track.pad.k0_n_per_m=9.6e6",
+        "track.calibration.method=none",
+    ];
+    let hard = [
+        "track.pad.k0_n_per_m=2.4e7",
+        "track.calibration.method=none",
+    ];
     let gen_on = ["track.generator.enabled=true"];
     let cases = [
         case(FaultPreset::Healthy, &[], &[], None),
@@ -165,7 +223,12 @@ fn fault_presets_are_flagged_where_the_physics_says() {
         case(FaultPreset::PadHardening, &[], &hard, None),
         case(FaultPreset::GeneratorMissing, &gen_on, &[], None),
         case(FaultPreset::GeneratorAdded, &[], &gen_on, None),
-        case(FaultPreset::RoughTrack, &[], &["irregularity.grade=3"], None),
+        case(
+            FaultPreset::RoughTrack,
+            &[],
+            &["irregularity.grade=3"],
+            None,
+        ),
         case(FaultPreset::LooseSensor, &[], &[], Some((500.0, 0.1))),
     ];
     let paper = load(&[]).build(None);
@@ -177,7 +240,11 @@ fn fault_presets_are_flagged_where_the_physics_says() {
         for (s, per_rule) in res.iter().enumerate() {
             for ((rname, _), bands) in rules.iter().zip(per_rule) {
                 let what = format!("{} seed {s} rule {rname}", case.preset);
-                eprintln!("== {what}: expected HIGH {:?}, LOW {:?}", labels(bands, Expect::High), labels(bands, Expect::Low));
+                eprintln!(
+                    "== {what}: expected HIGH {:?}, LOW {:?}",
+                    labels(bands, Expect::High),
+                    labels(bands, Expect::Low)
+                );
                 // 1. Where the expectation is clear, the verdict must follow it.
                 for b in bands {
                     let ok = match b.expect {
@@ -199,31 +266,65 @@ fn fault_presets_are_flagged_where_the_physics_says() {
             // 2. The physics of each fault, on the expectation (the verdicts follow by 1).
             match case.preset {
                 FaultPreset::Healthy => {
-                    assert!(default.iter().all(|b| b.expect == Expect::Consistent && b.flag == DeviationFlag::Consistent));
+                    assert!(
+                        default.iter().all(|b| b.expect == Expect::Consistent
+                            && b.flag == DeviationFlag::Consistent)
+                    );
                 }
                 FaultPreset::PadSoftening | FaultPreset::PadHardening => {
                     // Softer pads: less track stiffness ⇒ more quasi-static rail deflection
                     // below peak A (+3 dB for K × 0.6: receptance ∝ K^(−3/4) ⇒ 0.6^(−1.5)
                     // = +3.3 dB) and peak A moves down, so the bands at and above it lose
                     // level. Harder pads: the mirror image.
-                    let (below, above): (Vec<_>, Vec<_>) = if case.preset == FaultPreset::PadSoftening {
-                        (high0().collect(), low0().collect())
-                    } else {
-                        (low0().collect(), high0().collect())
-                    };
-                    assert!(below.len() >= 2 && !above.is_empty(), "{}: {below:?} {above:?}", case.preset, below = below.iter().map(|b| &b.label).collect::<Vec<_>>(), above = above.iter().map(|b| &b.label).collect::<Vec<_>>());
-                    assert!(below.iter().all(|b| b.upper_hz < f_a), "{}: bands below peak A {f_a} Hz", case.preset);
-                    assert!(above.iter().all(|b| b.upper_hz > f_a && b.center_hz < 200.0), "{}: bands above peak A", case.preset);
+                    let (below, above): (Vec<_>, Vec<_>) =
+                        if case.preset == FaultPreset::PadSoftening {
+                            (high0().collect(), low0().collect())
+                        } else {
+                            (low0().collect(), high0().collect())
+                        };
+                    assert!(
+                        below.len() >= 2 && !above.is_empty(),
+                        "{}: {below:?} {above:?}",
+                        case.preset,
+                        below = below.iter().map(|b| &b.label).collect::<Vec<_>>(),
+                        above = above.iter().map(|b| &b.label).collect::<Vec<_>>()
+                    );
+                    assert!(
+                        below.iter().all(|b| b.upper_hz < f_a),
+                        "{}: bands below peak A {f_a} Hz",
+                        case.preset
+                    );
+                    assert!(
+                        above
+                            .iter()
+                            .all(|b| b.upper_hz > f_a && b.center_hz < 200.0),
+                        "{}: bands above peak A",
+                        case.preset
+                    );
                     // Quasi-static level change below peak A: 10 log10(factor^(−3/2)), to
                     // 0.5 dB (the Winkler exponent −3/4 is an approximation for discrete
                     // supports and the wheel-on-rail coupling).
-                    let factor: f64 = if case.preset == FaultPreset::PadSoftening { 0.6 } else { 1.5 };
+                    let factor: f64 = if case.preset == FaultPreset::PadSoftening {
+                        0.6
+                    } else {
+                        1.5
+                    };
                     let qs = -15.0 * factor.log10();
                     let b20 = zero.iter().find(|b| b.label == "20").unwrap();
-                    assert!((b20.expected_db - qs).abs() < 0.5, "{}: 20 Hz band {:+.2} dB vs {qs:+.2}", case.preset, b20.expected_db);
+                    assert!(
+                        (b20.expected_db - qs).abs() < 0.5,
+                        "{}: 20 Hz band {:+.2} dB vs {qs:+.2}",
+                        case.preset,
+                        b20.expected_db
+                    );
                     // With the default 3 dB margin these ±3 dB changes are at the bound:
                     // nothing is *required* to be flagged there, and nothing above 160 Hz may be.
-                    assert!(default.iter().filter(|b| b.center_hz > 160.0).all(|b| b.flag == DeviationFlag::Consistent));
+                    assert!(
+                        default
+                            .iter()
+                            .filter(|b| b.center_hz > 160.0)
+                            .all(|b| b.flag == DeviationFlag::Consistent)
+                    );
                 }
                 FaultPreset::GeneratorMissing | FaultPreset::GeneratorAdded => {
                     // Peak B (wheel–rail contact resonance against the rail's local mass)
@@ -234,15 +335,25 @@ fn fault_presets_are_flagged_where_the_physics_says() {
                     // The largest expected change is in the 630–1000 Hz bands, and every
                     // band required to flag at margin 0 is one of them.
                     let in_b = |b: &BandOutcome| ["630", "800", "1k"].contains(&b.label.as_str());
-                    let max = zero.iter().max_by(|a, b| a.expected_db.abs().total_cmp(&b.expected_db.abs())).unwrap();
+                    let max = zero
+                        .iter()
+                        .max_by(|a, b| a.expected_db.abs().total_cmp(&b.expected_db.abs()))
+                        .unwrap();
                     assert!(in_b(max), "largest change in band {}", max.label);
                     assert!(high0().chain(low0()).count() >= 1 && high0().chain(low0()).all(in_b));
                     // Direction: without the generator the 1 kHz band (above peak B) rises.
                     let k = zero.iter().find(|b| b.label == "1k").unwrap();
                     let up = case.preset == FaultPreset::GeneratorMissing;
-                    assert!(if up { k.expected_db > 0.5 } else { k.expected_db < -0.5 });
+                    assert!(if up {
+                        k.expected_db > 0.5
+                    } else {
+                        k.expected_db < -0.5
+                    });
                     // The generator changes no band by ≥ 1.5 dB: invisible with a 3 dB margin.
-                    assert!(default.iter().all(|b| b.expect == Expect::Consistent && b.flag == DeviationFlag::Consistent));
+                    assert!(
+                        default.iter().all(|b| b.expect == Expect::Consistent
+                            && b.flag == DeviationFlag::Consistent)
+                    );
                 }
                 FaultPreset::RoughTrack => {
                     // Linear system: every PSD scales by the A_v ratio of grades 3 and 5.
@@ -250,7 +361,12 @@ fn fault_presets_are_flagged_where_the_physics_says() {
                     assert!((db - 5.12).abs() < 0.01);
                     for b in zero {
                         // Noise is ≤ 0.05 % of the predicted bands here: ≤ 0.002 dB.
-                        assert!((b.expected_db - db).abs() < 0.01, "band {}: {}", b.label, b.expected_db);
+                        assert!(
+                            (b.expected_db - db).abs() < 0.01,
+                            "band {}: {}",
+                            b.label,
+                            b.expected_db
+                        );
                     }
                     // Broadband HIGH even with the 3 dB margin (from the 63 Hz band up the
                     // band EDOF makes it certain), never LOW.
@@ -260,9 +376,17 @@ fn fault_presets_are_flagged_where_the_physics_says() {
                 FaultPreset::LooseSensor => {
                     // |T|² ≈ 1 well below f_n, 26 (+14 dB) at f_n, 1 at √2 f_n, < 1 above.
                     let fn_hz = 500.0;
-                    assert!(zero.iter().filter(|b| b.center_hz < 0.2 * fn_hz).all(|b| b.expected_db.abs() < 0.5));
+                    assert!(
+                        zero.iter()
+                            .filter(|b| b.center_hz < 0.2 * fn_hz)
+                            .all(|b| b.expected_db.abs() < 0.5)
+                    );
                     for b in high0() {
-                        assert!(b.center_hz > 0.35 * fn_hz && b.center_hz < 1.4 * fn_hz, "HIGH band {}", b.label);
+                        assert!(
+                            b.center_hz > 0.35 * fn_hz && b.center_hz < 1.4 * fn_hz,
+                            "HIGH band {}",
+                            b.label
+                        );
                     }
                     for b in low0() {
                         assert!(b.center_hz > 1.4 * fn_hz, "LOW band {}", b.label);
@@ -271,7 +395,12 @@ fn fault_presets_are_flagged_where_the_physics_says() {
                     // 0.5 f_n clean.
                     let b500 = default.iter().find(|b| b.label == "500").unwrap();
                     assert!(b500.expect == Expect::High && b500.expected_db > 10.0);
-                    assert!(default.iter().filter(|b| b.center_hz < 0.5 * fn_hz).all(|b| b.flag == DeviationFlag::Consistent));
+                    assert!(
+                        default
+                            .iter()
+                            .filter(|b| b.center_hz < 0.5 * fn_hz)
+                            .all(|b| b.flag == DeviationFlag::Consistent)
+                    );
                 }
             }
         }
@@ -283,9 +412,16 @@ fn presets_change_exactly_what_the_parameter_file_would() {
     let paper = load(&[]).build(None);
     let close = |a: f64, b: f64| (a / b - 1.0).abs() < 1e-12;
     // Pad presets = the parameter file with K0 scaled (everything else identical).
-    for (preset, k0) in [(FaultPreset::PadSoftening, 9.6e6), (FaultPreset::PadHardening, 2.4e7)] {
+    for (preset, k0) in [
+        (FaultPreset::PadSoftening, 9.6e6),
+        (FaultPreset::PadHardening, 2.4e7),
+    ] {
         let f = preset.fault(None).apply(&paper).unwrap();
-        let mut expected = load(&[&format!("track.pad.k0_n_per_m={k0}"), "track.calibration.method=none"]).build(None);
+        let mut expected = load(&[
+            &format!("track.pad.k0_n_per_m={k0}"),
+            "track.calibration.method=none",
+        ])
+        .build(None);
         assert!(close(f.inputs.track.pad.k0_n_per_m, k0));
         expected.track.pad.k0_n_per_m = f.inputs.track.pad.k0_n_per_m;
         assert_eq!(f.inputs, expected);
@@ -293,32 +429,84 @@ fn presets_change_exactly_what_the_parameter_file_would() {
     }
     let with = load(&["track.generator.enabled=true"]).build(None);
     let generator = with.track.generator;
-    assert_eq!(FaultPreset::GeneratorMissing.fault(generator).apply(&with).unwrap().inputs, paper);
-    assert_eq!(FaultPreset::GeneratorAdded.fault(generator).apply(&paper).unwrap().inputs, with);
-    assert_eq!(FaultPreset::RoughTrack.fault(None).apply(&paper).unwrap().inputs, load(&["irregularity.grade=3"]).build(None));
+    assert_eq!(
+        FaultPreset::GeneratorMissing
+            .fault(generator)
+            .apply(&with)
+            .unwrap()
+            .inputs,
+        paper
+    );
+    assert_eq!(
+        FaultPreset::GeneratorAdded
+            .fault(generator)
+            .apply(&paper)
+            .unwrap()
+            .inputs,
+        with
+    );
+    assert_eq!(
+        FaultPreset::RoughTrack
+            .fault(None)
+            .apply(&paper)
+            .unwrap()
+            .inputs,
+        load(&["irregularity.grade=3"]).build(None)
+    );
     let loose = FaultPreset::LooseSensor.fault(None).apply(&paper).unwrap();
     assert_eq!(loose.inputs, paper);
-    assert_eq!(loose.sensor_mount, Some(SensorMount { natural_hz: 500.0, damping_ratio: 0.1 }));
-    assert_eq!(FaultPreset::Healthy.fault(None).apply(&paper).unwrap().inputs, paper);
+    assert_eq!(
+        loose.sensor_mount,
+        Some(SensorMount {
+            natural_hz: 500.0,
+            damping_ratio: 0.1
+        })
+    );
+    assert_eq!(
+        FaultPreset::Healthy
+            .fault(None)
+            .apply(&paper)
+            .unwrap()
+            .inputs,
+        paper
+    );
     // German low disturbance → high.
     let german = load(&["irregularity.spectrum=german_low"]).build(None);
     assert_eq!(
-        FaultPreset::RoughTrack.fault(None).apply(&german).unwrap().inputs,
+        FaultPreset::RoughTrack
+            .fault(None)
+            .apply(&german)
+            .unwrap()
+            .inputs,
         load(&["irregularity.spectrum=german_high"]).build(None)
     );
 
     // Not applicable: clear messages naming the preset and the way out.
     let msg = |r: Result<FaultedModel, SyntheticError>| r.unwrap_err().to_string();
     let m = msg(FaultPreset::GeneratorMissing.fault(None).apply(&paper));
-    assert!(m.starts_with("generator-missing: ") && m.contains("track.generator.enabled=true"), "{m}");
+    assert!(
+        m.starts_with("generator-missing: ") && m.contains("track.generator.enabled=true"),
+        "{m}"
+    );
     let m = msg(FaultPreset::GeneratorAdded.fault(None).apply(&with));
-    assert!(m.starts_with("generator-added: ") && m.contains("generator-missing"), "{m}");
-    let m = msg(FaultPreset::RoughTrack.fault(None).apply(&load(&["irregularity.grade=2"]).build(None)));
+    assert!(
+        m.starts_with("generator-added: ") && m.contains("generator-missing"),
+        "{m}"
+    );
+    let m = msg(FaultPreset::RoughTrack
+        .fault(None)
+        .apply(&load(&["irregularity.grade=2"]).build(None)));
     assert!(m.starts_with("rough-track: AAR grade 2"), "{m}");
-    let m = msg(FaultPreset::RoughTrack.fault(None).apply(&load(&["irregularity.spectrum=chinese_ballastless"]).build(None)));
+    let m = msg(FaultPreset::RoughTrack
+        .fault(None)
+        .apply(&load(&["irregularity.spectrum=chinese_ballastless"]).build(None)));
     assert!(m.contains("chinese_ballastless"), "{m}");
     let m = msg(Fault::PadStiffness { factor: 0.0 }.apply(&paper));
     assert!(m.starts_with("pad_factor = 0: must be > 0"), "{m}");
-    let m = msg(Fault::LooseSensor(SensorMount { natural_hz: -5.0, damping_ratio: 0.1 }).apply(&paper));
+    let m = msg(Fault::LooseSensor(SensorMount {
+        natural_hz: -5.0,
+        damping_ratio: 0.1,
+    })
+    .apply(&paper));
     assert!(m.starts_with("mount_natural_hz = -5"), "{m}");
 }

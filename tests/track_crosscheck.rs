@@ -11,7 +11,12 @@ use symtrack::model::symplectic::InfiniteTrack;
 use symtrack::model::track::{Rail, Track};
 
 fn rail(eta: f64) -> Rail {
-    Rail { youngs_modulus_pa: 2.059e11, second_moment_m4: 3.217e-5, mass_per_length_kg_per_m: 60.64, loss_factor: eta }
+    Rail {
+        youngs_modulus_pa: 2.059e11,
+        second_moment_m4: 3.217e-5,
+        mass_per_length_kg_per_m: 60.64,
+        loss_factor: eta,
+    }
 }
 
 /// The paper track with rail damping η_r = 0.01 (see the first test for why).
@@ -22,7 +27,9 @@ fn paper_track(l: f64) -> Track {
 }
 
 fn log_grid(f0: f64, f1: f64, n: usize) -> Vec<f64> {
-    (0..n).map(|i| f0 * (f1 / f0).powf(i as f64 / (n - 1) as f64)).collect()
+    (0..n)
+        .map(|i| f0 * (f1 / f0).powf(i as f64 / (n - 1) as f64))
+        .collect()
 }
 
 fn rel(a: C64, b: C64) -> f64 {
@@ -53,10 +60,15 @@ fn symplectic_matches_long_finite_element_rail() {
                 worst_length_change = worst_length_change.max(rel(h_short[(p, 0)], h_long[(p, 0)]));
             }
         }
-        eprintln!("l = {l} m: max |H| error vs 400-span FE {worst:.2e}, 200→400 spans change {worst_length_change:.2e}");
+        eprintln!(
+            "l = {l} m: max |H| error vs 400-span FE {worst:.2e}, 200→400 spans change {worst_length_change:.2e}"
+        );
         // Length convergence of the reference itself: doubling it from 200 to 400 spans
         // changes nothing above 1e-3 (reflections decay as |μ_max|^N).
-        assert!(worst_length_change < 1e-3, "l = {l}: FE length change {worst_length_change:e}");
+        assert!(
+            worst_length_change < 1e-3,
+            "l = {l}: FE length change {worst_length_change:e}"
+        );
         // The issue's acceptance: ≤ 1 % magnitude error, driving point and transfer.
         assert!(worst < 1e-2, "l = {l}: symplectic vs FE {worst:e}");
         // In fact both solve the same discrete problem, so the agreement is far tighter
@@ -92,7 +104,13 @@ fn discrete_supports_converge_to_winkler_beam() {
             spacing_m: l,
             // Keep elements ≈ 7.5 cm long so the mesh is not what converges.
             elements_per_span: ((l / 0.075).round() as usize).max(2),
-            pad: Pad::constant(kf * l, PadDamping::ViscousHysteretic { viscous_n_s_per_m: cf * l, loss_factor: 0.0 }),
+            pad: Pad::constant(
+                kf * l,
+                PadDamping::ViscousHysteretic {
+                    viscous_n_s_per_m: cf * l,
+                    loss_factor: 0.0,
+                },
+            ),
             sleeper: None,
         };
         // Load and response at a support, and a transfer point 0.6 m away.
@@ -107,7 +125,10 @@ fn discrete_supports_converge_to_winkler_beam() {
         }
         eprintln!("l = {l} m: max relative error vs Winkler {worst:.2e}");
         // physics.md §5.1: error falls roughly as l⁴; it must fall at every refinement.
-        assert!(worst < previous, "no convergence at l = {l}: {worst:e} ≥ {previous:e}");
+        assert!(
+            worst < previous,
+            "no convergence at l = {l}: {worst:e} ≥ {previous:e}"
+        );
         previous = worst;
         if l <= 0.1 {
             // Acceptance (issue: ≤ 2 %); the prototype reached ≤ 1.1e-5 at l = 0.1 m.

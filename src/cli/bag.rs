@@ -26,9 +26,13 @@ pub fn run(a: BagArgs) -> CliResult<()> {
     match a.command {
         BagCommand::Recover { input, output } => {
             if !input.is_file() {
-                return Err(super::CliError::Usage(format!("bag recover: {} is not a file", input.display())));
+                return Err(super::CliError::Usage(format!(
+                    "bag recover: {} is not a file",
+                    input.display()
+                )));
             }
-            let report = crate::bag::recover(&input, &output).map_err(super::runtime("bag recover"))?;
+            let report =
+                crate::bag::recover(&input, &output).map_err(super::runtime("bag recover"))?;
             println!("{report}");
             Ok(())
         }

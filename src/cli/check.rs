@@ -10,8 +10,9 @@ use super::plot::{Highlight, Panel, Series, plot_panels};
 use super::{CliError, CliResult, ParamArgs};
 use crate::spectra::{DeviationFlag, ExclusionReason, Severity, SpectraError};
 use crate::synthetic::{
-    self, Comparison, ComparisonConfig, DEFAULT_DURATION_S, DEFAULT_NOISE_FLOOR_PSD, DEFAULT_SAMPLE_RATE_HZ, Fault,
-    FaultPreset, MainsHum, PassageInterval, PassageRecord, PassageSpec, SensorMount, SyntheticError,
+    self, Comparison, ComparisonConfig, DEFAULT_DURATION_S, DEFAULT_NOISE_FLOOR_PSD,
+    DEFAULT_SAMPLE_RATE_HZ, Fault, FaultPreset, MainsHum, PassageInterval, PassageRecord,
+    PassageSpec, SensorMount, SyntheticError,
 };
 use clap::Args;
 use serde::Serialize;
@@ -23,11 +24,13 @@ use std::path::{Path, PathBuf};
 pub const CHECK_SCHEMA: &str = "symtrack.check/1";
 
 #[derive(Args, Debug)]
-#[command(after_help = "Presets: healthy, pad-softening (K0 × 0.6), pad-hardening (K0 × 1.5), generator-missing \
+#[command(
+    after_help = "Presets: healthy, pad-softening (K0 × 0.6), pad-hardening (K0 × 1.5), generator-missing \
 (track configured with a generator, record without), generator-added (the reverse), rough-track (AAR grade − 2), \
 loose-sensor (mount resonance 500 Hz, ζ = 0.1). The synthetic record is drawn from the model's predicted PSD \
 (random-phase FFT synthesis), not simulated in time. Welch/band/rule settings: the parameter file's monitoring \
-section, e.g. --set monitoring.deviation.model_margin_db=1. Exit status 0 whatever the verdict, 2 for bad input.")]
+section, e.g. --set monitoring.deviation.model_margin_db=1. Exit status 0 whatever the verdict, 2 for bad input."
+)]
 pub struct CheckArgs {
     #[command(flatten)]
     pub params: ParamArgs,
@@ -44,31 +47,74 @@ pub struct CheckArgs {
     #[arg(long, value_name = "V", allow_hyphen_values = true)]
     speed_mps: Option<String>,
     /// Seed of the synthetic record (same seed, same record).
-    #[arg(long, value_name = "N", default_value = "1", allow_hyphen_values = true, conflicts_with = "record")]
+    #[arg(
+        long,
+        value_name = "N",
+        default_value = "1",
+        allow_hyphen_values = true,
+        conflicts_with = "record"
+    )]
     seed: String,
     /// Passage interval (vehicle over the sensor) of the synthetic record, s [default: 20].
-    #[arg(long, value_name = "T", allow_hyphen_values = true, conflicts_with = "record")]
+    #[arg(
+        long,
+        value_name = "T",
+        allow_hyphen_values = true,
+        conflicts_with = "record"
+    )]
     duration_s: Option<String>,
     /// Sample rate of the synthetic record, Hz [default: 5120].
-    #[arg(long, value_name = "FS", allow_hyphen_values = true, conflicts_with = "record")]
+    #[arg(
+        long,
+        value_name = "FS",
+        allow_hyphen_values = true,
+        conflicts_with = "record"
+    )]
     sample_rate_hz: Option<String>,
     /// Sensor noise floor, (m/s²)²/Hz: added to the synthetic record and to the prediction [default: 1e-6].
     #[arg(long, value_name = "PSD", allow_hyphen_values = true)]
     noise_floor: Option<String>,
     /// Mains hum frequency of the synthetic record, Hz (with --hum-amplitude).
-    #[arg(long, value_name = "HZ", allow_hyphen_values = true, requires = "hum_amplitude", conflicts_with = "record")]
+    #[arg(
+        long,
+        value_name = "HZ",
+        allow_hyphen_values = true,
+        requires = "hum_amplitude",
+        conflicts_with = "record"
+    )]
     hum_hz: Option<String>,
     /// Mains hum amplitude, m/s² peak.
-    #[arg(long, value_name = "A", allow_hyphen_values = true, requires = "hum_hz", conflicts_with = "record")]
+    #[arg(
+        long,
+        value_name = "A",
+        allow_hyphen_values = true,
+        requires = "hum_hz",
+        conflicts_with = "record"
+    )]
     hum_amplitude: Option<String>,
     /// K0 multiplier of pad-softening / pad-hardening [default: 0.6 / 1.5].
-    #[arg(long, value_name = "X", allow_hyphen_values = true, conflicts_with = "record")]
+    #[arg(
+        long,
+        value_name = "X",
+        allow_hyphen_values = true,
+        conflicts_with = "record"
+    )]
     pad_factor: Option<String>,
     /// Mount resonance of loose-sensor, Hz [default: 500].
-    #[arg(long, value_name = "HZ", allow_hyphen_values = true, conflicts_with = "record")]
+    #[arg(
+        long,
+        value_name = "HZ",
+        allow_hyphen_values = true,
+        conflicts_with = "record"
+    )]
     mount_hz: Option<String>,
     /// Mount damping ratio of loose-sensor [default: 0.1].
-    #[arg(long, value_name = "ZETA", allow_hyphen_values = true, conflicts_with = "record")]
+    #[arg(
+        long,
+        value_name = "ZETA",
+        allow_hyphen_values = true,
+        conflicts_with = "record"
+    )]
     mount_damping: Option<String>,
     /// Draw measured vs predicted band PSD and Welch vs predicted PSD, flagged bands shaded (.svg or .png).
     #[arg(long, value_name = "FILE")]
@@ -82,8 +128,17 @@ pub struct CheckArgs {
 #[derive(Clone, Debug, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 enum Source {
-    Synthetic { preset: FaultPreset, fault: Fault, description: String, spec: PassageSpec },
-    Record { file: String, samples: usize, start_time_s: f64 },
+    Synthetic {
+        preset: FaultPreset,
+        fault: Fault,
+        description: String,
+        spec: PassageSpec,
+    },
+    Record {
+        file: String,
+        samples: usize,
+        start_time_s: f64,
+    },
 }
 
 #[derive(Serialize)]
@@ -102,7 +157,9 @@ fn usage(m: impl Into<String>) -> CliError {
 
 /// A number given on the command line; the library validates the range.
 fn number(flag: &str, v: &str) -> CliResult<f64> {
-    v.trim().parse::<f64>().map_err(|_| usage(format!("{flag} {v}: not a number")))
+    v.trim()
+        .parse::<f64>()
+        .map_err(|_| usage(format!("{flag} {v}: not a number")))
 }
 
 /// The command-line option of a library field, for messages.
@@ -124,8 +181,14 @@ fn flag_of(field: &str) -> &str {
 
 fn lib_error(e: SyntheticError) -> CliError {
     match e {
-        SyntheticError::Invalid { field, value, allowed } => usage(format!("{} {value}: {allowed}", flag_of(field))),
-        SyntheticError::NotApplicable { preset, reason } => usage(format!("--synthetic {preset}: {reason}")),
+        SyntheticError::Invalid {
+            field,
+            value,
+            allowed,
+        } => usage(format!("{} {value}: {allowed}", flag_of(field))),
+        SyntheticError::NotApplicable { preset, reason } => {
+            usage(format!("--synthetic {preset}: {reason}"))
+        }
         SyntheticError::Spectra(s) => spectra_error(s),
         e @ SyntheticError::Solve(_) => CliError::Runtime(e.to_string()),
     }
@@ -152,16 +215,25 @@ pub fn run(a: CheckArgs) -> CliResult<()> {
         )));
     }
     if let Some(p) = &a.plot {
-        let ext = p.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+        let ext = p
+            .extension()
+            .and_then(|e| e.to_str())
+            .unwrap_or("")
+            .to_ascii_lowercase();
         if ext != "svg" && ext != "png" {
-            return Err(usage(format!("--plot {}: the file must end in .svg or .png", p.display())));
+            return Err(usage(format!(
+                "--plot {}: the file must end in .svg or .png",
+                p.display()
+            )));
         }
     }
     let preset = match &a.synthetic {
-        Some(name) => Some(
-            FaultPreset::from_name(name)
-                .ok_or_else(|| usage(format!("--synthetic {name}: unknown preset; allowed: {}", FaultPreset::names())))?,
-        ),
+        Some(name) => Some(FaultPreset::from_name(name).ok_or_else(|| {
+            usage(format!(
+                "--synthetic {name}: unknown preset; allowed: {}",
+                FaultPreset::names()
+            ))
+        })?),
         None => None,
     };
     let noise = match &a.noise_floor {
@@ -169,7 +241,9 @@ pub fn run(a: CheckArgs) -> CliResult<()> {
         None => DEFAULT_NOISE_FLOOR_PSD,
     };
     if !(noise.is_finite() && noise >= 0.0) {
-        return Err(usage(format!("--noise-floor {noise}: must be finite and ≥ 0 ((m/s²)²/Hz)")));
+        return Err(usage(format!(
+            "--noise-floor {noise}: must be finite and ≥ 0 ((m/s²)²/Hz)"
+        )));
     }
     let mut overrides = Vec::new();
     if let Some(v) = &a.speed_mps {
@@ -202,7 +276,12 @@ pub fn run(a: CheckArgs) -> CliResult<()> {
             }
             let fault = preset_fault(&a, preset, &loaded)?;
             let rec = synthetic::synthesize(&healthy, &fault, &spec).map_err(lib_error)?;
-            let source = Source::Synthetic { preset, fault, description: fault.describe(), spec: spec.clone() };
+            let source = Source::Synthetic {
+                preset,
+                fault,
+                description: fault.describe(),
+                spec: spec.clone(),
+            };
             (source, rec.samples, spec.sample_rate_hz, rec.passage)
         }
         None => {
@@ -211,14 +290,27 @@ pub fn run(a: CheckArgs) -> CliResult<()> {
             let record_s = samples.len() as f64 / fs;
             let passage = match &a.passage_s {
                 Some(s) => parse_interval(s, record_s)?,
-                None => PassageInterval { start_s: 0.0, end_s: record_s },
+                None => PassageInterval {
+                    start_s: 0.0,
+                    end_s: record_s,
+                },
             };
-            let source = Source::Record { file: path.display().to_string(), samples: samples.len(), start_time_s: t0 };
+            let source = Source::Record {
+                file: path.display().to_string(),
+                samples: samples.len(),
+                start_time_s: t0,
+            };
             (source, samples, fs, passage)
         }
     };
-    let record = PassageRecord { samples: &samples, sample_rate_hz: fs, passage, speed_mps: healthy.speed_mps };
-    let cmp = synthetic::compare_passage(&healthy, spectra, &record, &cmp_cfg).map_err(lib_error)?;
+    let record = PassageRecord {
+        samples: &samples,
+        sample_rate_hz: fs,
+        passage,
+        speed_mps: healthy.speed_mps,
+    };
+    let cmp =
+        synthetic::compare_passage(&healthy, spectra, &record, &cmp_cfg).map_err(lib_error)?;
 
     if let Some(path) = &a.plot {
         plot_check(path, &cmp, &source)?;
@@ -240,16 +332,25 @@ pub fn run(a: CheckArgs) -> CliResult<()> {
             eprintln!("warning: {w}");
         }
         let generator = healthy.track.generator.is_some();
-        write!(out, "{}", table(&cmp, &source, generator, spectra)).map_err(super::runtime("stdout"))?;
+        write!(out, "{}", table(&cmp, &source, generator, spectra))
+            .map_err(super::runtime("stdout"))?;
     }
     Ok(())
 }
 
 fn synthetic_spec(a: &CheckArgs, speed_mps: f64, noise: f64) -> CliResult<PassageSpec> {
     let seed = a.seed.trim().parse::<u64>().map_err(|_| {
-        usage(format!("--seed {}: must be an integer in [0, {}]", a.seed, u64::MAX))
+        usage(format!(
+            "--seed {}: must be an integer in [0, {}]",
+            a.seed,
+            u64::MAX
+        ))
     })?;
-    let mut spec = PassageSpec { seed, noise_floor_psd: noise, ..PassageSpec::new(speed_mps) };
+    let mut spec = PassageSpec {
+        seed,
+        noise_floor_psd: noise,
+        ..PassageSpec::new(speed_mps)
+    };
     spec.sample_rate_hz = match &a.sample_rate_hz {
         Some(v) => number("--sample-rate-hz", v)?,
         None => DEFAULT_SAMPLE_RATE_HZ,
@@ -268,17 +369,25 @@ fn synthetic_spec(a: &CheckArgs, speed_mps: f64, noise: f64) -> CliResult<Passag
     Ok(spec)
 }
 
-fn preset_fault(a: &CheckArgs, preset: FaultPreset, loaded: &crate::config::LoadedParams) -> CliResult<Fault> {
+fn preset_fault(
+    a: &CheckArgs,
+    preset: FaultPreset,
+    loaded: &crate::config::LoadedParams,
+) -> CliResult<Fault> {
     let configured_generator = loaded.build(Some(true)).track.generator;
     let mut fault = preset.fault(configured_generator);
-    let only = |flag: &str, presets: &str| usage(format!("{flag} only applies to --synthetic {presets}"));
+    let only =
+        |flag: &str, presets: &str| usage(format!("{flag} only applies to --synthetic {presets}"));
     match (&mut fault, &a.pad_factor) {
         (Fault::PadStiffness { factor }, Some(v)) => *factor = number("--pad-factor", v)?,
         (_, Some(_)) => return Err(only("--pad-factor", "pad-softening or pad-hardening")),
         _ => {}
     }
     match &mut fault {
-        Fault::LooseSensor(SensorMount { natural_hz, damping_ratio }) => {
+        Fault::LooseSensor(SensorMount {
+            natural_hz,
+            damping_ratio,
+        }) => {
             if let Some(v) = &a.mount_hz {
                 *natural_hz = number("--mount-hz", v)?;
             }
@@ -295,19 +404,38 @@ fn preset_fault(a: &CheckArgs, preset: FaultPreset, loaded: &crate::config::Load
 
 fn parse_interval(s: &str, record_s: f64) -> CliResult<PassageInterval> {
     let bad = |why: String| usage(format!("--passage-s {s}: {why}"));
-    let (a, b) = s.split_once(':').ok_or_else(|| bad("expected START:END in s".into()))?;
-    let start: f64 = a.trim().parse().map_err(|_| bad("START is not a number".into()))?;
-    let end: f64 = b.trim().parse().map_err(|_| bad("END is not a number".into()))?;
-    if !(start.is_finite() && end.is_finite() && start >= 0.0 && end > start && end <= record_s * (1.0 + 1e-9)) {
-        return Err(bad(format!("need 0 ≤ START < END ≤ {record_s} s (the record's length)")));
+    let (a, b) = s
+        .split_once(':')
+        .ok_or_else(|| bad("expected START:END in s".into()))?;
+    let start: f64 = a
+        .trim()
+        .parse()
+        .map_err(|_| bad("START is not a number".into()))?;
+    let end: f64 = b
+        .trim()
+        .parse()
+        .map_err(|_| bad("END is not a number".into()))?;
+    if !(start.is_finite()
+        && end.is_finite()
+        && start >= 0.0
+        && end > start
+        && end <= record_s * (1.0 + 1e-9))
+    {
+        return Err(bad(format!(
+            "need 0 ≤ START < END ≤ {record_s} s (the record's length)"
+        )));
     }
-    Ok(PassageInterval { start_s: start, end_s: end })
+    Ok(PassageInterval {
+        start_s: start,
+        end_s: end,
+    })
 }
 
 /// Reads `time_s,accel_mps2` rows; returns (first time, sample rate, samples).
 fn read_record(path: &Path) -> CliResult<(f64, f64, Vec<f64>)> {
     let name = path.display();
-    let text = std::fs::read_to_string(path).map_err(|e| usage(format!("--record {name}: cannot be read: {e}")))?;
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| usage(format!("--record {name}: cannot be read: {e}")))?;
     let mut t = Vec::new();
     let mut x = Vec::new();
     for (i, line) in text.lines().enumerate() {
@@ -316,7 +444,11 @@ fn read_record(path: &Path) -> CliResult<(f64, f64, Vec<f64>)> {
             continue;
         }
         let cells: Vec<&str> = line.split([',', ';', '\t']).map(str::trim).collect();
-        let nums: Option<Vec<f64>> = cells.iter().take(2).map(|c| c.parse::<f64>().ok()).collect();
+        let nums: Option<Vec<f64>> = cells
+            .iter()
+            .take(2)
+            .map(|c| c.parse::<f64>().ok())
+            .collect();
         match nums {
             Some(v) if v.len() == 2 && v[0].is_finite() && v[1].is_finite() => {
                 t.push(v[0]);
@@ -332,7 +464,10 @@ fn read_record(path: &Path) -> CliResult<(f64, f64, Vec<f64>)> {
         }
     }
     if t.len() < 2 {
-        return Err(usage(format!("--record {name}: needs at least 2 samples, found {}", t.len())));
+        return Err(usage(format!(
+            "--record {name}: needs at least 2 samples, found {}",
+            t.len()
+        )));
     }
     let n = t.len();
     let dt = (t[n - 1] - t[0]) / (n - 1) as f64;
@@ -340,7 +475,10 @@ fn read_record(path: &Path) -> CliResult<(f64, f64, Vec<f64>)> {
         return Err(usage(format!("--record {name}: time_s must increase")));
     }
     // Uniform sampling: every step within 1 % of the mean step.
-    if let Some(k) = t.windows(2).position(|w| ((w[1] - w[0]) / dt - 1.0).abs() > 0.01) {
+    if let Some(k) = t
+        .windows(2)
+        .position(|w| ((w[1] - w[0]) / dt - 1.0).abs() > 0.01)
+    {
         return Err(usage(format!(
             "--record {name}: non-uniform sampling at sample {}: step {} s vs mean {dt} s (1 % allowed); resample first",
             k + 1,
@@ -369,14 +507,24 @@ fn severity_name(s: Severity) -> &'static str {
 }
 
 /// The one-screen table.
-fn table(cmp: &Comparison, source: &Source, generator: bool, spectra: &crate::spectra::SpectraConfig) -> String {
+fn table(
+    cmp: &Comparison,
+    source: &Source,
+    generator: bool,
+    spectra: &crate::spectra::SpectraConfig,
+) -> String {
     let mut s = String::new();
     let ch = &cmp.report.channels[0];
     let w = &cmp.welch;
     let dev = &spectra.deviation;
     let p = cmp.passage;
     match source {
-        Source::Synthetic { preset, description, spec, .. } => {
+        Source::Synthetic {
+            preset,
+            description,
+            spec,
+            ..
+        } => {
             let _ = writeln!(
                 s,
                 "symtrack check: synthetic passage, preset {preset} ({description}), seed {}",
@@ -434,13 +582,19 @@ fn table(cmp: &Comparison, source: &Source, generator: bool, spectra: &crate::sp
         "\n{:>7} {:>11} {:>11} {:>9} {:>17} {:>6} {:>8}",
         "band", "measured", "predicted", "ratio", "bounds", "flag", "severity"
     );
-    let _ = writeln!(s, "{:>7} {:>11} {:>11} {:>9} {:>17}", "Hz", "(m/s²)²/Hz", "(m/s²)²/Hz", "dB", "dB");
+    let _ = writeln!(
+        s,
+        "{:>7} {:>11} {:>11} {:>9} {:>17}",
+        "Hz", "(m/s²)²/Hz", "(m/s²)²/Hz", "dB", "dB"
+    );
     // Not-tested bands, grouped by reason.
     let mut skipped: Vec<(String, Vec<&str>)> = Vec::new();
     for (d, b) in ch.bands.iter().zip(&cmp.bands) {
         let reason = match d.flag {
             DeviationFlag::Unresolved => Some("unresolved (< 2 Welch bins)".to_string()),
-            DeviationFlag::Excluded if b.noise_dominated => Some("noise-dominated (noise > half the prediction)".to_string()),
+            DeviationFlag::Excluded if b.noise_dominated => {
+                Some("noise-dominated (noise > half the prediction)".to_string())
+            }
             DeviationFlag::Excluded => Some(
                 match d.excluded_reason {
                     Some(ExclusionReason::BelowFloor) => "below monitoring.deviation.min_freq_hz",
@@ -464,9 +618,17 @@ fn table(cmp: &Comparison, source: &Source, generator: bool, spectra: &crate::sp
                     d.measured_psd,
                     d.predicted_psd.unwrap_or(f64::NAN),
                     d.ratio_db.unwrap_or(f64::NAN),
-                    format!("[{:+.2}, {:+.2}]", d.lower_db.unwrap_or(f64::NAN), d.upper_db.unwrap_or(f64::NAN)),
+                    format!(
+                        "[{:+.2}, {:+.2}]",
+                        d.lower_db.unwrap_or(f64::NAN),
+                        d.upper_db.unwrap_or(f64::NAN)
+                    ),
                     flag_name(d.flag),
-                    if d.severity == Severity::Ok { "" } else { severity_name(d.severity) }
+                    if d.severity == Severity::Ok {
+                        ""
+                    } else {
+                        severity_name(d.severity)
+                    }
                 );
             }
         }
@@ -474,7 +636,13 @@ fn table(cmp: &Comparison, source: &Source, generator: bool, spectra: &crate::sp
     if !skipped.is_empty() {
         let parts: Vec<String> = skipped
             .iter()
-            .map(|(r, l)| if l.len() == 1 { format!("{} Hz {r}", l[0]) } else { format!("{}–{} Hz {r}", l[0], l[l.len() - 1]) })
+            .map(|(r, l)| {
+                if l.len() == 1 {
+                    format!("{} Hz {r}", l[0])
+                } else {
+                    format!("{}–{} Hz {r}", l[0], l[l.len() - 1])
+                }
+            })
             .collect();
         let _ = writeln!(s, "not tested: {}", parts.join("; "));
     }
@@ -512,7 +680,11 @@ fn plot_check(path: &Path, cmp: &Comparison, source: &Source) -> CliResult<()> {
         .bands
         .iter()
         .filter(|d| matches!(d.flag, DeviationFlag::High | DeviationFlag::Low))
-        .map(|d| Highlight { lower_hz: d.band.lower_hz, upper_hz: d.band.upper_hz, level: u8::from(d.severity == Severity::Error) })
+        .map(|d| Highlight {
+            lower_hz: d.band.lower_hz,
+            upper_hz: d.band.upper_hz,
+            level: u8::from(d.severity == Severity::Error),
+        })
         .collect();
     let what = match source {
         Source::Synthetic { preset, spec, .. } => format!("synthetic {preset}, seed {}", spec.seed),
@@ -523,31 +695,70 @@ fn plot_check(path: &Path, cmp: &Comparison, source: &Source) -> CliResult<()> {
     // dominated by one or two bins.
     let first_bin_hz = 1.5 * cmp.welch.bin_width_hz();
     let shown: Vec<usize> = (0..ch.bands.len())
-        .filter(|&i| ch.bands[i].flag != DeviationFlag::Unresolved && ch.bands[i].band.lower_hz >= first_bin_hz)
+        .filter(|&i| {
+            ch.bands[i].flag != DeviationFlag::Unresolved
+                && ch.bands[i].band.lower_hz >= first_bin_hz
+        })
         .collect();
     let centers: Vec<f64> = shown.iter().map(|&i| ch.bands[i].band.center_hz).collect();
     let measured: Vec<f64> = shown.iter().map(|&i| ch.bands[i].measured_psd).collect();
-    let predicted: Vec<f64> =
-        shown.iter().map(|&i| cmp.bands[i].model_psd.map_or(f64::NAN, |m| m + cmp.bands[i].noise_psd)).collect();
+    let predicted: Vec<f64> = shown
+        .iter()
+        .map(|&i| {
+            cmp.bands[i]
+                .model_psd
+                .map_or(f64::NAN, |m| m + cmp.bands[i].noise_psd)
+        })
+        .collect();
     let (lo, hi) = cmp.band_range_hz;
     let lo = lo.max(first_bin_hz);
-    let (wf, wp): (Vec<f64>, Vec<f64>) =
-        cmp.welch.freq_hz.iter().zip(&cmp.welch.psd).filter(|(f, _)| **f >= lo && **f <= hi).map(|(f, p)| (*f, *p)).unzip();
+    let (wf, wp): (Vec<f64>, Vec<f64>) = cmp
+        .welch
+        .freq_hz
+        .iter()
+        .zip(&cmp.welch.psd)
+        .filter(|(f, _)| **f >= lo && **f <= hi)
+        .map(|(f, p)| (*f, *p))
+        .unzip();
     let panels = vec![
         Panel {
-            title: format!("Band PSD, measured vs predicted (healthy model + noise) — {what}, {:.2} m/s", cmp.speed_mps),
+            title: format!(
+                "Band PSD, measured vs predicted (healthy model + noise) — {what}, {:.2} m/s",
+                cmp.speed_mps
+            ),
             y_label: "band PSD ((m/s²)²/Hz)".into(),
             series: vec![
-                Series { label: "measured (passage interval)".into(), freq_hz: centers.clone(), values: measured, dashed: false, color: 0 },
-                Series { label: "predicted".into(), freq_hz: centers, values: predicted, dashed: true, color: 1 },
+                Series {
+                    label: "measured (passage interval)".into(),
+                    freq_hz: centers.clone(),
+                    values: measured,
+                    dashed: false,
+                    color: 0,
+                },
+                Series {
+                    label: "predicted".into(),
+                    freq_hz: centers,
+                    values: predicted,
+                    dashed: true,
+                    color: 1,
+                },
             ],
             highlights: highlights.clone(),
         },
         Panel {
-            title: format!("Welch PSD (Δf = {:.2} Hz) vs predicted PSD — flagged bands shaded (amber WARN, red ERROR)", cmp.welch.bin_width_hz()),
+            title: format!(
+                "Welch PSD (Δf = {:.2} Hz) vs predicted PSD — flagged bands shaded (amber WARN, red ERROR)",
+                cmp.welch.bin_width_hz()
+            ),
             y_label: "PSD ((m/s²)²/Hz)".into(),
             series: vec![
-                Series { label: "Welch, passage interval".into(), freq_hz: wf, values: wp, dashed: false, color: 0 },
+                Series {
+                    label: "Welch, passage interval".into(),
+                    freq_hz: wf,
+                    values: wp,
+                    dashed: false,
+                    color: 0,
+                },
                 Series {
                     label: "predicted + noise floor".into(),
                     freq_hz: cmp.model.freq_hz.clone(),

@@ -31,10 +31,17 @@ pub fn run(params: &Path, set: &[String], json: bool) -> CliResult<()> {
     };
     let (off, on) = (with(false)?, with(true)?);
     let (ioff, ion) = (off.build(None), on.build(None));
-    let m_off = natural_frequencies(&ioff.track, &ioff.modes).map_err(runtime("natural frequencies"))?;
-    let m_on = natural_frequencies(&ion.track, &ion.modes).map_err(runtime("natural frequencies"))?;
+    let m_off =
+        natural_frequencies(&ioff.track, &ioff.modes).map_err(runtime("natural frequencies"))?;
+    let m_on =
+        natural_frequencies(&ion.track, &ion.modes).map_err(runtime("natural frequencies"))?;
     let a = &off.params.analysis;
-    let grid = FrequencyGrid { fmin_hz: a.fmin_hz, fmax_hz: a.fmax_hz, points: a.points, log: a.spacing == config::GridSpacing::Log };
+    let grid = FrequencyGrid {
+        fmin_hz: a.fmin_hz,
+        fmax_hz: a.fmax_hz,
+        points: a.points,
+        log: a.spacing == config::GridSpacing::Log,
+    };
     let valid = off.params.track.pad.valid_max_hz;
     let p_off = predict(&ioff, ioff.speed_mps, &grid, valid).map_err(runtime("prediction"))?;
     let p_on = predict(&ion, ion.speed_mps, &grid, valid).map_err(runtime("prediction"))?;
@@ -48,14 +55,22 @@ pub fn run(params: &Path, set: &[String], json: bool) -> CliResult<()> {
                     "difference_percent": r.paper.zip(r.ours).map(|(p, o)| pct(o, p)), "depends_on_assumed": r.assumed})
             })
             .collect();
-        println!("{}", serde_json::json!({"schema": "symtrack.compare/1", "rows": v}));
+        println!(
+            "{}",
+            serde_json::json!({"schema": "symtrack.compare/1", "rows": v})
+        );
         return Ok(());
     }
     print!("{}", markdown(&rows, &p_off));
     Ok(())
 }
 
-fn rows(m_off: &crate::model::modes::ModesResult, m_on: &crate::model::modes::ModesResult, p_off: &Prediction, p_on: &Prediction) -> Vec<Row> {
+fn rows(
+    m_off: &crate::model::modes::ModesResult,
+    m_on: &crate::model::modes::ModesResult,
+    p_off: &Prediction,
+    p_on: &Prediction,
+) -> Vec<Row> {
     let num = |id, quantity, paper: f64, ours: f64, unit, assumed| Row {
         id,
         quantity,
@@ -68,15 +83,24 @@ fn rows(m_off: &crate::model::modes::ModesResult, m_on: &crate::model::modes::Mo
     };
     let rail = "rail_contact1_accel";
     let wheel = "wheelset1_accel";
-    let nan = crate::predict::Peak { frequency_hz: f64::NAN, psd: f64::NAN };
+    let nan = crate::predict::Peak {
+        frequency_hz: f64::NAN,
+        psd: f64::NAN,
+    };
     let pk = |p: &Prediction, n: &str, lo: f64, hi: f64| p.max_in(n, lo, hi).unwrap_or(nan);
     let (w0, w1) = (pk(p_off, wheel, 10.0, 200.0), pk(p_on, wheel, 10.0, 200.0));
     let (a0, a1) = (pk(p_off, rail, 10.0, 200.0), pk(p_on, rail, 10.0, 200.0));
-    let (b0, b1) = (pk(p_off, rail, 300.0, 1200.0), pk(p_on, rail, 300.0, 1200.0));
+    let (b0, b1) = (
+        pk(p_off, rail, 300.0, 1200.0),
+        pk(p_on, rail, 300.0, 1200.0),
+    );
     let vehicle_change = ["car_body_bounce_accel", "bogie1_bounce_accel"]
         .iter()
         .map(|n| {
-            let (x, y) = (pk(p_off, n, 0.0, f64::INFINITY), pk(p_on, n, 0.0, f64::INFINITY));
+            let (x, y) = (
+                pk(p_off, n, 0.0, f64::INFINITY),
+                pk(p_on, n, 0.0, f64::INFINITY),
+            );
             pct(y.psd, x.psd).abs()
         })
         .fold(0.0, f64::max);
@@ -85,18 +109,68 @@ fn rows(m_off: &crate::model::modes::ModesResult, m_on: &crate::model::modes::Mo
         .iter()
         .enumerate()
         .filter(|(_, f)| **f < 200.0)
-        .map(|(i, _)| pct(p_on.psd_of(rail).unwrap()[i], p_off.psd_of(rail).unwrap()[i]).abs())
+        .map(|(i, _)| {
+            pct(
+                p_on.psd_of(rail).unwrap()[i],
+                p_off.psd_of(rail).unwrap()[i],
+            )
+            .abs()
+        })
         .fold(0.0, f64::max);
     let d1 = m_off.frequency_dependent_hz[0] - m_on.frequency_dependent_hz[0];
-    let dn = m_off.frequency_dependent_hz.last().copied().unwrap_or(f64::NAN) - m_on.frequency_dependent_hz.last().copied().unwrap_or(f64::NAN);
+    let dn = m_off
+        .frequency_dependent_hz
+        .last()
+        .copied()
+        .unwrap_or(f64::NAN)
+        - m_on
+            .frequency_dependent_hz
+            .last()
+            .copied()
+            .unwrap_or(f64::NAN);
     let spacing = "support spacing (calibrated), rail mass";
     let dynamic = "pad damping c, k_h, vehicle data, spacing, speed, extrapolated AAR spectrum";
     vec![
-        num("1", "rail natural frequency, constant pad stiffness", 124.9, m_off.constant_hz[0], "Hz", spacing),
-        num("2", "rail natural frequency, frequency-dependent pad", 158.7, m_off.frequency_dependent_hz[0], "Hz", "f0 = 4 Hz (paper: 3–5 Hz)"),
-        num("3", "measured first rail resonance (hammer test) vs model #2", 160.9, m_off.frequency_dependent_hz[0], "Hz", "f0"),
-        num("4", "constant-stiffness error vs test (160.9 Hz − #1)", 36.0, 160.9 - m_off.constant_hz[0], "Hz", spacing),
-        num("5", "first rail frequency with generator, K(f)", 142.1, m_on.frequency_dependent_hz[0], "Hz", "Δm/m only (generator data stated)"),
+        num(
+            "1",
+            "rail natural frequency, constant pad stiffness",
+            124.9,
+            m_off.constant_hz[0],
+            "Hz",
+            spacing,
+        ),
+        num(
+            "2",
+            "rail natural frequency, frequency-dependent pad",
+            158.7,
+            m_off.frequency_dependent_hz[0],
+            "Hz",
+            "f0 = 4 Hz (paper: 3–5 Hz)",
+        ),
+        num(
+            "3",
+            "measured first rail resonance (hammer test) vs model #2",
+            160.9,
+            m_off.frequency_dependent_hz[0],
+            "Hz",
+            "f0",
+        ),
+        num(
+            "4",
+            "constant-stiffness error vs test (160.9 Hz − #1)",
+            36.0,
+            160.9 - m_off.constant_hz[0],
+            "Hz",
+            spacing,
+        ),
+        num(
+            "5",
+            "first rail frequency with generator, K(f)",
+            142.1,
+            m_on.frequency_dependent_hz[0],
+            "Hz",
+            "Δm/m only (generator data stated)",
+        ),
         Row {
             id: "6",
             quantity: "generator-induced drop grows with mode order (mode 1 → last)",
@@ -117,20 +191,118 @@ fn rows(m_off: &crate::model::modes::ModesResult, m_on: &crate::model::modes::Mo
             unit: "%",
             assumed: "vehicle data",
         },
-        num("8a", "wheelset acceleration PSD peak frequency", 38.2, w0.frequency_hz, "Hz", dynamic),
-        num("8b", "wheelset peak PSD, normal track", 1.031, w0.psd, "(m/s²)²/Hz", dynamic),
-        num("8c", "wheelset peak PSD, with generator", 0.984, w1.psd, "(m/s²)²/Hz", dynamic),
-        num("8d", "wheelset peak change with generator", -4.56, pct(w1.psd, w0.psd), "%", dynamic),
-        num("9a", "rail acceleration peak A frequency", 41.6, a0.frequency_hz, "Hz", dynamic),
-        num("9b", "rail peak A PSD, normal track", 0.815, a0.psd, "(m/s²)²/Hz", dynamic),
-        num("9c", "rail peak A PSD, with generator", 0.777, a1.psd, "(m/s²)²/Hz", dynamic),
-        num("9d", "rail peak A change with generator", -4.66, pct(a1.psd, a0.psd), "%", dynamic),
-        num("10a", "rail acceleration peak B frequency, normal track", 730.2, b0.frequency_hz, "Hz", dynamic),
-        num("10b", "rail peak B frequency, with generator", 676.2, b1.frequency_hz, "Hz", dynamic),
-        num("10c", "rail peak B PSD, normal track", 0.720, b0.psd, "(m/s²)²/Hz", dynamic),
-        num("10d", "rail peak B PSD, with generator", 0.844, b1.psd, "(m/s²)²/Hz", dynamic),
-        num("10e", "rail peak B change with generator", 17.2, pct(b1.psd, b0.psd), "%", dynamic),
-        num("10f", "rail peak B frequency ratio (generator / normal)", 676.2 / 730.2, b1.frequency_hz / b0.frequency_hz, "—", "k_h, spacing, wheel positions"),
+        num(
+            "8a",
+            "wheelset acceleration PSD peak frequency",
+            38.2,
+            w0.frequency_hz,
+            "Hz",
+            dynamic,
+        ),
+        num(
+            "8b",
+            "wheelset peak PSD, normal track",
+            1.031,
+            w0.psd,
+            "(m/s²)²/Hz",
+            dynamic,
+        ),
+        num(
+            "8c",
+            "wheelset peak PSD, with generator",
+            0.984,
+            w1.psd,
+            "(m/s²)²/Hz",
+            dynamic,
+        ),
+        num(
+            "8d",
+            "wheelset peak change with generator",
+            -4.56,
+            pct(w1.psd, w0.psd),
+            "%",
+            dynamic,
+        ),
+        num(
+            "9a",
+            "rail acceleration peak A frequency",
+            41.6,
+            a0.frequency_hz,
+            "Hz",
+            dynamic,
+        ),
+        num(
+            "9b",
+            "rail peak A PSD, normal track",
+            0.815,
+            a0.psd,
+            "(m/s²)²/Hz",
+            dynamic,
+        ),
+        num(
+            "9c",
+            "rail peak A PSD, with generator",
+            0.777,
+            a1.psd,
+            "(m/s²)²/Hz",
+            dynamic,
+        ),
+        num(
+            "9d",
+            "rail peak A change with generator",
+            -4.66,
+            pct(a1.psd, a0.psd),
+            "%",
+            dynamic,
+        ),
+        num(
+            "10a",
+            "rail acceleration peak B frequency, normal track",
+            730.2,
+            b0.frequency_hz,
+            "Hz",
+            dynamic,
+        ),
+        num(
+            "10b",
+            "rail peak B frequency, with generator",
+            676.2,
+            b1.frequency_hz,
+            "Hz",
+            dynamic,
+        ),
+        num(
+            "10c",
+            "rail peak B PSD, normal track",
+            0.720,
+            b0.psd,
+            "(m/s²)²/Hz",
+            dynamic,
+        ),
+        num(
+            "10d",
+            "rail peak B PSD, with generator",
+            0.844,
+            b1.psd,
+            "(m/s²)²/Hz",
+            dynamic,
+        ),
+        num(
+            "10e",
+            "rail peak B change with generator",
+            17.2,
+            pct(b1.psd, b0.psd),
+            "%",
+            dynamic,
+        ),
+        num(
+            "10f",
+            "rail peak B frequency ratio (generator / normal)",
+            676.2 / 730.2,
+            b1.frequency_hz / b0.frequency_hz,
+            "—",
+            "k_h, spacing, wheel positions",
+        ),
         Row {
             id: "11",
             quantity: "rail PSD below 200 Hz changed by the generator",
@@ -168,17 +340,28 @@ fn markdown(rows: &[Row], p: &Prediction) -> String {
         f[0],
         f[f.len() - 1]
     );
-    let _ = writeln!(s, "| # | quantity | unit | paper | symtrack | difference | depends on assumed values |");
+    let _ = writeln!(
+        s,
+        "| # | quantity | unit | paper | symtrack | difference | depends on assumed values |"
+    );
     let _ = writeln!(s, "|---|---|---|---|---|---|---|");
     for r in rows {
         let paper = r.paper.map(fmt).unwrap_or_else(|| r.paper_text.to_string());
-        let ours = if r.ours_text.is_empty() { r.ours.map(fmt).unwrap_or_default() } else { r.ours_text.clone() };
+        let ours = if r.ours_text.is_empty() {
+            r.ours.map(fmt).unwrap_or_default()
+        } else {
+            r.ours_text.clone()
+        };
         let diff = match (r.paper, r.ours) {
             (Some(p), Some(o)) if r.unit == "%" => format!("{:+.2} points", o - p),
             (Some(p), Some(o)) => format!("{:+.1} %", pct(o, p)),
             _ => "qualitative".into(),
         };
-        let _ = writeln!(s, "| {} | {} | {} | {} | {} | {} | {} |", r.id, r.quantity, r.unit, paper, ours, diff, r.assumed);
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} | {} | {} | {} |",
+            r.id, r.quantity, r.unit, paper, ours, diff, r.assumed
+        );
     }
     s
 }

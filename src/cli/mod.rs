@@ -261,7 +261,14 @@ fn predict_overrides(a: &PredictArgs) -> Vec<String> {
         o.push("analysis.spacing=log".into());
     }
     if let Some(m) = a.track_method {
-        o.push(format!("analysis.track_method={}", if m == TrackMethodArg::Fem { "fem" } else { "symplectic" }));
+        o.push(format!(
+            "analysis.track_method={}",
+            if m == TrackMethodArg::Fem {
+                "fem"
+            } else {
+                "symplectic"
+            }
+        ));
     }
     o
 }
@@ -277,7 +284,13 @@ fn run_prediction(p: &ParamArgs, overrides: &[String]) -> CliResult<Prediction> 
         points: a.points,
         log: a.spacing == config::GridSpacing::Log,
     };
-    predict(&inputs, inputs.speed_mps, &grid, loaded.params.track.pad.valid_max_hz).map_err(runtime("prediction failed"))
+    predict(
+        &inputs,
+        inputs.speed_mps,
+        &grid,
+        loaded.params.track.pad.valid_max_hz,
+    )
+    .map_err(runtime("prediction failed"))
 }
 
 fn cmd_predict(a: PredictArgs) -> CliResult<()> {
@@ -331,8 +344,10 @@ fn predict_sweep(a: &PredictArgs, base: &[String], speeds: &[String]) -> CliResu
     std::fs::create_dir_all(&a.out_dir).map_err(runtime("cannot create the sweep directory"))?;
     let bar = indicatif::ProgressBar::new(speeds.len() as u64);
     bar.set_style(
-        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} speeds  {msg}  [{elapsed_precise}, eta {eta}]")
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        indicatif::ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} speeds  {msg}  [{elapsed_precise}, eta {eta}]",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
     let mut rows = Vec::new();
     let mut warnings = std::collections::BTreeSet::new();
@@ -341,11 +356,17 @@ fn predict_sweep(a: &PredictArgs, base: &[String], speeds: &[String]) -> CliResu
         let mut o = base.to_vec();
         o.push(format!("vehicle.speed_mps={v}"));
         let pred = run_prediction(&a.params, &o)?;
-        warnings.extend(pred.warnings.iter().map(|w| w.split("; the grid").next().unwrap_or(w).to_string()));
+        warnings.extend(
+            pred.warnings
+                .iter()
+                .map(|w| w.split("; the grid").next().unwrap_or(w).to_string()),
+        );
         let stem = format!("speed_{:08.3}mps", pred.speed_mps);
         let path = a.out_dir.join(format!("{stem}.json"));
-        let file = std::fs::File::create(&path).map_err(runtime("cannot write the sweep result"))?;
-        serde_json::to_writer(std::io::BufWriter::new(file), &pred).map_err(runtime("JSON output"))?;
+        let file =
+            std::fs::File::create(&path).map_err(runtime("cannot write the sweep result"))?;
+        serde_json::to_writer(std::io::BufWriter::new(file), &pred)
+            .map_err(runtime("JSON output"))?;
         if let Some(dir) = &a.csv {
             write_csv(&dir.join(&stem), &pred)?;
         }
@@ -361,7 +382,10 @@ fn predict_sweep(a: &PredictArgs, base: &[String], speeds: &[String]) -> CliResu
             .iter()
             .map(|(p, r)| serde_json::json!({"speed_mps": r.speed_mps, "file": p.display().to_string()}))
             .collect();
-        println!("{}", serde_json::json!({"schema": "symtrack.sweep/1", "results": index}));
+        println!(
+            "{}",
+            serde_json::json!({"schema": "symtrack.sweep/1", "results": index})
+        );
     } else {
         print!("{}", tables::sweep_table(&rows));
     }
@@ -372,22 +396,38 @@ fn write_csv(dir: &Path, pred: &Prediction) -> CliResult<()> {
     std::fs::create_dir_all(dir).map_err(runtime("cannot create the CSV directory"))?;
     for o in &OUTPUTS {
         let psd = pred.psd_of(o.name).unwrap_or(&[]);
-        let mut text = format!("frequency_hz,psd_{}\n", o.unit.replace(['(', ')', '^', '/'], "").replace(' ', ""));
+        let mut text = format!(
+            "frequency_hz,psd_{}\n",
+            o.unit.replace(['(', ')', '^', '/'], "").replace(' ', "")
+        );
         for (f, p) in pred.frequency_hz.iter().zip(psd) {
             text.push_str(&format!("{f},{p:e}\n"));
         }
-        std::fs::write(dir.join(format!("{}.csv", o.name)), text).map_err(runtime("cannot write CSV"))?;
+        std::fs::write(dir.join(format!("{}.csv", o.name)), text)
+            .map_err(runtime("cannot write CSV"))?;
     }
     Ok(())
 }
 
 fn plot_prediction(path: &Path, pred: &Prediction, second: Option<&Prediction>) -> CliResult<()> {
     use plot::{Panel, Series};
-    let tag = |p: &Prediction| if p.generator { "with generator" } else { "without generator" };
+    let tag = |p: &Prediction| {
+        if p.generator {
+            "with generator"
+        } else {
+            "without generator"
+        }
+    };
     let mut panels = Vec::new();
     for (title, names) in [
-        ("Rail acceleration PSD", ["rail_contact1_accel", "rail_sensor_accel"]),
-        ("Wheelset acceleration PSD", ["wheelset1_accel", "wheelset4_accel"]),
+        (
+            "Rail acceleration PSD",
+            ["rail_contact1_accel", "rail_sensor_accel"],
+        ),
+        (
+            "Wheelset acceleration PSD",
+            ["wheelset1_accel", "wheelset4_accel"],
+        ),
     ] {
         let mut series = Vec::new();
         for (k, p) in std::iter::once(pred).chain(second).enumerate() {
@@ -422,7 +462,8 @@ fn cmd_modes(a: ModesArgs) -> CliResult<()> {
     }
     let loaded = load(&a.params, &o)?;
     let inputs = loaded.build(None);
-    let r = natural_frequencies(&inputs.track, &inputs.modes).map_err(runtime("natural frequencies"))?;
+    let r = natural_frequencies(&inputs.track, &inputs.modes)
+        .map_err(runtime("natural frequencies"))?;
     if a.json {
         let v = serde_json::json!({
             "schema": "symtrack.modes/1",
@@ -444,7 +485,10 @@ fn cmd_modes(a: ModesArgs) -> CliResult<()> {
 fn cmd_config(a: ConfigArgs) -> CliResult<()> {
     let loaded = load(&a.params, &[])?;
     if !a.resolved {
-        println!("{}: valid (use --resolved to print it)", a.params.params.display());
+        println!(
+            "{}: valid (use --resolved to print it)",
+            a.params.params.display()
+        );
         return Ok(());
     }
     let inputs = loaded.build(None);
@@ -473,9 +517,16 @@ fn cmd_config(a: ConfigArgs) -> CliResult<()> {
             "parameters": loaded.params,
             "derived": derived,
         });
-        println!("{}", serde_json::to_string_pretty(&v).map_err(runtime("JSON output"))?);
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&v).map_err(runtime("JSON output"))?
+        );
     } else {
-        let file = config::ParamFile { symtrack: config::NodeSection { ros__parameters: loaded.params.clone() } };
+        let file = config::ParamFile {
+            symtrack: config::NodeSection {
+                ros__parameters: loaded.params.clone(),
+            },
+        };
         let yaml = serde_norway::to_string(&file).map_err(runtime("YAML output"))?;
         print!("# symtrack resolved parameters (SI units; re-loadable)\n{yaml}");
         let d = serde_norway::to_string(&derived).map_err(runtime("YAML output"))?;

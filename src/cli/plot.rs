@@ -47,7 +47,11 @@ fn register_font() {
     use std::sync::Once;
     static ONCE: Once = Once::new();
     ONCE.call_once(|| {
-        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular());
+        let _ = plotters::style::register_font(
+            "sans-serif",
+            FontStyle::Normal,
+            dejavu::sans::regular(),
+        );
     });
 }
 
@@ -55,7 +59,11 @@ fn register_font() {
 pub fn plot_panels(path: &Path, panels: &[Panel]) -> Result<(), String> {
     register_font();
     let size = (960, 380 * panels.len().max(1) as u32);
-    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase();
     match ext.as_str() {
         "svg" => {
             let root = SVGBackend::new(path, size).into_drawing_area();
@@ -67,7 +75,10 @@ pub fn plot_panels(path: &Path, panels: &[Panel]) -> Result<(), String> {
             draw(&root, panels)?;
             root.present().map_err(|e| e.to_string())
         }
-        _ => Err(format!("plot file {} must end in .svg or .png", path.display())),
+        _ => Err(format!(
+            "plot file {} must end in .svg or .png",
+            path.display()
+        )),
     }
 }
 
@@ -80,9 +91,15 @@ where
     let areas = root.split_evenly((panels.len().max(1), 1));
     for (panel, area) in panels.iter().zip(areas.iter()) {
         let finite = |v: &f64| v.is_finite() && *v > 0.0;
-        let xs = panel.series.iter().flat_map(|s| s.freq_hz.iter().copied().filter(finite));
+        let xs = panel
+            .series
+            .iter()
+            .flat_map(|s| s.freq_hz.iter().copied().filter(finite));
         let (x0, x1) = xs.fold((f64::INFINITY, 0.0_f64), |(a, b), x| (a.min(x), b.max(x)));
-        let ys = panel.series.iter().flat_map(|s| s.values.iter().copied().filter(finite));
+        let ys = panel
+            .series
+            .iter()
+            .flat_map(|s| s.values.iter().copied().filter(finite));
         let (ymin, ymax) = ys.fold((f64::INFINITY, 0.0_f64), |(a, b), y| (a.min(y), b.max(y)));
         if !(x0.is_finite() && x1 > x0 && ymin.is_finite() && ymax > 0.0) {
             continue;
@@ -106,7 +123,11 @@ where
             .draw()
             .map_err(err)?;
         for h in &panel.highlights {
-            let color = if h.level >= 1 { RGBColor(255, 150, 150) } else { RGBColor(255, 220, 140) };
+            let color = if h.level >= 1 {
+                RGBColor(255, 150, 150)
+            } else {
+                RGBColor(255, 220, 140)
+            };
             chart
                 .draw_series(std::iter::once(Rectangle::new(
                     [(h.lower_hz.max(x0), y0), (h.upper_hz.min(x1), y1)],
@@ -116,15 +137,30 @@ where
         }
         for s in &panel.series {
             let color = PALETTE[s.color % PALETTE.len()];
-            let pts: Vec<(f64, f64)> =
-                s.freq_hz.iter().zip(&s.values).filter(|(f, v)| finite(f) && finite(v)).map(|(f, v)| (*f, v.max(y0))).collect();
-            let style = ShapeStyle { color: color.to_rgba(), filled: false, stroke_width: 2 };
-            let anno = if s.dashed {
-                chart.draw_series(DashedLineSeries::new(pts, 8, 5, style)).map_err(err)?
-            } else {
-                chart.draw_series(LineSeries::new(pts, style)).map_err(err)?
+            let pts: Vec<(f64, f64)> = s
+                .freq_hz
+                .iter()
+                .zip(&s.values)
+                .filter(|(f, v)| finite(f) && finite(v))
+                .map(|(f, v)| (*f, v.max(y0)))
+                .collect();
+            let style = ShapeStyle {
+                color: color.to_rgba(),
+                filled: false,
+                stroke_width: 2,
             };
-            anno.label(s.label.clone()).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+            let anno = if s.dashed {
+                chart
+                    .draw_series(DashedLineSeries::new(pts, 8, 5, style))
+                    .map_err(err)?
+            } else {
+                chart
+                    .draw_series(LineSeries::new(pts, style))
+                    .map_err(err)?
+            };
+            anno.label(s.label.clone()).legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+            });
         }
         chart
             .configure_series_labels()

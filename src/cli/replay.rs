@@ -54,11 +54,17 @@ pub fn run(a: ReplayArgs) -> CliResult<()> {
         ));
     }
     if !(a.tick_s.is_finite() && a.tick_s > 0.0) {
-        return Err(CliError::Usage(format!("--tick-s {}: must be > 0", a.tick_s)));
+        return Err(CliError::Usage(format!(
+            "--tick-s {}: must be > 0",
+            a.tick_s
+        )));
     }
     for p in &a.inputs {
         if !p.exists() {
-            return Err(CliError::Usage(format!("replay: {} does not exist", p.display())));
+            return Err(CliError::Usage(format!(
+                "replay: {} does not exist",
+                p.display()
+            )));
         }
     }
     let loaded = super::load(&a.params, &[])?;
@@ -78,9 +84,15 @@ pub fn run(a: ReplayArgs) -> CliResult<()> {
             found.insert(b.sensor_id);
         }
     }
-    let sensors: Vec<String> = if a.sensors.is_empty() { found.into_iter().collect() } else { a.sensors.clone() };
+    let sensors: Vec<String> = if a.sensors.is_empty() {
+        found.into_iter().collect()
+    } else {
+        a.sensors.clone()
+    };
     if sensors.is_empty() {
-        return Err(CliError::Runtime("replay: no AccelerationBlock messages in the bags".into()));
+        return Err(CliError::Runtime(
+            "replay: no AccelerationBlock messages in the bags".into(),
+        ));
     }
     let spectra = loaded.params.monitoring.clone();
     let cfg = MonitorConfig::from_params(&loaded, sensors);
@@ -107,10 +119,24 @@ pub fn run(a: ReplayArgs) -> CliResult<()> {
     };
     let tick_ns = (a.tick_s * 1e9).round().max(1.0) as u64;
     let mut next_tick: Option<u64> = None;
-    let mut counts = Counts { messages: 0, other: 0 };
+    let mut counts = Counts {
+        messages: 0,
+        other: 0,
+    };
     let mut read_error = None;
     let reader = open()?;
-    let damage: Vec<String> = reader.damage().iter().map(|d| format!("{}: {} ({} messages read)", d.path.display(), d.error, d.messages_read)).collect();
+    let damage: Vec<String> = reader
+        .damage()
+        .iter()
+        .map(|d| {
+            format!(
+                "{}: {} ({} messages read)",
+                d.path.display(),
+                d.error,
+                d.messages_read
+            )
+        })
+        .collect();
     for m in reader {
         let m = match m {
             Ok(m) => m,
@@ -130,7 +156,13 @@ pub fn run(a: ReplayArgs) -> CliResult<()> {
             *nt += tick_ns;
         }
         if keep {
-            written.push((m.topic().to_string(), m.channel.type_info(), t, m.publish_time_ns, m.data.clone()));
+            written.push((
+                m.topic().to_string(),
+                m.channel.type_info(),
+                t,
+                m.publish_time_ns,
+                m.data.clone(),
+            ));
         }
         match decode_event(m.type_name(), &m.data) {
             Ok(Some(ev)) => {
@@ -187,14 +219,30 @@ impl<M: RosMessage> DynInfo for M {
 }
 
 fn safe(s: &str) -> String {
-    s.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c } else { '_' }).collect()
+    s.chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect()
 }
 
 fn plot_passage(dir: &Path, r: &PassageResult) -> Result<(), String> {
     for s in &r.sensors {
-        let pred: Vec<f64> = s.predicted_psd.iter().map(|v| v.unwrap_or(f64::NAN)).collect();
+        let pred: Vec<f64> = s
+            .predicted_psd
+            .iter()
+            .map(|v| v.unwrap_or(f64::NAN))
+            .collect();
         let keep = |f: &[f64], v: &[f64]| -> (Vec<f64>, Vec<f64>) {
-            f.iter().zip(v).filter(|(f, v)| **f > 0.0 && v.is_finite() && **v > 0.0).map(|(a, b)| (*a, *b)).unzip()
+            f.iter()
+                .zip(v)
+                .filter(|(f, v)| **f > 0.0 && v.is_finite() && **v > 0.0)
+                .map(|(a, b)| (*a, *b))
+                .unzip()
         };
         let (wf, wv) = keep(&s.welch_freq_hz, &s.welch_psd);
         let (pf, pv) = keep(&r.predicted_freq_hz, &r.predicted_psd);
@@ -224,14 +272,42 @@ fn plot_passage(dir: &Path, r: &PassageResult) -> Result<(), String> {
             ),
             y_label: "PSD ((m/s²)²/Hz)".into(),
             series: vec![
-                Series { label: "measured (Welch)".into(), freq_hz: wf, values: wv, dashed: false, color: 5 },
-                Series { label: "predicted".into(), freq_hz: pf, values: pv, dashed: true, color: 0 },
-                Series { label: "measured 1/3 octave".into(), freq_hz: mf, values: mv, dashed: false, color: 1 },
-                Series { label: "predicted 1/3 octave".into(), freq_hz: bf, values: bv, dashed: false, color: 2 },
+                Series {
+                    label: "measured (Welch)".into(),
+                    freq_hz: wf,
+                    values: wv,
+                    dashed: false,
+                    color: 5,
+                },
+                Series {
+                    label: "predicted".into(),
+                    freq_hz: pf,
+                    values: pv,
+                    dashed: true,
+                    color: 0,
+                },
+                Series {
+                    label: "measured 1/3 octave".into(),
+                    freq_hz: mf,
+                    values: mv,
+                    dashed: false,
+                    color: 1,
+                },
+                Series {
+                    label: "predicted 1/3 octave".into(),
+                    freq_hz: bf,
+                    values: bv,
+                    dashed: false,
+                    color: 2,
+                },
             ],
             highlights,
         };
-        let path = dir.join(format!("{}_{}.svg", safe(&r.passage_id), safe(&s.sensor_id)));
+        let path = dir.join(format!(
+            "{}_{}.svg",
+            safe(&r.passage_id),
+            safe(&s.sensor_id)
+        ));
         plot_panels(&path, &[panel])?;
     }
     Ok(())
@@ -252,9 +328,15 @@ fn print_summary(m: &Monitor, c: &Counts, damage: &[String], read_error: Option<
     if let Some(e) = read_error {
         println!("read stopped early: {e}");
     }
-    println!("passages: {} received, {} evaluated", s.passages_received, s.passages_evaluated);
+    println!(
+        "passages: {} received, {} evaluated",
+        s.passages_received, s.passages_evaluated
+    );
     if !m.results().is_empty() {
-        println!("{:<12} {:>7} {:>6}  {:<8} worst bands", "passage", "speed", "gen", "verdict");
+        println!(
+            "{:<12} {:>7} {:>6}  {:<8} worst bands",
+            "passage", "speed", "gen", "verdict"
+        );
     }
     for r in m.results() {
         let top: Vec<String> = r
@@ -270,14 +352,35 @@ fn print_summary(m: &Monitor, c: &Counts, damage: &[String], read_error: Option<
             r.speed_mps,
             if r.track.generator { "on" } else { "off" },
             severity_name(r.verdict),
-            if top.is_empty() { "-".to_string() } else { top.join("; ") }
+            if top.is_empty() {
+                "-".to_string()
+            } else {
+                top.join("; ")
+            }
         );
         for p in &r.report.persistent {
-            println!("{:<12} persistent: {} {} flagged in {} of {}", "", p.channel, p.label, p.flagged_in, p.window);
+            println!(
+                "{:<12} persistent: {} {} flagged in {} of {}",
+                "", p.channel, p.label, p.flagged_in, p.window
+            );
         }
     }
     let v: Vec<String> = s.verdicts.iter().map(|(k, n)| format!("{k} {n}")).collect();
-    println!("verdicts: {}", if v.is_empty() { "none".into() } else { v.join(", ") });
+    println!(
+        "verdicts: {}",
+        if v.is_empty() {
+            "none".into()
+        } else {
+            v.join(", ")
+        }
+    );
     let b: Vec<String> = s.bad.iter().map(|(k, n)| format!("{k} {n}")).collect();
-    println!("bad messages: {}", if b.is_empty() { "none".into() } else { b.join(", ") });
+    println!(
+        "bad messages: {}",
+        if b.is_empty() {
+            "none".into()
+        } else {
+            b.join(", ")
+        }
+    );
 }

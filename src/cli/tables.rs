@@ -29,14 +29,34 @@ pub fn prediction_table(p: &Prediction) -> String {
         f[0],
         f[f.len() - 1]
     );
-    let _ = writeln!(s, "\n{:<24} {:<15} {:>21} {:>21} {:>11}", "response", "PSD unit", "highest peak", "second peak", "rms");
+    let _ = writeln!(
+        s,
+        "\n{:<24} {:<15} {:>21} {:>21} {:>11}",
+        "response", "PSD unit", "highest peak", "second peak", "rms"
+    );
     for o in &OUTPUTS {
         let peaks = p.peaks.get(o.name).map(Vec::as_slice).unwrap_or(&[]);
         let rms = p.rms.get(o.name).copied().unwrap_or(f64::NAN);
-        let _ = writeln!(s, "{:<24} {:<15} {} {} {:>11.4e}", o.name, o.unit, peak_cell(peaks.first()), peak_cell(peaks.get(1)), rms);
+        let _ = writeln!(
+            s,
+            "{:<24} {:<15} {} {} {:>11.4e}",
+            o.name,
+            o.unit,
+            peak_cell(peaks.first()),
+            peak_cell(peaks.get(1)),
+            rms
+        );
     }
-    let _ = writeln!(s, "\n(rms: m/s², rad/s² or N over the whole grid)\n\n1/3-octave band RMS (m/s²)");
-    let cols = ["rail_contact1_accel", "rail_sensor_accel", "wheelset1_accel", "car_body_bounce_accel"];
+    let _ = writeln!(
+        s,
+        "\n(rms: m/s², rad/s² or N over the whole grid)\n\n1/3-octave band RMS (m/s²)"
+    );
+    let cols = [
+        "rail_contact1_accel",
+        "rail_sensor_accel",
+        "wheelset1_accel",
+        "car_body_bounce_accel",
+    ];
     let _ = write!(s, "{:>7} {:>9}", "band", "centre Hz");
     for c in cols {
         let _ = write!(s, " {:>22}", c);
@@ -60,7 +80,11 @@ pub fn sweep_table(rows: &[(PathBuf, Prediction)]) -> String {
     let _ = writeln!(
         s,
         "{:>9} {:>26} {:>26} {:>26} {:>12}  file",
-        "speed m/s", "wheelset1 peak (Hz, PSD)", "rail peak <200 Hz", "rail peak >300 Hz", "rail rms"
+        "speed m/s",
+        "wheelset1 peak (Hz, PSD)",
+        "rail peak <200 Hz",
+        "rail peak >300 Hz",
+        "rail rms"
     );
     for (path, p) in rows {
         let cell = |name: &str, lo: f64, hi: f64| match p.max_in(name, lo, hi) {
@@ -74,7 +98,10 @@ pub fn sweep_table(rows: &[(PathBuf, Prediction)]) -> String {
             cell("wheelset1_accel", 0.0, f64::INFINITY),
             cell("rail_contact1_accel", 0.0, 200.0),
             cell("rail_contact1_accel", 300.0, f64::INFINITY),
-            p.rms.get("rail_contact1_accel").copied().unwrap_or(f64::NAN),
+            p.rms
+                .get("rail_contact1_accel")
+                .copied()
+                .unwrap_or(f64::NAN),
             path.display()
         );
     }
@@ -90,17 +117,38 @@ pub fn modes_table(r: &ModesResult, inputs: &EngineInputs) -> String {
         m.spans,
         m.elements_per_span,
         m.boundary,
-        if inputs.track.generator.is_some() { "on" } else { "off" },
+        if inputs.track.generator.is_some() {
+            "on"
+        } else {
+            "off"
+        },
         m.tolerance_hz
     );
-    let _ = writeln!(s, "\n{:>5} {:>16} {:>18} {:>11}", "mode", "constant K0 (Hz)", "K(f) fixed pt (Hz)", "iterations");
+    let _ = writeln!(
+        s,
+        "\n{:>5} {:>16} {:>18} {:>11}",
+        "mode", "constant K0 (Hz)", "K(f) fixed pt (Hz)", "iterations"
+    );
     for i in 0..r.constant_hz.len() {
-        let _ = writeln!(s, "{:>5} {:>16.2} {:>18.2} {:>11}", i + 1, r.constant_hz[i], r.frequency_dependent_hz[i], r.iterations[i]);
+        let _ = writeln!(
+            s,
+            "{:>5} {:>16.2} {:>18.2} {:>11}",
+            i + 1,
+            r.constant_hz[i],
+            r.frequency_dependent_hz[i],
+            r.iterations[i]
+        );
     }
-    let _ = writeln!(s, "\nclosed forms: uniform mode √(K0/(m l))/2π = {:.2} Hz, its K(f) fixed point = {:.2} Hz, pinned–pinned = {:.1} Hz",
-        r.uniform_mode_hz, r.uniform_mode_fixed_point_hz, r.pinned_pinned_hz);
+    let _ = writeln!(
+        s,
+        "\nclosed forms: uniform mode √(K0/(m l))/2π = {:.2} Hz, its K(f) fixed point = {:.2} Hz, pinned–pinned = {:.1} Hz",
+        r.uniform_mode_hz, r.uniform_mode_fixed_point_hz, r.pinned_pinned_hz
+    );
     if inputs.track.sleeper.is_some() {
-        let _ = writeln!(s, "note: the sleeper layer is not part of this rail-on-pads model (pads on a rigid foundation)");
+        let _ = writeln!(
+            s,
+            "note: the sleeper layer is not part of this rail-on-pads model (pads on a rigid foundation)"
+        );
     }
     s
 }

@@ -31,12 +31,20 @@ pub enum ConfigError {
     #[error("{path}: {message}")]
     Parse { path: String, message: String },
     #[error("{path} = {value}: {allowed}")]
-    Invalid { path: String, value: String, allowed: String },
+    Invalid {
+        path: String,
+        value: String,
+        allowed: String,
+    },
 }
 
 impl ConfigError {
     fn invalid(path: &str, value: impl std::fmt::Display, allowed: impl Into<String>) -> Self {
-        ConfigError::Invalid { path: path.to_string(), value: value.to_string(), allowed: allowed.into() }
+        ConfigError::Invalid {
+            path: path.to_string(),
+            value: value.to_string(),
+            allowed: allowed.into(),
+        }
     }
 }
 
@@ -51,31 +59,51 @@ pub struct LoadedParams {
 
 /// Reads, applies `overrides` (`key.path=value`, relative to `ros__parameters`) and validates.
 pub fn load(path: &Path, overrides: &[String]) -> Result<LoadedParams, ConfigError> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| ConfigError::Io { path: path.display().to_string(), message: e.to_string() })?;
+    let text = std::fs::read_to_string(path).map_err(|e| ConfigError::Io {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    })?;
     let base_dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
     load_str(&text, overrides, &base_dir)
 }
 
 /// As [`load`] from YAML text; relative paths in it resolve against `base_dir`.
-pub fn load_str(text: &str, overrides: &[String], base_dir: &Path) -> Result<LoadedParams, ConfigError> {
-    let mut root: Value =
-        serde_norway::from_str(text).map_err(|e| ConfigError::Parse { path: "(file)".into(), message: e.to_string() })?;
+pub fn load_str(
+    text: &str,
+    overrides: &[String],
+    base_dir: &Path,
+) -> Result<LoadedParams, ConfigError> {
+    let mut root: Value = serde_norway::from_str(text).map_err(|e| ConfigError::Parse {
+        path: "(file)".into(),
+        message: e.to_string(),
+    })?;
     for o in overrides {
         apply_override(&mut root, o)?;
     }
     let file: ParamFile = serde_path_to_error::deserialize(root).map_err(|e| {
         let path = e.path().to_string();
-        let path = path.strip_prefix(&format!("{NODE_KEY}.ros__parameters.")).unwrap_or(&path).to_string();
-        ConfigError::Parse { path, message: clean_serde_message(&e.inner().to_string()) }
+        let path = path
+            .strip_prefix(&format!("{NODE_KEY}.ros__parameters."))
+            .unwrap_or(&path)
+            .to_string();
+        ConfigError::Parse {
+            path,
+            message: clean_serde_message(&e.inner().to_string()),
+        }
     })?;
     let params = file.symtrack.ros__parameters;
     params.validate()?;
     let table = match &params.irregularity.table {
-        Some(t) if params.irregularity.spectrum == SpectrumKind::Table => Some(read_table(t, base_dir)?),
+        Some(t) if params.irregularity.spectrum == SpectrumKind::Table => {
+            Some(read_table(t, base_dir)?)
+        }
         _ => None,
     };
-    Ok(LoadedParams { params, base_dir: base_dir.to_path_buf(), table })
+    Ok(LoadedParams {
+        params,
+        base_dir: base_dir.to_path_buf(),
+        table,
+    })
 }
 
 fn clean_serde_message(m: &str) -> String {
@@ -86,7 +114,11 @@ fn clean_serde_message(m: &str) -> String {
 /// Sets `a.b.c=value` under `symtrack.ros__parameters` (value parsed as YAML).
 pub fn apply_override(root: &mut Value, spec: &str) -> Result<(), ConfigError> {
     let (key, raw) = spec.split_once('=').ok_or_else(|| {
-        ConfigError::invalid("--set", spec, "expected KEY=VALUE, e.g. vehicle.speed_mps=22.2")
+        ConfigError::invalid(
+            "--set",
+            spec,
+            "expected KEY=VALUE, e.g. vehicle.speed_mps=22.2",
+        )
     })?;
     let value: Value = serde_norway::from_str(raw)
         .map_err(|e| ConfigError::invalid(key, raw, format!("not a YAML value: {e}")))?;
@@ -95,7 +127,11 @@ pub fn apply_override(root: &mut Value, spec: &str) -> Result<(), ConfigError> {
     path.extend(key.split('.'));
     for (i, part) in path.iter().enumerate() {
         let Value::Mapping(map) = node else {
-            return Err(ConfigError::invalid(key, raw, format!("'{}' is not a section", path[..i].join("."))));
+            return Err(ConfigError::invalid(
+                key,
+                raw,
+                format!("'{}' is not a section", path[..i].join(".")),
+            ));
         };
         let k = Value::String(part.to_string());
         if i == path.len() - 1 {
@@ -111,9 +147,17 @@ pub fn apply_override(root: &mut Value, spec: &str) -> Result<(), ConfigError> {
 }
 
 fn read_table(t: &TableConfig, base_dir: &Path) -> Result<(Vec<f64>, Vec<f64>), ConfigError> {
-    let path = if t.file.is_absolute() { t.file.clone() } else { base_dir.join(&t.file) };
+    let path = if t.file.is_absolute() {
+        t.file.clone()
+    } else {
+        base_dir.join(&t.file)
+    };
     let text = std::fs::read_to_string(&path).map_err(|e| {
-        ConfigError::invalid("irregularity.table.file", path.display(), format!("cannot be read: {e}"))
+        ConfigError::invalid(
+            "irregularity.table.file",
+            path.display(),
+            format!("cannot be read: {e}"),
+        )
     })?;
     let psd_scale = match t.psd_unit {
         PsdUnit::M2PerInvM => 1.0,
@@ -127,13 +171,21 @@ fn read_table(t: &TableConfig, base_dir: &Path) -> Result<(Vec<f64>, Vec<f64>), 
             continue;
         }
         let cells: Vec<&str> = line.split([',', ';', '\t']).map(str::trim).collect();
-        let nums: Option<Vec<f64>> = cells.iter().take(2).map(|c| c.parse::<f64>().ok()).collect();
+        let nums: Option<Vec<f64>> = cells
+            .iter()
+            .take(2)
+            .map(|c| c.parse::<f64>().ok())
+            .collect();
         match nums {
             Some(v) if v.len() == 2 => {
                 let (x, s) = (v[0], v[1]);
                 let where_ = format!("{}:{}", path.display(), lineno + 1);
                 if !(x.is_finite() && x > 0.0 && s.is_finite() && s > 0.0) {
-                    return Err(ConfigError::invalid(&where_, line, "both columns must be finite and > 0"));
+                    return Err(ConfigError::invalid(
+                        &where_,
+                        line,
+                        "both columns must be finite and > 0",
+                    ));
                 }
                 let n = match t.abscissa {
                     Abscissa::SpatialFrequencyPerM => x,
@@ -173,28 +225,45 @@ impl Check {
         if v.is_finite() {
             true
         } else {
-            self.0.push(ConfigError::invalid(path, v, "must be a finite number"));
+            self.0
+                .push(ConfigError::invalid(path, v, "must be a finite number"));
             false
         }
     }
     fn positive(&mut self, path: &str, v: f64, unit: &str) {
         if self.finite(path, v) && v <= 0.0 {
-            self.0.push(ConfigError::invalid(path, v, format!("must be > 0 ({unit})")));
+            self.0.push(ConfigError::invalid(
+                path,
+                v,
+                format!("must be > 0 ({unit})"),
+            ));
         }
     }
     fn non_negative(&mut self, path: &str, v: f64, unit: &str) {
         if self.finite(path, v) && v < 0.0 {
-            self.0.push(ConfigError::invalid(path, v, format!("must be ≥ 0 ({unit})")));
+            self.0.push(ConfigError::invalid(
+                path,
+                v,
+                format!("must be ≥ 0 ({unit})"),
+            ));
         }
     }
     fn range(&mut self, path: &str, v: f64, lo: f64, hi: f64, unit: &str) {
         if self.finite(path, v) && !(lo..=hi).contains(&v) {
-            self.0.push(ConfigError::invalid(path, v, format!("must be in [{lo}, {hi}] ({unit})")));
+            self.0.push(ConfigError::invalid(
+                path,
+                v,
+                format!("must be in [{lo}, {hi}] ({unit})"),
+            ));
         }
     }
     fn count(&mut self, path: &str, v: usize, lo: usize, hi: usize) {
         if !(lo..=hi).contains(&v) {
-            self.0.push(ConfigError::invalid(path, v, format!("must be an integer in [{lo}, {hi}]")));
+            self.0.push(ConfigError::invalid(
+                path,
+                v,
+                format!("must be an integer in [{lo}, {hi}]"),
+            ));
         }
     }
     fn fail(&mut self, path: &str, v: impl std::fmt::Display, allowed: impl Into<String>) {
@@ -207,49 +276,117 @@ impl Params {
     pub fn validate(&self) -> Result<(), ConfigError> {
         let mut c = Check(Vec::new());
         let t = &self.track;
-        c.positive("track.rail.youngs_modulus_pa", t.rail.youngs_modulus_pa, "Pa");
+        c.positive(
+            "track.rail.youngs_modulus_pa",
+            t.rail.youngs_modulus_pa,
+            "Pa",
+        );
         c.positive("track.rail.second_moment_m4", t.rail.second_moment_m4, "m⁴");
-        c.positive("track.rail.mass_per_length_kg_per_m", t.rail.mass_per_length_kg_per_m, "kg/m");
-        c.range("track.rail.loss_factor", t.rail.loss_factor, 0.0, 1.0, "dimensionless");
+        c.positive(
+            "track.rail.mass_per_length_kg_per_m",
+            t.rail.mass_per_length_kg_per_m,
+            "kg/m",
+        );
+        c.range(
+            "track.rail.loss_factor",
+            t.rail.loss_factor,
+            0.0,
+            1.0,
+            "dimensionless",
+        );
         c.positive("track.support_spacing_m", t.support_spacing_m, "m");
         c.count("track.elements_per_span", t.elements_per_span, 1, 200);
         let p = &t.pad;
         c.positive("track.pad.k0_n_per_m", p.k0_n_per_m, "N/m");
         c.positive("track.pad.f0_hz", p.f0_hz, "Hz");
-        c.range("track.pad.exponent", p.exponent, 0.0, 1.0, "dimensionless log–log slope");
-        c.non_negative("track.pad.viscous_damping_n_s_per_m", p.viscous_damping_n_s_per_m, "N·s/m");
-        c.range("track.pad.loss_factor", p.loss_factor, 0.0, 2.0, "dimensionless");
+        c.range(
+            "track.pad.exponent",
+            p.exponent,
+            0.0,
+            1.0,
+            "dimensionless log–log slope",
+        );
+        c.non_negative(
+            "track.pad.viscous_damping_n_s_per_m",
+            p.viscous_damping_n_s_per_m,
+            "N·s/m",
+        );
+        c.range(
+            "track.pad.loss_factor",
+            p.loss_factor,
+            0.0,
+            2.0,
+            "dimensionless",
+        );
         c.positive("track.pad.valid_max_hz", p.valid_max_hz, "Hz");
         if let Some(temp) = &p.temperature
             && temp.enabled
         {
-            c.range("track.pad.temperature.temperature_c", temp.temperature_c, -80.0, 100.0, "°C");
+            c.range(
+                "track.pad.temperature.temperature_c",
+                temp.temperature_c,
+                -80.0,
+                100.0,
+                "°C",
+            );
             let n = temp.table_c.len();
             if n < 2 || temp.k0_scale.len() != n || temp.exponent_scale.len() != n {
                 c.fail(
                     "track.pad.temperature",
-                    format!("{n}/{}/{} rows", temp.k0_scale.len(), temp.exponent_scale.len()),
+                    format!(
+                        "{n}/{}/{} rows",
+                        temp.k0_scale.len(),
+                        temp.exponent_scale.len()
+                    ),
                     "table_c, k0_scale and exponent_scale need the same length ≥ 2",
                 );
             } else if temp.table_c.windows(2).any(|w| w[1] <= w[0]) {
-                c.fail("track.pad.temperature.table_c", format!("{:?}", temp.table_c), "must be strictly increasing (°C)");
+                c.fail(
+                    "track.pad.temperature.table_c",
+                    format!("{:?}", temp.table_c),
+                    "must be strictly increasing (°C)",
+                );
             }
             for (i, v) in temp.k0_scale.iter().enumerate() {
-                c.positive(&format!("track.pad.temperature.k0_scale[{i}]"), *v, "dimensionless");
+                c.positive(
+                    &format!("track.pad.temperature.k0_scale[{i}]"),
+                    *v,
+                    "dimensionless",
+                );
             }
             for (i, v) in temp.exponent_scale.iter().enumerate() {
-                c.non_negative(&format!("track.pad.temperature.exponent_scale[{i}]"), *v, "dimensionless");
+                c.non_negative(
+                    &format!("track.pad.temperature.exponent_scale[{i}]"),
+                    *v,
+                    "dimensionless",
+                );
             }
         }
         if let Some(s) = &t.sleeper
             && s.enabled
         {
             c.positive("track.sleeper.mass_kg", s.mass_kg, "kg");
-            c.positive("track.sleeper.foundation_stiffness_n_per_m", s.foundation_stiffness_n_per_m, "N/m");
-            c.non_negative("track.sleeper.foundation_damping_n_s_per_m", s.foundation_damping_n_s_per_m, "N·s/m");
+            c.positive(
+                "track.sleeper.foundation_stiffness_n_per_m",
+                s.foundation_stiffness_n_per_m,
+                "N/m",
+            );
+            c.non_negative(
+                "track.sleeper.foundation_damping_n_s_per_m",
+                s.foundation_damping_n_s_per_m,
+                "N·s/m",
+            );
         }
-        c.non_negative("track.generator.added_mass_kg_per_m", t.generator.added_mass_kg_per_m, "kg/m");
-        c.non_negative("track.generator.added_second_moment_m4", t.generator.added_second_moment_m4, "m⁴");
+        c.non_negative(
+            "track.generator.added_mass_kg_per_m",
+            t.generator.added_mass_kg_per_m,
+            "kg/m",
+        );
+        c.non_negative(
+            "track.generator.added_second_moment_m4",
+            t.generator.added_second_moment_m4,
+            "m⁴",
+        );
         if let Some(cal) = &t.calibration {
             self.check_calibration(cal, &mut c);
         }
@@ -257,31 +394,79 @@ impl Params {
         let v = &self.vehicle;
         for (k, val, unit) in [
             ("vehicle.car_body_mass_kg", v.car_body_mass_kg, "kg"),
-            ("vehicle.car_body_pitch_inertia_kg_m2", v.car_body_pitch_inertia_kg_m2, "kg·m²"),
+            (
+                "vehicle.car_body_pitch_inertia_kg_m2",
+                v.car_body_pitch_inertia_kg_m2,
+                "kg·m²",
+            ),
             ("vehicle.bogie_mass_kg", v.bogie_mass_kg, "kg"),
-            ("vehicle.bogie_pitch_inertia_kg_m2", v.bogie_pitch_inertia_kg_m2, "kg·m²"),
+            (
+                "vehicle.bogie_pitch_inertia_kg_m2",
+                v.bogie_pitch_inertia_kg_m2,
+                "kg·m²",
+            ),
             ("vehicle.wheelset_mass_kg", v.wheelset_mass_kg, "kg"),
-            ("vehicle.primary_stiffness_n_per_m", v.primary_stiffness_n_per_m, "N/m"),
-            ("vehicle.secondary_stiffness_n_per_m", v.secondary_stiffness_n_per_m, "N/m"),
-            ("vehicle.half_bogie_distance_m", v.half_bogie_distance_m, "m"),
+            (
+                "vehicle.primary_stiffness_n_per_m",
+                v.primary_stiffness_n_per_m,
+                "N/m",
+            ),
+            (
+                "vehicle.secondary_stiffness_n_per_m",
+                v.secondary_stiffness_n_per_m,
+                "N/m",
+            ),
+            (
+                "vehicle.half_bogie_distance_m",
+                v.half_bogie_distance_m,
+                "m",
+            ),
             ("vehicle.half_wheelbase_m", v.half_wheelbase_m, "m"),
         ] {
             c.positive(k, val, unit);
         }
-        c.non_negative("vehicle.primary_damping_n_s_per_m", v.primary_damping_n_s_per_m, "N·s/m");
-        c.non_negative("vehicle.secondary_damping_n_s_per_m", v.secondary_damping_n_s_per_m, "N·s/m");
-        if c.finite("vehicle.speed_mps", v.speed_mps) && !(v.speed_mps > 0.0 && v.speed_mps <= 150.0) {
-            c.fail("vehicle.speed_mps", v.speed_mps, "must be > 0 and ≤ 150 (m/s)");
+        c.non_negative(
+            "vehicle.primary_damping_n_s_per_m",
+            v.primary_damping_n_s_per_m,
+            "N·s/m",
+        );
+        c.non_negative(
+            "vehicle.secondary_damping_n_s_per_m",
+            v.secondary_damping_n_s_per_m,
+            "N·s/m",
+        );
+        if c.finite("vehicle.speed_mps", v.speed_mps)
+            && !(v.speed_mps > 0.0 && v.speed_mps <= 150.0)
+        {
+            c.fail(
+                "vehicle.speed_mps",
+                v.speed_mps,
+                "must be > 0 and ≤ 150 (m/s)",
+            );
         }
-        if v.half_wheelbase_m.is_finite() && v.half_bogie_distance_m.is_finite() && v.half_wheelbase_m >= v.half_bogie_distance_m {
-            c.fail("vehicle.half_wheelbase_m", v.half_wheelbase_m, format!("must be < vehicle.half_bogie_distance_m = {} (m)", v.half_bogie_distance_m));
+        if v.half_wheelbase_m.is_finite()
+            && v.half_bogie_distance_m.is_finite()
+            && v.half_wheelbase_m >= v.half_bogie_distance_m
+        {
+            c.fail(
+                "vehicle.half_wheelbase_m",
+                v.half_wheelbase_m,
+                format!(
+                    "must be < vehicle.half_bogie_distance_m = {} (m)",
+                    v.half_bogie_distance_m
+                ),
+            );
         }
 
         let ct = &self.contact;
         match ct.stiffness {
             ContactStiffness::Given => match ct.stiffness_n_per_m {
                 Some(k) => c.positive("contact.stiffness_n_per_m", k, "N/m"),
-                None => c.fail("contact.stiffness_n_per_m", "missing", "required when contact.stiffness = given (N/m)"),
+                None => c.fail(
+                    "contact.stiffness_n_per_m",
+                    "missing",
+                    "required when contact.stiffness = given (N/m)",
+                ),
             },
             ContactStiffness::Hertz => {
                 c.positive("contact.wheel_radius_m", ct.wheel_radius_m, "m");
@@ -295,12 +480,22 @@ impl Params {
         match irr.spectrum {
             SpectrumKind::Aar => match irr.grade {
                 Some(g) if (1..=6).contains(&g) => {}
-                Some(g) => c.fail("irregularity.grade", g, "AAR grade must be an integer in [1, 6]"),
-                None => c.fail("irregularity.grade", "missing", "required for spectrum = aar (integer in [1, 6])"),
+                Some(g) => c.fail(
+                    "irregularity.grade",
+                    g,
+                    "AAR grade must be an integer in [1, 6]",
+                ),
+                None => c.fail(
+                    "irregularity.grade",
+                    "missing",
+                    "required for spectrum = aar (integer in [1, 6])",
+                ),
             },
-            SpectrumKind::Table if irr.table.is_none() => {
-                c.fail("irregularity.table", "missing", "required for spectrum = table (file, abscissa, psd_unit)")
-            }
+            SpectrumKind::Table if irr.table.is_none() => c.fail(
+                "irregularity.table",
+                "missing",
+                "required for spectrum = table (file, abscissa, psd_unit)",
+            ),
             _ => {}
         }
 
@@ -308,13 +503,29 @@ impl Params {
         c.positive("analysis.fmin_hz", a.fmin_hz, "Hz");
         c.positive("analysis.fmax_hz", a.fmax_hz, "Hz");
         if a.fmin_hz.is_finite() && a.fmax_hz.is_finite() && a.fmin_hz >= a.fmax_hz {
-            c.fail("analysis.fmin_hz", a.fmin_hz, format!("must be < analysis.fmax_hz = {} (Hz)", a.fmax_hz));
+            c.fail(
+                "analysis.fmin_hz",
+                a.fmin_hz,
+                format!("must be < analysis.fmax_hz = {} (Hz)", a.fmax_hz),
+            );
         }
         c.range("analysis.fmax_hz", a.fmax_hz, 0.0, 20000.0, "Hz");
         c.count("analysis.points", a.points, 2, 1_000_000);
         c.count("analysis.fem_spans", a.fem_spans, 10, 100_000);
-        c.range("analysis.contact_phase_fraction", a.contact_phase_fraction, 0.0, 0.999999, "fraction of the spacing, [0, 1)");
-        c.range("analysis.sensor_offset_m", a.sensor_offset_m, -1000.0, 1000.0, "m");
+        c.range(
+            "analysis.contact_phase_fraction",
+            a.contact_phase_fraction,
+            0.0,
+            0.999999,
+            "fraction of the spacing, [0, 1)",
+        );
+        c.range(
+            "analysis.sensor_offset_m",
+            a.sensor_offset_m,
+            -1000.0,
+            1000.0,
+            "m",
+        );
 
         let m = &self.modes;
         c.count("modes.spans", m.spans, 2, 10_000);
@@ -323,13 +534,25 @@ impl Params {
         c.positive("modes.tolerance_hz", m.tolerance_hz, "Hz");
         c.count("modes.max_iterations", m.max_iterations, 1, 10_000);
         if m.boundary == BoundaryKind::FreeOverhang && m.elements_per_span % 2 == 1 {
-            c.fail("modes.elements_per_span", m.elements_per_span, "must be even for boundary = free_overhang (a node at every mid-span support)");
+            c.fail(
+                "modes.elements_per_span",
+                m.elements_per_span,
+                "must be even for boundary = free_overhang (a node at every mid-span support)",
+            );
         }
         if m.count > 2 * (m.spans * m.elements_per_span + 1) {
-            c.fail("modes.count", m.count, "must not exceed the finite rail's DOF count");
+            c.fail(
+                "modes.count",
+                m.count,
+                "must not exceed the finite rail's DOF count",
+            );
         }
         if let Err(e) = self.monitoring.validate() {
-            c.fail("monitoring", e.to_string(), "see the monitoring settings in README");
+            c.fail(
+                "monitoring",
+                e.to_string(),
+                "see the monitoring settings in README",
+            );
         }
         match c.0.into_iter().next() {
             Some(e) => Err(e),
@@ -339,7 +562,11 @@ impl Params {
 
     fn check_calibration(&self, cal: &Calibration, c: &mut Check) {
         let t = &self.track;
-        c.positive("track.calibration.target_value_hz", cal.target_value_hz, "Hz");
+        c.positive(
+            "track.calibration.target_value_hz",
+            cal.target_value_hz,
+            "Hz",
+        );
         let w2 = (2.0 * PI * cal.target_value_hz).powi(2);
         let m = t.rail.mass_per_length_kg_per_m;
         let close = |a: f64, b: f64| (a / b - 1.0).abs() <= 1e-3;
@@ -352,8 +579,18 @@ impl Params {
                             c.fail("track.support_spacing_m", t.support_spacing_m, format!("calibration method = spacing requires the derived spacing {derived:.4} m (±0.1 %)"));
                         }
                     }
-                    Some(s) => c.fail("track.calibration.derived_spacing_m", s, format!("disagrees with K0/((2π f)² m) = {derived:.5} m by more than 0.1 %")),
-                    None => c.fail("track.calibration.derived_spacing_m", "missing", format!("required for method = spacing (computed: {derived:.5} m)")),
+                    Some(s) => c.fail(
+                        "track.calibration.derived_spacing_m",
+                        s,
+                        format!(
+                            "disagrees with K0/((2π f)² m) = {derived:.5} m by more than 0.1 %"
+                        ),
+                    ),
+                    None => c.fail(
+                        "track.calibration.derived_spacing_m",
+                        "missing",
+                        format!("required for method = spacing (computed: {derived:.5} m)"),
+                    ),
                 }
             }
             CalibrationMethod::PadStiffness => {
@@ -364,8 +601,20 @@ impl Params {
                             c.fail("track.pad.k0_n_per_m", t.pad.k0_n_per_m, format!("calibration method = pad_stiffness requires the derived K0 {derived:.4e} N/m (±0.1 %)"));
                         }
                     }
-                    Some(k) => c.fail("track.calibration.derived_k0_n_per_m", k, format!("disagrees with (2π f)² m l = {derived:.5e} N/m by more than 0.1 %")),
-                    None => c.fail("track.calibration.derived_k0_n_per_m", "missing", format!("required for method = pad_stiffness (computed: {derived:.5e} N/m)")),
+                    Some(k) => c.fail(
+                        "track.calibration.derived_k0_n_per_m",
+                        k,
+                        format!(
+                            "disagrees with (2π f)² m l = {derived:.5e} N/m by more than 0.1 %"
+                        ),
+                    ),
+                    None => c.fail(
+                        "track.calibration.derived_k0_n_per_m",
+                        "missing",
+                        format!(
+                            "required for method = pad_stiffness (computed: {derived:.5e} N/m)"
+                        ),
+                    ),
                 }
             }
             CalibrationMethod::None => {}
@@ -399,17 +648,34 @@ impl LoadedParams {
         let t = &p.track;
         let damping = match t.pad.damping_model {
             DampingModel::Causal => PadDamping::Causal,
-            DampingModel::Viscous => PadDamping::ViscousHysteretic { viscous_n_s_per_m: t.pad.viscous_damping_n_s_per_m, loss_factor: 0.0 },
-            DampingModel::Hysteretic => PadDamping::ViscousHysteretic { viscous_n_s_per_m: 0.0, loss_factor: t.pad.loss_factor },
+            DampingModel::Viscous => PadDamping::ViscousHysteretic {
+                viscous_n_s_per_m: t.pad.viscous_damping_n_s_per_m,
+                loss_factor: 0.0,
+            },
+            DampingModel::Hysteretic => PadDamping::ViscousHysteretic {
+                viscous_n_s_per_m: 0.0,
+                loss_factor: t.pad.loss_factor,
+            },
             DampingModel::ViscousHysteretic => PadDamping::ViscousHysteretic {
                 viscous_n_s_per_m: t.pad.viscous_damping_n_s_per_m,
                 loss_factor: t.pad.loss_factor,
             },
         };
-        let temperature = t.pad.temperature.as_ref().filter(|x| x.enabled).map(|x| PadTemperatureTable {
-            rows: x.table_c.iter().zip(&x.k0_scale).zip(&x.exponent_scale).map(|((a, b), c)| (*a, *b, *c)).collect(),
-            temperature_c: x.temperature_c,
-        });
+        let temperature =
+            t.pad
+                .temperature
+                .as_ref()
+                .filter(|x| x.enabled)
+                .map(|x| PadTemperatureTable {
+                    rows: x
+                        .table_c
+                        .iter()
+                        .zip(&x.k0_scale)
+                        .zip(&x.exponent_scale)
+                        .map(|((a, b), c)| (*a, *b, *c))
+                        .collect(),
+                    temperature_c: x.temperature_c,
+                });
         let gen_on = generator.unwrap_or(t.generator.enabled);
         let track = Track {
             rail: Rail {
@@ -424,12 +690,22 @@ impl LoadedParams {
             }),
             spacing_m: t.support_spacing_m,
             elements_per_span: t.elements_per_span,
-            pad: Pad { k0_n_per_m: t.pad.k0_n_per_m, f0_hz: t.pad.f0_hz, exponent: t.pad.exponent, damping, temperature },
-            sleeper: t.sleeper.as_ref().filter(|s| s.enabled).map(|s| SleeperLayer {
-                mass_kg: s.mass_kg,
-                foundation_stiffness_n_per_m: s.foundation_stiffness_n_per_m,
-                foundation_damping_n_s_per_m: s.foundation_damping_n_s_per_m,
-            }),
+            pad: Pad {
+                k0_n_per_m: t.pad.k0_n_per_m,
+                f0_hz: t.pad.f0_hz,
+                exponent: t.pad.exponent,
+                damping,
+                temperature,
+            },
+            sleeper: t
+                .sleeper
+                .as_ref()
+                .filter(|s| s.enabled)
+                .map(|s| SleeperLayer {
+                    mass_kg: s.mass_kg,
+                    foundation_stiffness_n_per_m: s.foundation_stiffness_n_per_m,
+                    foundation_damping_n_s_per_m: s.foundation_damping_n_s_per_m,
+                }),
         };
         let v = &p.vehicle;
         let given = Vehicle {
@@ -449,7 +725,10 @@ impl LoadedParams {
             VehicleConvention::FullVehicle => Vehicle::from_full(&given),
             VehicleConvention::PerRail => given,
         };
-        let static_wheel_load_n = p.contact.static_wheel_load_n.unwrap_or_else(|| vehicle.static_wheel_load_n());
+        let static_wheel_load_n = p
+            .contact
+            .static_wheel_load_n
+            .unwrap_or_else(|| vehicle.static_wheel_load_n());
         let hertz_n_per_m = match p.contact.stiffness {
             ContactStiffness::Given => p.contact.stiffness_n_per_m.unwrap_or(f64::NAN),
             ContactStiffness::Hertz => {
@@ -461,13 +740,18 @@ impl LoadedParams {
             }
         };
         let spectrum = match p.irregularity.spectrum {
-            SpectrumKind::Aar => Spectrum::Aar { grade: p.irregularity.grade.unwrap_or(5) },
+            SpectrumKind::Aar => Spectrum::Aar {
+                grade: p.irregularity.grade.unwrap_or(5),
+            },
             SpectrumKind::GermanLow => Spectrum::GermanLow,
             SpectrumKind::GermanHigh => Spectrum::GermanHigh,
             SpectrumKind::ChineseBallastless => Spectrum::ChineseBallastless,
             SpectrumKind::Table => {
                 let (n, s) = self.table.clone().unwrap_or_default();
-                Spectrum::Table { spatial_frequency_per_m: n, psd_m2_per_inv_m: s }
+                Spectrum::Table {
+                    spatial_frequency_per_m: n,
+                    psd_m2_per_inv_m: s,
+                }
             }
         };
         let extrapolate = match p.irregularity.extrapolate {
@@ -481,7 +765,10 @@ impl LoadedParams {
             vehicle,
             hertz_n_per_m,
             static_wheel_load_n,
-            irregularity: Irregularity { spectrum, extrapolate },
+            irregularity: Irregularity {
+                spectrum,
+                extrapolate,
+            },
             speed_mps: v.speed_mps,
             track_method: match a.track_method {
                 TrackMethodKind::Symplectic => TrackMethod::Symplectic,

@@ -366,6 +366,13 @@ pub struct ModesConfig {
 
 impl Default for ModesConfig {
     fn default() -> Self {
-        ModesConfig { spans: 40, elements_per_span: 4, boundary: BoundaryKind::FreeOverhang, count: 20, tolerance_hz: 0.1, max_iterations: 50 }
+        ModesConfig {
+            spans: 40,
+            elements_per_span: 4,
+            boundary: BoundaryKind::FreeOverhang,
+            count: 20,
+            tolerance_hz: 0.1,
+            max_iterations: 50,
+        }
     }
 }

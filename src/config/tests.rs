@@ -16,45 +16,92 @@ fn paper_file_loads_and_builds() {
     assert!(e.track.generator.is_none());
     assert!(p.build(Some(true)).track.generator.is_some());
     assert!((e.hertz_n_per_m / 1.189e9 - 1.0).abs() < 5e-4);
-    assert_eq!(e.vehicle.car_body_mass_kg, 19000.0, "full vehicle halved per rail");
+    assert_eq!(
+        e.vehicle.car_body_mass_kg, 19000.0,
+        "full vehicle halved per rail"
+    );
     assert!((e.contact_phase_m - 0.2142).abs() < 1e-12);
 }
 
 #[test]
 fn errors_name_key_value_and_range() {
     let cases: &[(&[&str], &str)] = &[
-        (&["track.pad.k0_n_per_m=-1"], "track.pad.k0_n_per_m = -1: must be > 0 (N/m)"),
+        (
+            &["track.pad.k0_n_per_m=-1"],
+            "track.pad.k0_n_per_m = -1: must be > 0 (N/m)",
+        ),
         (&["vehicle.speed_mps=0"], "vehicle.speed_mps = 0"),
         (&["track.pad.f0_hz=0"], "track.pad.f0_hz = 0: must be > 0"),
-        (&["irregularity.grade=7"], "irregularity.grade = 7: AAR grade must be an integer in [1, 6]"),
-        (&["analysis.fmin_hz=2000"], "analysis.fmin_hz = 2000: must be < analysis.fmax_hz"),
-        (&["vehicle.bogie_mass_kg=.nan"], "vehicle.bogie_mass_kg = NaN: must be a finite number"),
-        (&["track.support_spacing_m=.inf"], "track.support_spacing_m = inf: must be a finite number"),
-        (&["vehicle.wheelset_mass_kg=0"], "vehicle.wheelset_mass_kg = 0: must be > 0 (kg)"),
-        (&["track.calibration.derived_spacing_m=0.5"], "track.calibration.derived_spacing_m = 0.5"),
-        (&["track.pad.bogus=1"], "track.pad.bogus: unknown field `bogus`, expected one of `k0_n_per_m`"),
-        (&["vehicle.speed_mps=fast"], "vehicle.speed_mps: invalid type"),
+        (
+            &["irregularity.grade=7"],
+            "irregularity.grade = 7: AAR grade must be an integer in [1, 6]",
+        ),
+        (
+            &["analysis.fmin_hz=2000"],
+            "analysis.fmin_hz = 2000: must be < analysis.fmax_hz",
+        ),
+        (
+            &["vehicle.bogie_mass_kg=.nan"],
+            "vehicle.bogie_mass_kg = NaN: must be a finite number",
+        ),
+        (
+            &["track.support_spacing_m=.inf"],
+            "track.support_spacing_m = inf: must be a finite number",
+        ),
+        (
+            &["vehicle.wheelset_mass_kg=0"],
+            "vehicle.wheelset_mass_kg = 0: must be > 0 (kg)",
+        ),
+        (
+            &["track.calibration.derived_spacing_m=0.5"],
+            "track.calibration.derived_spacing_m = 0.5",
+        ),
+        (
+            &["track.pad.bogus=1"],
+            "track.pad.bogus: unknown field `bogus`, expected one of `k0_n_per_m`",
+        ),
+        (
+            &["vehicle.speed_mps=fast"],
+            "vehicle.speed_mps: invalid type",
+        ),
     ];
     for (o, expected) in cases {
         let msg = err(o).to_string();
-        assert!(msg.starts_with(expected), "{o:?}: got '{msg}', expected '{expected}…'");
+        assert!(
+            msg.starts_with(expected),
+            "{o:?}: got '{msg}', expected '{expected}…'"
+        );
     }
 }
 
 #[test]
 fn missing_key_is_reported_with_its_section() {
-    let text = paper().replace("      wheelset_mass_kg: 1500.0               # kg; assumed: same data\n", "");
-    let msg = load_str(&text, &[], Path::new(".")).unwrap_err().to_string();
-    assert!(msg.starts_with("vehicle: missing field `wheelset_mass_kg`"), "{msg}");
+    let text = paper().replace(
+        "      wheelset_mass_kg: 1500.0               # kg; assumed: same data\n",
+        "",
+    );
+    let msg = load_str(&text, &[], Path::new("."))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        msg.starts_with("vehicle: missing field `wheelset_mass_kg`"),
+        "{msg}"
+    );
 }
 
 #[test]
 fn calibration_recomputes_the_spacing() {
     // Changing K0 without re-deriving the spacing is refused.
     let msg = err(&["track.pad.k0_n_per_m=2.0e7"]).to_string();
-    assert!(msg.starts_with("track.calibration.derived_spacing_m = 0.4284: disagrees"), "{msg}");
+    assert!(
+        msg.starts_with("track.calibration.derived_spacing_m = 0.4284: disagrees"),
+        "{msg}"
+    );
     // Switching the calibration off allows it.
-    let o = ["track.pad.k0_n_per_m=2.0e7".to_string(), "track.calibration.method=none".to_string()];
+    let o = [
+        "track.pad.k0_n_per_m=2.0e7".to_string(),
+        "track.calibration.method=none".to_string(),
+    ];
     assert!(load_str(&paper(), &o, Path::new(".")).is_ok());
 }
 
@@ -71,11 +118,17 @@ fn table_spectrum_loads_wavelength_csv_and_rejects_bad_rows() {
     std::fs::create_dir_all(&dir).unwrap();
     let csv = dir.join("rough.csv");
     // Wavelength (m) vs PSD in mm²/(1/m): converted to n = 1/λ and m²/(1/m), sorted by n.
-    std::fs::write(&csv, "wavelength_m,psd_mm2_per_inv_m\n100,1000\n10,10\n1,0.1\n").unwrap();
+    std::fs::write(
+        &csv,
+        "wavelength_m,psd_mm2_per_inv_m\n100,1000\n10,10\n1,0.1\n",
+    )
+    .unwrap();
     let o = |f: &str| {
         vec![
             "irregularity.spectrum=table".to_string(),
-            format!("irregularity.table={{file: {f}, abscissa: wavelength_m, psd_unit: mm2_per_inv_m}}"),
+            format!(
+                "irregularity.table={{file: {f}, abscissa: wavelength_m, psd_unit: mm2_per_inv_m}}"
+            ),
         ]
     };
     let p = load_str(&paper(), &o(csv.to_str().unwrap()), Path::new(".")).unwrap();
@@ -87,7 +140,12 @@ fn table_spectrum_loads_wavelength_csv_and_rejects_bad_rows() {
     let v = e.speed_mps;
     assert!((e.irregularity.temporal_psd(0.1 * v, v) - 1e-5 / v).abs() < 1e-18);
     std::fs::write(&csv, "wavelength_m,psd\n100,1000\n10,-5\n").unwrap();
-    let err = load_str(&paper(), &o(csv.to_str().unwrap()), Path::new(".")).unwrap_err().to_string();
-    assert!(err.contains("rough.csv:3 = 10,-5: both columns must be finite and > 0"), "{err}");
+    let err = load_str(&paper(), &o(csv.to_str().unwrap()), Path::new("."))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("rough.csv:3 = 10,-5: both columns must be finite and > 0"),
+        "{err}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }

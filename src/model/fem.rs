@@ -47,12 +47,19 @@ impl FiniteTrack {
         let mut nodes = Vec::new();
         for j in start..start + n_spans as i64 {
             let x0 = j as f64 * l;
-            let extra: Vec<f64> = points_m.iter().map(|p| p - x0).filter(|o| *o > 0.0 && *o < l).collect();
+            let extra: Vec<f64> = points_m
+                .iter()
+                .map(|p| p - x0)
+                .filter(|o| *o > 0.0 && *o < l)
+                .collect();
             let mesh = track.span_nodes(&extra);
             let skip = usize::from(!nodes.is_empty());
             nodes.extend(mesh.iter().skip(skip).map(|o| x0 + o));
         }
-        let elements = nodes.windows(2).map(|w| Element::new(w[1] - w[0], mass, l)).collect();
+        let elements = nodes
+            .windows(2)
+            .map(|w| Element::new(w[1] - w[0], mass, l))
+            .collect();
         let supports = nodes
             .iter()
             .enumerate()
@@ -60,7 +67,16 @@ impl FiniteTrack {
                 let r = x / l - (x / l).round();
                 (r.abs() * l < NODE_MERGE_M).then_some(i)
             })
-            .map(|i| (i, if i == 0 || i == nodes.len() - 1 { 0.5 } else { 1.0 }))
+            .map(|i| {
+                (
+                    i,
+                    if i == 0 || i == nodes.len() - 1 {
+                        0.5
+                    } else {
+                        1.0
+                    },
+                )
+            })
             .collect();
         let point_node = points_m
             .iter()
@@ -72,7 +88,13 @@ impl FiniteTrack {
                     .map_or(0, |(i, _)| i)
             })
             .collect();
-        Ok(FiniteTrack { track: track.clone(), nodes, elements, supports, point_node })
+        Ok(FiniteTrack {
+            track: track.clone(),
+            nodes,
+            elements,
+            supports,
+            point_node,
+        })
     }
 
     /// Total degrees of freedom.

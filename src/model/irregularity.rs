@@ -4,7 +4,9 @@
 use std::f64::consts::PI;
 
 /// AAR/FRA grades: A_v in m²·rad/m for grades 1…6 (grade 6 = best track).
-pub const AAR_AV_M2_RAD_PER_M: [f64; 6] = [1.2107e-4, 1.0181e-4, 0.6816e-4, 0.5376e-4, 0.2095e-4, 0.0339e-4];
+pub const AAR_AV_M2_RAD_PER_M: [f64; 6] = [
+    1.2107e-4, 1.0181e-4, 0.6816e-4, 0.5376e-4, 0.2095e-4, 0.0339e-4,
+];
 const AAR_K: f64 = 0.25;
 const AAR_OMEGA_C: f64 = 0.8245;
 const GERMAN_OMEGA_C: f64 = 0.8246;
@@ -30,7 +32,10 @@ pub enum Spectrum {
     ChineseBallastless,
     /// User table: spatial frequency n (1/m, increasing) vs S(n) in m²/(1/m), log–log
     /// interpolated; valid over the table's range.
-    Table { spatial_frequency_per_m: Vec<f64>, psd_m2_per_inv_m: Vec<f64> },
+    Table {
+        spatial_frequency_per_m: Vec<f64>,
+        psd_m2_per_inv_m: Vec<f64>,
+    },
 }
 
 /// What to do outside the spectrum's stated wavelength range.
@@ -56,7 +61,10 @@ impl Spectrum {
             Spectrum::Aar { .. } => (1.524, 304.8),
             Spectrum::GermanLow | Spectrum::GermanHigh => (1.0, 80.0),
             Spectrum::ChineseBallastless => (2.0, 200.0),
-            Spectrum::Table { spatial_frequency_per_m: n, .. } => (1.0 / n[n.len() - 1], 1.0 / n[0]),
+            Spectrum::Table {
+                spatial_frequency_per_m: n,
+                ..
+            } => (1.0 / n[n.len() - 1], 1.0 / n[0]),
         }
     }
 
@@ -68,20 +76,32 @@ impl Spectrum {
             Spectrum::Aar { grade } => {
                 // S_v(Ω) in m²/(rad/m); S(n) = 2π S(Ω).
                 let av = AAR_AV_M2_RAD_PER_M[(*grade as usize).clamp(1, 6) - 1];
-                let s = AAR_K * av * AAR_OMEGA_C.powi(2) / (omega.powi(2) * (omega.powi(2) + AAR_OMEGA_C.powi(2)));
+                let s = AAR_K * av * AAR_OMEGA_C.powi(2)
+                    / (omega.powi(2) * (omega.powi(2) + AAR_OMEGA_C.powi(2)));
                 2.0 * PI * s
             }
             Spectrum::GermanLow | Spectrum::GermanHigh => {
-                let av = if matches!(self, Spectrum::GermanLow) { 4.032e-7 } else { 1.080e-6 };
+                let av = if matches!(self, Spectrum::GermanLow) {
+                    4.032e-7
+                } else {
+                    1.080e-6
+                };
                 let s = av * GERMAN_OMEGA_C.powi(2)
-                    / ((omega.powi(2) + GERMAN_OMEGA_R.powi(2)) * (omega.powi(2) + GERMAN_OMEGA_C.powi(2)));
+                    / ((omega.powi(2) + GERMAN_OMEGA_R.powi(2))
+                        * (omega.powi(2) + GERMAN_OMEGA_C.powi(2)));
                 2.0 * PI * s
             }
             Spectrum::ChineseBallastless => {
-                let seg = CHINESE_SEGMENTS.iter().find(|s| n_per_m <= s.0).unwrap_or(&CHINESE_SEGMENTS[3]);
+                let seg = CHINESE_SEGMENTS
+                    .iter()
+                    .find(|s| n_per_m <= s.0)
+                    .unwrap_or(&CHINESE_SEGMENTS[3]);
                 1e-6 * seg.1 / n_per_m.powf(seg.2)
             }
-            Spectrum::Table { spatial_frequency_per_m: n, psd_m2_per_inv_m: s } => log_log(n, s, n_per_m),
+            Spectrum::Table {
+                spatial_frequency_per_m: n,
+                psd_m2_per_inv_m: s,
+            } => log_log(n, s, n_per_m),
         }
     }
 }
@@ -133,7 +153,10 @@ mod tests {
 
     #[test]
     fn aar_grade5_test_values_of_physics_md_10_2() {
-        let irr = Irregularity { spectrum: Spectrum::Aar { grade: 5 }, extrapolate: Extrapolate::Formula };
+        let irr = Irregularity {
+            spectrum: Spectrum::Aar { grade: 5 },
+            extrapolate: Extrapolate::Formula,
+        };
         let v = 80.0 / 3.6;
         // Values printed to 5 significant figures ⇒ ±1e-4 relative.
         assert!(rel(irr.temporal_psd(1.0, v), 1.6575e-5) < 1e-4);
@@ -143,7 +166,10 @@ mod tests {
         let f = 2000.0;
         let w4 = (2.0 * PI * f).powi(4);
         assert!(rel(w4 * irr.temporal_psd(f, v), 0.2455) < 1e-3);
-        let none = Irregularity { extrapolate: Extrapolate::None, ..irr.clone() };
+        let none = Irregularity {
+            extrapolate: Extrapolate::None,
+            ..irr.clone()
+        };
         assert_eq!(none.temporal_psd(100.0, v), 0.0);
         assert!(none.temporal_psd(10.0, v) > 0.0);
         let (lo, hi) = none.valid_band_hz(v);
@@ -163,17 +189,33 @@ mod tests {
                 let b = n0 * (n1 / n0).powf((i + 1) as f64 / steps as f64);
                 var += 0.5 * (s.spatial_psd_per_cycle(a) + s.spatial_psd_per_cycle(b)) * (b - a);
             }
-            assert!((var.sqrt() * 1e3 - rms_mm).abs() < 0.06, "grade {grade}: {}", var.sqrt() * 1e3);
+            assert!(
+                (var.sqrt() * 1e3 - rms_mm).abs() < 0.06,
+                "grade {grade}: {}",
+                var.sqrt() * 1e3
+            );
         }
     }
 
     #[test]
     fn german_and_chinese_test_values() {
-        let at_omega = |s: &Spectrum, om: f64| s.spatial_psd_per_cycle(om / (2.0 * PI)) / (2.0 * PI);
+        let at_omega =
+            |s: &Spectrum, om: f64| s.spatial_psd_per_cycle(om / (2.0 * PI)) / (2.0 * PI);
         assert!(rel(at_omega(&Spectrum::GermanLow, 1.0), 1.6313e-7) < 1e-4);
         assert!(rel(at_omega(&Spectrum::GermanHigh, 1.0), 4.3694e-7) < 1e-4);
-        for (n, mm2) in [(0.01, 63.271), (0.03, 3.0623), (0.1, 0.45773), (0.3, 0.025190)] {
-            assert!(rel(Spectrum::ChineseBallastless.spatial_psd_per_cycle(n) * 1e6, mm2) < 1e-4, "{n}");
+        for (n, mm2) in [
+            (0.01, 63.271),
+            (0.03, 3.0623),
+            (0.1, 0.45773),
+            (0.3, 0.025190),
+        ] {
+            assert!(
+                rel(
+                    Spectrum::ChineseBallastless.spatial_psd_per_cycle(n) * 1e6,
+                    mm2
+                ) < 1e-4,
+                "{n}"
+            );
         }
         // Segments continuous to ≈0.4 % at the breakpoints (stated in physics.md; 0.5 % bound).
         for (nb, _, _) in CHINESE_SEGMENTS.iter().take(3) {
@@ -185,10 +227,21 @@ mod tests {
 
     #[test]
     fn table_is_log_log() {
-        let t = Spectrum::Table { spatial_frequency_per_m: vec![0.01, 0.1, 1.0], psd_m2_per_inv_m: vec![1e-2, 1e-5, 1e-7] };
+        let t = Spectrum::Table {
+            spatial_frequency_per_m: vec![0.01, 0.1, 1.0],
+            psd_m2_per_inv_m: vec![1e-2, 1e-5, 1e-7],
+        };
         // Exact power laws between the nodes: slope −3 then −2.
-        assert!(rel(t.spatial_psd_per_cycle(0.031622776601683794), 10f64.powf(-3.5)) < 1e-12);
-        assert!(rel(t.spatial_psd_per_cycle(10.0), 1e-9) < 1e-12, "extends the last segment");
+        assert!(
+            rel(
+                t.spatial_psd_per_cycle(0.031622776601683794),
+                10f64.powf(-3.5)
+            ) < 1e-12
+        );
+        assert!(
+            rel(t.spatial_psd_per_cycle(10.0), 1e-9) < 1e-12,
+            "extends the last segment"
+        );
         assert_eq!(t.valid_wavelengths_m(), (1.0, 100.0));
     }
 }

@@ -220,7 +220,12 @@ impl BandMatrix {
             }
             let bk = b[k];
             let row_start = k + 1;
-            for (i, bi) in b.iter_mut().enumerate().take((k + kl).min(n - 1) + 1).skip(row_start) {
+            for (i, bi) in b
+                .iter_mut()
+                .enumerate()
+                .take((k + kl).min(n - 1) + 1)
+                .skip(row_start)
+            {
                 *bi -= self.data[self.idx(i, k)] * bk;
             }
         }
@@ -262,13 +267,20 @@ mod tests {
             }
         }
         let rhs: Vec<C64> = (0..n).map(|i| c(i as f64 + 1.0, -(i as f64))).collect();
-        let expected = dense.clone().lu().solve(&nalgebra::DVector::from_vec(rhs.clone())).unwrap();
+        let expected = dense
+            .clone()
+            .lu()
+            .solve(&nalgebra::DVector::from_vec(rhs.clone()))
+            .unwrap();
         band.factor().unwrap();
         let mut x = rhs;
         band.solve_in_place(&mut x);
         for i in 0..n {
             // Round-off bound for a 9×9 system of O(1) entries.
-            assert!((x[i] - expected[i]).norm() < 1e-9 * (1.0 + expected[i].norm()), "row {i}");
+            assert!(
+                (x[i] - expected[i]).norm() < 1e-9 * (1.0 + expected[i].norm()),
+                "row {i}"
+            );
         }
     }
 
@@ -280,7 +292,12 @@ mod tests {
             let aa = M2::new(c(4.0 * s, 0.1), c(1.0, 0.0), c(1.0, 0.0), c(3.0, 0.2));
             let ab = M2::new(c(-1.0, 0.0), c(0.5 * s, 0.0), c(-0.3, 0.0), c(-1.0, 0.05));
             let bb = M2::new(c(5.0, 0.3), c(-0.7, 0.0), c(-0.7, 0.0), c(2.0 + s, 0.0));
-            TwoPort { aa, ab, ba: ab.transpose(), bb }
+            TwoPort {
+                aa,
+                ab,
+                ba: ab.transpose(),
+                bb,
+            }
         };
         let (a, b) = (p(1.0), p(2.0));
         let shunt = M2::new(c(0.5, 0.1), c(0.0, 0.0), c(0.0, 0.0), c(0.0, 0.0));

@@ -1,12 +1,12 @@
 //! Physics engine: everything here is pure computation in SI units, no I/O.
 
+pub mod contact;
 pub mod fem;
+pub mod irregularity;
 pub mod linalg;
+pub mod modes;
 pub mod pad;
+pub mod pem;
 pub mod symplectic;
 pub mod track;
-pub mod contact;
-pub mod irregularity;
 pub mod vehicle;
-pub mod pem;
-pub mod modes;

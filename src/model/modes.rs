@@ -34,14 +34,27 @@ pub struct ModeSettings {
 
 impl Default for ModeSettings {
     fn default() -> Self {
-        ModeSettings { spans: 40, elements_per_span: 4, boundary: Boundary::FreeOverhang, count: 20, tolerance_hz: 0.1, max_iterations: 50 }
+        ModeSettings {
+            spans: 40,
+            elements_per_span: 4,
+            boundary: Boundary::FreeOverhang,
+            count: 20,
+            tolerance_hz: 0.1,
+            max_iterations: 50,
+        }
     }
 }
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ModesError {
-    #[error("mode {mode}: fixed-point iteration did not converge in {iterations} iterations (last change {change_hz} Hz)")]
-    NotConverged { mode: usize, iterations: usize, change_hz: f64 },
+    #[error(
+        "mode {mode}: fixed-point iteration did not converge in {iterations} iterations (last change {change_hz} Hz)"
+    )]
+    NotConverged {
+        mode: usize,
+        iterations: usize,
+        change_hz: f64,
+    },
     #[error("the finite rail has {dofs} DOFs, fewer than the {count} modes asked for")]
     TooFewDofs { dofs: usize, count: usize },
 }
@@ -180,7 +193,10 @@ impl FiniteRail {
 pub fn natural_frequencies(track: &Track, s: &ModeSettings) -> Result<ModesResult, ModesError> {
     let rail = FiniteRail::new(track, s);
     if rail.dof_count() < s.count {
-        return Err(ModesError::TooFewDofs { dofs: rail.dof_count(), count: s.count });
+        return Err(ModesError::TooFewDofs {
+            dofs: rail.dof_count(),
+            count: s.count,
+        });
     }
     let (k0, k) = track.pad.effective_k0_and_exponent();
     let f0 = track.pad.f0_hz;
@@ -203,7 +219,11 @@ pub fn natural_frequencies(track: &Track, s: &ModeSettings) -> Result<ModesResul
                 break;
             }
             if it >= s.max_iterations {
-                return Err(ModesError::NotConverged { mode: i + 1, iterations: it, change_hz: change });
+                return Err(ModesError::NotConverged {
+                    mode: i + 1,
+                    iterations: it,
+                    change_hz: change,
+                });
             }
         }
         frequency_dependent_hz.push(f);

@@ -11,7 +11,10 @@ use std::f64::consts::PI;
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum PadDamping {
     /// `k* = K(f)(1 + iη) + iωc`: viscous dashpot `c` (N·s/m) plus hysteretic loss factor η.
-    ViscousHysteretic { viscous_n_s_per_m: f64, loss_factor: f64 },
+    ViscousHysteretic {
+        viscous_n_s_per_m: f64,
+        loss_factor: f64,
+    },
     /// `k* = K(f)(1 + i·tan(kπ/2))`: the phase a modulus ∝ (iω)^k carries, i.e. the
     /// Kramers–Kronig-consistent companion of the power law.
     Causal,
@@ -64,7 +67,13 @@ pub struct Pad {
 impl Pad {
     /// Pad with constant stiffness (`k = 0`) and the given damping.
     pub fn constant(k_n_per_m: f64, damping: PadDamping) -> Self {
-        Pad { k0_n_per_m: k_n_per_m, f0_hz: 1.0, exponent: 0.0, damping, temperature: None }
+        Pad {
+            k0_n_per_m: k_n_per_m,
+            f0_hz: 1.0,
+            exponent: 0.0,
+            damping,
+            temperature: None,
+        }
     }
 
     /// (K0, k) after the optional temperature table.
@@ -89,9 +98,10 @@ impl Pad {
         let kf = self.storage_stiffness(freq_hz);
         let omega = 2.0 * PI * freq_hz;
         match self.damping {
-            PadDamping::ViscousHysteretic { viscous_n_s_per_m, loss_factor } => {
-                C64::new(kf, kf * loss_factor + omega * viscous_n_s_per_m)
-            }
+            PadDamping::ViscousHysteretic {
+                viscous_n_s_per_m,
+                loss_factor,
+            } => C64::new(kf, kf * loss_factor + omega * viscous_n_s_per_m),
             PadDamping::Causal => {
                 let (_, k) = self.effective_k0_and_exponent();
                 C64::new(kf, kf * (k * PI / 2.0).tan())
@@ -102,9 +112,10 @@ impl Pad {
     /// True if the pad dissipates energy at f > 0.
     pub fn is_damped(&self) -> bool {
         match self.damping {
-            PadDamping::ViscousHysteretic { viscous_n_s_per_m, loss_factor } => {
-                viscous_n_s_per_m > 0.0 || loss_factor > 0.0
-            }
+            PadDamping::ViscousHysteretic {
+                viscous_n_s_per_m,
+                loss_factor,
+            } => viscous_n_s_per_m > 0.0 || loss_factor > 0.0,
             PadDamping::Causal => self.effective_k0_and_exponent().1 > 0.0,
         }
     }
@@ -148,7 +159,10 @@ mod tests {
             k0_n_per_m: 1.6e7,
             f0_hz: 4.0,
             exponent: 0.131,
-            damping: PadDamping::ViscousHysteretic { viscous_n_s_per_m: 5e4, loss_factor: 0.0 },
+            damping: PadDamping::ViscousHysteretic {
+                viscous_n_s_per_m: 5e4,
+                loss_factor: 0.0,
+            },
             temperature: None,
         }
     }
@@ -170,7 +184,10 @@ mod tests {
         let p = gj3();
         let k = p.complex_stiffness(100.0);
         assert!((k.im - 2.0 * PI * 100.0 * 5e4).abs() < 1e-6);
-        let causal = Pad { damping: PadDamping::Causal, ..gj3() };
+        let causal = Pad {
+            damping: PadDamping::Causal,
+            ..gj3()
+        };
         let kc = causal.complex_stiffness(100.0);
         // tan(0.131π/2) = 0.2087 (physics.md §2.2).
         assert!((kc.im / kc.re - 0.2087).abs() < 1e-4);
@@ -179,16 +196,27 @@ mod tests {
     #[test]
     fn sleeper_limits() {
         let kp = C64::new(1.6e7, 3e5);
-        let stiff = SleeperLayer { mass_kg: 100.0, foundation_stiffness_n_per_m: 1e18, foundation_damping_n_s_per_m: 0.0 };
+        let stiff = SleeperLayer {
+            mass_kg: 100.0,
+            foundation_stiffness_n_per_m: 1e18,
+            foundation_damping_n_s_per_m: 0.0,
+        };
         assert!((stiff.in_series(kp, 50.0) - kp).norm() < 1e-6 * kp.norm());
-        let massless = SleeperLayer { mass_kg: 0.0, foundation_stiffness_n_per_m: 4e7, foundation_damping_n_s_per_m: 0.0 };
+        let massless = SleeperLayer {
+            mass_kg: 0.0,
+            foundation_stiffness_n_per_m: 4e7,
+            foundation_damping_n_s_per_m: 0.0,
+        };
         let series = kp * 4e7 / (kp + 4e7);
         assert!((massless.in_series(kp, 50.0) - series).norm() < 1e-9 * series.norm());
     }
 
     #[test]
     fn temperature_table_interpolates_and_clamps() {
-        let t = |temp| PadTemperatureTable { rows: vec![(-20.0, 2.0, 1.5), (20.0, 1.0, 1.0)], temperature_c: temp };
+        let t = |temp| PadTemperatureTable {
+            rows: vec![(-20.0, 2.0, 1.5), (20.0, 1.0, 1.0)],
+            temperature_c: temp,
+        };
         assert_eq!(t(0.0).scales(), (1.5, 1.25));
         assert_eq!(t(-40.0).scales(), (2.0, 1.5));
         assert_eq!(t(40.0).scales(), (1.0, 1.0));

@@ -95,10 +95,18 @@ impl CoupledModel {
         let x = vehicle.wheel_offsets_m();
         let contact_positions_m = x.map(|xj| contact_phase_m - (x[0] - xj));
         let sensor_position_m = contact_phase_m + sensor_offset_m;
-        let points = [contact_positions_m[0], contact_positions_m[1], contact_positions_m[2], contact_positions_m[3], sensor_position_m];
+        let points = [
+            contact_positions_m[0],
+            contact_positions_m[1],
+            contact_positions_m[2],
+            contact_positions_m[3],
+            sensor_position_m,
+        ];
         let solver = match method {
             TrackMethod::Symplectic => TrackSolver::Symplectic(InfiniteTrack::new(track, &points)),
-            TrackMethod::Fem { spans } => TrackSolver::Fem(FiniteTrack::new(track, &points, spans)?),
+            TrackMethod::Fem { spans } => {
+                TrackSolver::Fem(FiniteTrack::new(track, &points, spans)?)
+            }
             TrackMethod::Rigid => TrackSolver::Rigid,
         };
         Ok(CoupledModel {
@@ -114,20 +122,31 @@ impl CoupledModel {
     }
 
     /// Rail receptances: contact–contact H (4×4) and sensor–contact row h_s (m/N).
-    pub fn track_receptance(&self, freq_hz: f64) -> Result<(SMatrix<C64, 4, 4>, [C64; 4]), SolveError> {
+    pub fn track_receptance(
+        &self,
+        freq_hz: f64,
+    ) -> Result<(SMatrix<C64, 4, 4>, [C64; 4]), SolveError> {
         let h = match &self.solver {
             TrackSolver::Symplectic(t) => t.receptance(freq_hz, &[0, 1, 2, 3])?,
             TrackSolver::Fem(t) => t.receptance(freq_hz, &[0, 1, 2, 3])?,
             TrackSolver::Rigid => return Ok((SMatrix::zeros(), [C64::new(0.0, 0.0); 4])),
         };
-        Ok((SMatrix::from_fn(|i, j| h[(i, j)]), [h[(4, 0)], h[(4, 1)], h[(4, 2)], h[(4, 3)]]))
+        Ok((
+            SMatrix::from_fn(|i, j| h[(i, j)]),
+            [h[(4, 0)], h[(4, 1)], h[(4, 2)], h[(4, 3)]],
+        ))
     }
 
     /// Pseudo excitation r̃_j = √S_r(f) e^{−iωt_j} (m/√Hz).
     pub fn pseudo_excitation(&self, freq_hz: f64) -> [C64; 4] {
-        let amp = self.irregularity.temporal_psd(freq_hz, self.speed_mps).sqrt();
+        let amp = self
+            .irregularity
+            .temporal_psd(freq_hz, self.speed_mps)
+            .sqrt();
         let omega = 2.0 * PI * freq_hz;
-        self.vehicle.time_lags_s(self.speed_mps).map(|t| C64::from_polar(amp, -omega * t))
+        self.vehicle
+            .time_lags_s(self.speed_mps)
+            .map(|t| C64::from_polar(amp, -omega * t))
     }
 
     /// Response to the given irregularity amplitudes at the four wheels.
@@ -173,11 +192,24 @@ impl CoupledModel {
         Ok(self.response(freq_hz, vehicle, p, h, hs))
     }
 
-    fn response(&self, freq_hz: f64, vehicle: [C64; 10], p: SVector<C64, 4>, h: &SMatrix<C64, 4, 4>, hs: &[C64; 4]) -> PseudoResponse {
+    fn response(
+        &self,
+        freq_hz: f64,
+        vehicle: [C64; 10],
+        p: SVector<C64, 4>,
+        h: &SMatrix<C64, 4, 4>,
+        hs: &[C64; 4],
+    ) -> PseudoResponse {
         let zr = h * p;
         let contact_force = [p[0], p[1], p[2], p[3]];
         let rail_sensor = hs.iter().zip(&contact_force).map(|(a, b)| a * b).sum();
-        PseudoResponse { freq_hz, vehicle, contact_force, rail_contact: [zr[0], zr[1], zr[2], zr[3]], rail_sensor }
+        PseudoResponse {
+            freq_hz,
+            vehicle,
+            contact_force,
+            rail_contact: [zr[0], zr[1], zr[2], zr[3]],
+            rail_sensor,
+        }
     }
 
     /// Reference form: the full 14×14 block system of the module docs, solved directly.

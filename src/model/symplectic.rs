@@ -163,7 +163,12 @@ pub fn doubling_with_powers(
         e -= agb + bga;
         a = -(ag * a);
         if let Some(p) = powers.as_deref_mut() {
-            p.push(TwoPort { aa: es, ab: a, ba: a.transpose(), bb: e - es });
+            p.push(TwoPort {
+                aa: es,
+                ab: a,
+                ba: a.transpose(),
+                bb: e - es,
+            });
         }
         let tol = 1e-15 * max_abs(&e);
         if converged.is_none() && max_abs(&a) < tol {
@@ -208,7 +213,10 @@ fn locate(x: f64, l: f64) -> Loc {
     if off < NODE_MERGE_M {
         off = 0.0;
     }
-    Loc { span, offset_m: off }
+    Loc {
+        span,
+        offset_m: off,
+    }
 }
 
 impl InfiniteTrack {
@@ -221,13 +229,22 @@ impl InfiniteTrack {
         nodes.dedup_by(|a, b| (*a - *b).abs() < NODE_MERGE_M);
         let point_node = points_m
             .iter()
-            .map(|p| nodes.iter().position(|n| (n - p).abs() < NODE_MERGE_M).unwrap_or(0))
+            .map(|p| {
+                nodes
+                    .iter()
+                    .position(|n| (n - p).abs() < NODE_MERGE_M)
+                    .unwrap_or(0)
+            })
             .collect();
         let locs: Vec<Loc> = nodes.iter().map(|x| locate(*x, l)).collect();
 
         // Mesh of every span that holds a point: uniform nodes + all its points.
         let span_mesh = |span: i64| -> Vec<f64> {
-            let extra: Vec<f64> = locs.iter().filter(|c| c.span == span).map(|c| c.offset_m).collect();
+            let extra: Vec<f64> = locs
+                .iter()
+                .filter(|c| c.span == span)
+                .map(|c| c.offset_m)
+                .collect();
             track.span_nodes(&extra)
         };
         let uniform_len = l / track.elements_per_span as f64;
@@ -235,7 +252,10 @@ impl InfiniteTrack {
         let mut lengths: Vec<f64> = Vec::new();
         let mut elems_between = |span: i64, from: f64, to: f64| -> Vec<Seg> {
             let mesh = span_mesh(span);
-            let inside: Vec<f64> = mesh.into_iter().filter(|x| *x >= from - 1e-12 && *x <= to + 1e-12).collect();
+            let inside: Vec<f64> = mesh
+                .into_iter()
+                .filter(|x| *x >= from - 1e-12 && *x <= to + 1e-12)
+                .collect();
             let mut segs: Vec<Seg> = Vec::new();
             for w in inside.windows(2) {
                 let len = w[1] - w[0];
@@ -285,12 +305,22 @@ impl InfiniteTrack {
         }
         let first = locs[0];
         let last = locs[locs.len() - 1];
-        let left_end = (first.offset_m > 0.0).then(|| Part::Left(elems_between(first.span, 0.0, first.offset_m)));
-        let right_end = (last.offset_m > 0.0).then(|| Part::Right(elems_between(last.span, last.offset_m, l)));
+        let left_end = (first.offset_m > 0.0)
+            .then(|| Part::Left(elems_between(first.span, 0.0, first.offset_m)));
+        let right_end =
+            (last.offset_m > 0.0).then(|| Part::Right(elems_between(last.span, last.offset_m, l)));
         let max_power = (64 - max_spans.leading_zeros()) as usize;
         InfiniteTrack {
             track: track.clone(),
-            layout: Layout { nodes, point_node, links, left_end, right_end, elements, max_power },
+            layout: Layout {
+                nodes,
+                point_node,
+                links,
+                left_end,
+                right_end,
+                elements,
+                max_power,
+            },
             uniform: Element::new(l / track.elements_per_span as f64, mass, l),
         }
     }
@@ -308,45 +338,86 @@ impl InfiniteTrack {
         let damped = self.track.rail.loss_factor > 0.0 || self.track.pad.is_damped();
         // Limiting absorption only where nothing else dissipates (see LIMITING_ABSORPTION);
         // the floor is also kept for the clamped-span poles of a lightly damped rail.
-        let floor = if damped { LIMITING_ABSORPTION * 1e-2 } else { LIMITING_ABSORPTION };
+        let floor = if damped {
+            LIMITING_ABSORPTION * 1e-2
+        } else {
+            LIMITING_ABSORPTION
+        };
         self.track.complex_bending_stiffness(floor)
     }
 
     /// Uniform-element powers E¹…E^{n_e} at one frequency (E^{n_e} is the bare span).
-    fn uniform_powers(&self, ei: C64, omega: f64, freq_hz: f64) -> Result<Vec<TwoPort>, TrackError> {
+    fn uniform_powers(
+        &self,
+        ei: C64,
+        omega: f64,
+        freq_hz: f64,
+    ) -> Result<Vec<TwoPort>, TrackError> {
         let e = self.uniform.two_port(ei, omega);
         let mut pw = Vec::with_capacity(self.track.elements_per_span);
         pw.push(e);
         for q in 1..self.track.elements_per_span {
-            let next = pw[q - 1].then(&e, None).ok_or(TrackError::Singular { freq_hz, what: "clamped sub-span resonance" })?;
+            let next = pw[q - 1].then(&e, None).ok_or(TrackError::Singular {
+                freq_hz,
+                what: "clamped sub-span resonance",
+            })?;
             pw.push(next);
         }
         Ok(pw)
     }
 
-    fn chain(&self, segs: &[Seg], upow: &[TwoPort], ei: C64, omega: f64, freq_hz: f64) -> Result<TwoPort, TrackError> {
+    fn chain(
+        &self,
+        segs: &[Seg],
+        upow: &[TwoPort],
+        ei: C64,
+        omega: f64,
+        freq_hz: f64,
+    ) -> Result<TwoPort, TrackError> {
         let get = |s: &Seg| match *s {
             Seg::Uniform(q) => upow[q - 1],
             Seg::Odd(i) => self.layout.elements[i].two_port(ei, omega),
         };
         let mut it = segs.iter();
-        let mut acc = get(it.next().ok_or(TrackError::Singular { freq_hz, what: "empty piece" })?);
+        let mut acc = get(it.next().ok_or(TrackError::Singular {
+            freq_hz,
+            what: "empty piece",
+        })?);
         for s in it {
-            acc = acc.then(&get(s), None).ok_or(TrackError::Singular { freq_hz, what: "clamped sub-span resonance" })?;
+            acc = acc.then(&get(s), None).ok_or(TrackError::Singular {
+                freq_hz,
+                what: "clamped sub-span resonance",
+            })?;
         }
         Ok(acc)
     }
 
-    fn span_from(&self, upow: &[TwoPort], freq_hz: f64, powers: Option<&mut Vec<TwoPort>>) -> Result<SpanSolution, TrackError> {
+    fn span_from(
+        &self,
+        upow: &[TwoPort],
+        freq_hz: f64,
+        powers: Option<&mut Vec<TwoPort>>,
+    ) -> Result<SpanSolution, TrackError> {
         let half = self.track.support_stiffness(freq_hz) * 0.5;
         let mut span = upow[upow.len() - 1];
         span.aa[(0, 0)] += half;
         span.bb[(0, 0)] += half;
-        let (k_right, steps) = doubling_with_powers(&span, MAX_DOUBLING_STEPS, self.layout.max_power, powers)
-            .ok_or(TrackError::NotConverged { freq_hz })?;
+        let (k_right, steps) =
+            doubling_with_powers(&span, MAX_DOUBLING_STEPS, self.layout.max_power, powers)
+                .ok_or(TrackError::NotConverged { freq_hz })?;
         // Mirror symmetry of the span: K_L = T K_R T, T = diag(1, −1).
-        let k_left = M2::new(k_right[(0, 0)], -k_right[(0, 1)], -k_right[(1, 0)], k_right[(1, 1)]);
-        Ok(SpanSolution { span, k_right, k_left, doubling_steps: steps })
+        let k_left = M2::new(
+            k_right[(0, 0)],
+            -k_right[(0, 1)],
+            -k_right[(1, 0)],
+            k_right[(1, 1)],
+        );
+        Ok(SpanSolution {
+            span,
+            k_right,
+            k_left,
+            doubling_steps: steps,
+        })
     }
 
     /// Span condensation and semi-infinite chain stiffnesses at one frequency.
@@ -400,7 +471,9 @@ impl InfiniteTrack {
             None => sol.k_left,
         };
         let k_right = match &self.layout.right_end {
-            Some(p) => piece(p)?.reduce_to_a(&sol.k_right).ok_or(sing("right end"))?,
+            Some(p) => piece(p)?
+                .reduce_to_a(&sol.k_right)
+                .ok_or(sing("right end"))?,
             None => sol.k_right,
         };
         let mut links = Vec::with_capacity(m.saturating_sub(1));
@@ -423,12 +496,18 @@ impl InfiniteTrack {
         }
         let mut rt = vec![k_right; m];
         for i in (0..m - 1).rev() {
-            rt[i] = links[i].reduce_to_a(&rt[i + 1]).ok_or(sing("right sweep"))?;
+            rt[i] = links[i]
+                .reduce_to_a(&rt[i + 1])
+                .ok_or(sing("right sweep"))?;
         }
         let mut out = DMatrix::<C64>::zeros(self.layout.point_node.len(), sources.len());
         let mut u = vec![nalgebra::Vector2::<C64>::zeros(); m];
         for (s, &src) in sources.iter().enumerate() {
-            let j = *self.layout.point_node.get(src).ok_or(TrackError::BadIndex(src))?;
+            let j = *self
+                .layout
+                .point_node
+                .get(src)
+                .ok_or(TrackError::BadIndex(src))?;
             let g = inv2(&(lt[j] + rt[j])).ok_or(sing("node flexibility"))?;
             u[j] = g.column(0).into_owned();
             for k in j + 1..m {
@@ -455,11 +534,22 @@ mod tests {
 
     fn track(l: f64, c: f64, eta_r: f64) -> Track {
         Track {
-            rail: Rail { youngs_modulus_pa: 2.059e11, second_moment_m4: 3.217e-5, mass_per_length_kg_per_m: 60.64, loss_factor: eta_r },
+            rail: Rail {
+                youngs_modulus_pa: 2.059e11,
+                second_moment_m4: 3.217e-5,
+                mass_per_length_kg_per_m: 60.64,
+                loss_factor: eta_r,
+            },
             generator: None,
             spacing_m: l,
             elements_per_span: 8,
-            pad: Pad::constant(1.6e7, PadDamping::ViscousHysteretic { viscous_n_s_per_m: c, loss_factor: 0.0 }),
+            pad: Pad::constant(
+                1.6e7,
+                PadDamping::ViscousHysteretic {
+                    viscous_n_s_per_m: c,
+                    loss_factor: 0.0,
+                },
+            ),
             sleeper: None,
         }
     }
@@ -479,14 +569,25 @@ mod tests {
             let h = it.receptance(f, &[0, 1]).unwrap();
             let hs = h[(0, 0)] * 1e9;
             let hm = h[(1, 1)] * 1e9;
-            assert!((hs - C64::new(at_support.0, at_support.1)).norm() < 2e-4, "{f} Hz support {hs}");
-            assert!((hm - C64::new(mid.0, mid.1)).norm() < 2e-4, "{f} Hz mid-span {hm}");
+            assert!(
+                (hs - C64::new(at_support.0, at_support.1)).norm() < 2e-4,
+                "{f} Hz support {hs}"
+            );
+            assert!(
+                (hm - C64::new(mid.0, mid.1)).norm() < 2e-4,
+                "{f} Hz mid-span {hm}"
+            );
         }
     }
 
     #[test]
     fn invariants_of_physics_md_4_9_over_a_sweep() {
-        for (l, c, eta) in [(0.6, 5e4, 0.0), (0.4284, 5e4, 0.0), (0.6, 0.0, 0.01), (0.6, 0.0, 0.0)] {
+        for (l, c, eta) in [
+            (0.6, 5e4, 0.0),
+            (0.4284, 5e4, 0.0),
+            (0.6, 0.0, 0.01),
+            (0.6, 0.0, 0.0),
+        ] {
             let t = track(l, c, eta);
             let it = InfiniteTrack::new(&t, &[0.13, 0.13 - 2.2, 0.13 - 12.6, 0.13 - 14.8, 0.05]);
             // physics.md §4.9 asks 1e-10 of a damped track. Undamped pads leave the rail-bounce
@@ -501,12 +602,24 @@ mod tests {
                 // Riccati residual of K_R: K_R = K_aa − K_ab (K_bb + K_R)⁻¹ K_ba.
                 let s = sol.span;
                 let res = s.aa - s.ab * inv2(&(s.bb + sol.k_right)).unwrap() * s.ba - sol.k_right;
-                assert!(max_abs(&res) <= recip_tol * max_abs(&sol.k_right), "Riccati {f} Hz");
+                assert!(
+                    max_abs(&res) <= recip_tol * max_abs(&sol.k_right),
+                    "Riccati {f} Hz"
+                );
                 // Mirror symmetry, checked against an independent doubling for K_L.
-                let flipped = TwoPort { aa: s.bb, ab: s.ba, ba: s.ab, bb: s.aa };
+                let flipped = TwoPort {
+                    aa: s.bb,
+                    ab: s.ba,
+                    ba: s.ab,
+                    bb: s.aa,
+                };
                 let (kl, _) = doubling(&flipped, MAX_DOUBLING_STEPS).unwrap();
                 let mirror = max_abs(&(kl - sol.k_left)) / max_abs(&sol.k_right);
-                assert!(mirror <= recip_tol, "mirror {f} Hz ({l}, {c}, {eta}): {mirror:e}, {} steps", sol.doubling_steps);
+                assert!(
+                    mirror <= recip_tol,
+                    "mirror {f} Hz ({l}, {c}, {eta}): {mirror:e}, {} steps",
+                    sol.doubling_steps
+                );
                 // Decaying waves: |μ_R| < 1.
                 for mu in sol.propagation_constants().unwrap() {
                     assert!(mu.norm() < 1.0, "|mu| = {} at {f} Hz", mu.norm());
@@ -514,11 +627,17 @@ mod tests {
                 let h = it.receptance(f, &[0, 1, 2, 3, 4]).unwrap();
                 let scale = h.iter().map(|v| v.norm()).fold(0.0, f64::max);
                 for i in 0..5 {
-                    assert!(h[(i, i)].im <= 1e-12 * scale, "passivity at {f} Hz, point {i}");
+                    assert!(
+                        h[(i, i)].im <= 1e-12 * scale,
+                        "passivity at {f} Hz, point {i}"
+                    );
                     for j in 0..5 {
                         assert!(h[(i, j)].is_finite());
                         let r = (h[(i, j)] - h[(j, i)]).norm() / scale;
-                        assert!(r <= recip_tol, "reciprocity {f} Hz ({l}, {c}, {eta}) {i} {j}: {r:e}");
+                        assert!(
+                            r <= recip_tol,
+                            "reciprocity {f} Hz ({l}, {c}, {eta}) {i} {j}: {r:e}"
+                        );
                     }
                 }
                 f *= 1.37;
@@ -550,7 +669,10 @@ mod tests {
                 }
             }
             let res = s.transpose() * j * s - j;
-            assert!(res.iter().map(|v| v.norm()).fold(0.0, f64::max) < 1e-9, "symplectic at {f} Hz");
+            assert!(
+                res.iter().map(|v| v.norm()).fold(0.0, f64::max) < 1e-9,
+                "symplectic at {f} Hz"
+            );
             // An eigenvector x of P_R with eigenvalue μ gives the wave [x; K_R x] of S.
             let s = sol.transfer_matrix().unwrap();
             let p = sol.propagator_right().unwrap();

@@ -49,7 +49,8 @@ impl Track {
     /// Real bending stiffness E(I + ΔI) (N·m²).
     pub fn bending_stiffness(&self) -> f64 {
         self.rail.youngs_modulus_pa
-            * (self.rail.second_moment_m4 + self.generator.map_or(0.0, |g| g.added_second_moment_m4))
+            * (self.rail.second_moment_m4
+                + self.generator.map_or(0.0, |g| g.added_second_moment_m4))
     }
 
     /// Complex bending stiffness with the rail loss factor, floored at `min_loss`.
@@ -73,7 +74,8 @@ impl Track {
 
     /// Euler–Bernoulli pinned–pinned frequency (π/(2l²))√(EI/m).
     pub fn pinned_pinned_hz(&self) -> f64 {
-        PI / (2.0 * self.spacing_m.powi(2)) * (self.bending_stiffness() / self.mass_per_length()).sqrt()
+        PI / (2.0 * self.spacing_m.powi(2))
+            * (self.bending_stiffness() / self.mass_per_length()).sqrt()
     }
 
     /// Node offsets in one span: the uniform mesh of `elements_per_span` elements plus
@@ -85,7 +87,9 @@ impl Track {
 
 /// See [`Track::span_nodes`].
 pub fn span_nodes(spacing_m: f64, elements: usize, extra: &[f64]) -> Vec<f64> {
-    let mut nodes: Vec<f64> = (0..=elements).map(|k| spacing_m * k as f64 / elements as f64).collect();
+    let mut nodes: Vec<f64> = (0..=elements)
+        .map(|k| spacing_m * k as f64 / elements as f64)
+        .collect();
     nodes.extend(extra.iter().copied().filter(|x| *x > 0.0 && *x < spacing_m));
     nodes.sort_by(f64::total_cmp);
     nodes.dedup_by(|a, b| (*a - *b).abs() < NODE_MERGE_M);
@@ -159,7 +163,12 @@ impl Element {
     pub fn two_port(&self, ei: C64, omega: f64) -> TwoPort {
         let d = self.dynamic(ei, omega);
         let blk = |r: usize, c: usize| M2::new(d[r][c], d[r][c + 1], d[r + 1][c], d[r + 1][c + 1]);
-        TwoPort { aa: blk(0, 0), ab: blk(0, 2), ba: blk(2, 0), bb: blk(2, 2) }
+        TwoPort {
+            aa: blk(0, 0),
+            ab: blk(0, 2),
+            ba: blk(2, 0),
+            bb: blk(2, 2),
+        }
     }
 }
 
@@ -182,25 +191,50 @@ mod tests {
             }
         }
         // Translational mass uᵀ M u = m L.
-        let mt: f64 = (0..4).map(|i| (0..4).map(|j| trans[i] * e.m[i][j] * trans[j]).sum::<f64>()).sum();
+        let mt: f64 = (0..4)
+            .map(|i| (0..4).map(|j| trans[i] * e.m[i][j] * trans[j]).sum::<f64>())
+            .sum();
         assert!((mt - 60.0 * 0.15).abs() < 1e-12);
     }
 
     #[test]
     fn characteristic_frequencies_of_physics_md_5_3() {
         let track = |l: f64, dm: f64| Track {
-            rail: Rail { youngs_modulus_pa: 2.059e11, second_moment_m4: 3.217e-5, mass_per_length_kg_per_m: 60.64, loss_factor: 0.0 },
-            generator: (dm > 0.0).then_some(Generator { added_mass_kg_per_m: dm, added_second_moment_m4: 1.454e-6 }),
+            rail: Rail {
+                youngs_modulus_pa: 2.059e11,
+                second_moment_m4: 3.217e-5,
+                mass_per_length_kg_per_m: 60.64,
+                loss_factor: 0.0,
+            },
+            generator: (dm > 0.0).then_some(Generator {
+                added_mass_kg_per_m: dm,
+                added_second_moment_m4: 1.454e-6,
+            }),
             spacing_m: l,
             elements_per_span: 7,
-            pad: Pad::constant(1.6e7, super::super::pad::PadDamping::ViscousHysteretic { viscous_n_s_per_m: 0.0, loss_factor: 0.0 }),
+            pad: Pad::constant(
+                1.6e7,
+                super::super::pad::PadDamping::ViscousHysteretic {
+                    viscous_n_s_per_m: 0.0,
+                    loss_factor: 0.0,
+                },
+            ),
             sleeper: None,
         };
         // Table of §5.3 (given to 0.1 Hz).
-        for (l, dm, fu, fpp) in [(0.6, 0.0, 105.5, 1442.1), (0.6, 15.0, 94.5, 1320.1), (0.4284, 0.0, 124.9, 2828.8), (0.4284, 15.0, 111.8, 2589.4)] {
+        for (l, dm, fu, fpp) in [
+            (0.6, 0.0, 105.5, 1442.1),
+            (0.6, 15.0, 94.5, 1320.1),
+            (0.4284, 0.0, 124.9, 2828.8),
+            (0.4284, 15.0, 111.8, 2589.4),
+        ] {
             let t = track(l, dm);
             assert!((t.uniform_mode_hz(1.6e7) - fu).abs() < 0.06, "{l} {dm}");
-            assert!((t.pinned_pinned_hz() - fpp).abs() < 0.06, "{l} {dm} {}", t.pinned_pinned_hz());
+            assert!(
+                (t.pinned_pinned_hz() - fpp).abs() < 0.06,
+                "{l} {dm} {}",
+                t.pinned_pinned_hz()
+            );
         }
     }
 }

@@ -78,12 +78,38 @@ impl Vehicle {
         use dof::*;
         // Deflections (positive = compression), physics.md §7.3; bool = secondary.
         [
-            (d(&[(CAR_BOUNCE, 1.0), (CAR_PITCH, lc), (BOGIE1_BOUNCE, -1.0)]), true),
-            (d(&[(CAR_BOUNCE, 1.0), (CAR_PITCH, -lc), (BOGIE2_BOUNCE, -1.0)]), true),
-            (d(&[(BOGIE1_BOUNCE, 1.0), (BOGIE1_PITCH, lt), (WHEEL1, -1.0)]), false),
-            (d(&[(BOGIE1_BOUNCE, 1.0), (BOGIE1_PITCH, -lt), (WHEEL1 + 1, -1.0)]), false),
-            (d(&[(BOGIE2_BOUNCE, 1.0), (BOGIE2_PITCH, lt), (WHEEL1 + 2, -1.0)]), false),
-            (d(&[(BOGIE2_BOUNCE, 1.0), (BOGIE2_PITCH, -lt), (WHEEL1 + 3, -1.0)]), false),
+            (
+                d(&[(CAR_BOUNCE, 1.0), (CAR_PITCH, lc), (BOGIE1_BOUNCE, -1.0)]),
+                true,
+            ),
+            (
+                d(&[(CAR_BOUNCE, 1.0), (CAR_PITCH, -lc), (BOGIE2_BOUNCE, -1.0)]),
+                true,
+            ),
+            (
+                d(&[(BOGIE1_BOUNCE, 1.0), (BOGIE1_PITCH, lt), (WHEEL1, -1.0)]),
+                false,
+            ),
+            (
+                d(&[
+                    (BOGIE1_BOUNCE, 1.0),
+                    (BOGIE1_PITCH, -lt),
+                    (WHEEL1 + 1, -1.0),
+                ]),
+                false,
+            ),
+            (
+                d(&[(BOGIE2_BOUNCE, 1.0), (BOGIE2_PITCH, lt), (WHEEL1 + 2, -1.0)]),
+                false,
+            ),
+            (
+                d(&[
+                    (BOGIE2_BOUNCE, 1.0),
+                    (BOGIE2_PITCH, -lt),
+                    (WHEEL1 + 3, -1.0),
+                ]),
+                false,
+            ),
         ]
     }
 
@@ -93,9 +119,15 @@ impl Vehicle {
         let mut c = Mat10::zeros();
         for (d, secondary) in self.springs() {
             let (ks, cs) = if secondary {
-                (self.secondary_stiffness_n_per_m, self.secondary_damping_n_s_per_m)
+                (
+                    self.secondary_stiffness_n_per_m,
+                    self.secondary_damping_n_s_per_m,
+                )
             } else {
-                (self.primary_stiffness_n_per_m, self.primary_damping_n_s_per_m)
+                (
+                    self.primary_stiffness_n_per_m,
+                    self.primary_damping_n_s_per_m,
+                )
             };
             let ddt = d * d.transpose();
             k += ddt * ks;
@@ -119,7 +151,9 @@ impl Vehicle {
     /// Total static wheel load for a full vehicle of these per-rail masses: each rail carries
     /// half the vehicle on 4 wheels, so P0 = (m_c + 2m_t + 4m_w)·g/4 with per-rail masses (N).
     pub fn static_wheel_load_n(&self) -> f64 {
-        (self.car_body_mass_kg + 2.0 * self.bogie_mass_kg + 4.0 * self.wheel_mass_kg) * STANDARD_GRAVITY / 4.0
+        (self.car_body_mass_kg + 2.0 * self.bogie_mass_kg + 4.0 * self.wheel_mass_kg)
+            * STANDARD_GRAVITY
+            / 4.0
     }
 }
 
@@ -194,11 +228,22 @@ mod tests {
         let m6 = m.fixed_view::<6, 6>(0, 0).into_owned();
         let minv_sqrt = m6.map(|x| if x > 0.0 { 1.0 / x.sqrt() } else { 0.0 });
         let a = minv_sqrt * k6 * minv_sqrt;
-        let mut f: Vec<f64> = a.symmetric_eigen().eigenvalues.iter().map(|l| l.sqrt() / (2.0 * std::f64::consts::PI)).collect();
+        let mut f: Vec<f64> = a
+            .symmetric_eigen()
+            .eigenvalues
+            .iter()
+            .map(|l| l.sqrt() / (2.0 * std::f64::consts::PI))
+            .collect();
         f.sort_by(f64::total_cmp);
         // Stated to 2 significant figures in physics.md, so ±0.01 / ±0.1 Hz.
-        assert!((f[0] - 0.91).abs() < 0.01 && (f[1] - 0.95).abs() < 0.01, "{f:?}");
-        assert!(f.iter().any(|x| (x - 7.5).abs() < 0.1) && f.iter().any(|x| (x - 9.6).abs() < 0.1), "{f:?}");
+        assert!(
+            (f[0] - 0.91).abs() < 0.01 && (f[1] - 0.95).abs() < 0.01,
+            "{f:?}"
+        );
+        assert!(
+            f.iter().any(|x| (x - 7.5).abs() < 0.1) && f.iter().any(|x| (x - 9.6).abs() < 0.1),
+            "{f:?}"
+        );
     }
 
     #[test]
@@ -206,7 +251,11 @@ mod tests {
         let v = metro_full();
         let t = v.time_lags_s(20.0);
         assert_eq!(t[0], 0.0);
-        assert!((t[1] - 2.2 / 20.0).abs() < 1e-12 && (t[2] - 12.6 / 20.0).abs() < 1e-12 && (t[3] - 14.8 / 20.0).abs() < 1e-12);
+        assert!(
+            (t[1] - 2.2 / 20.0).abs() < 1e-12
+                && (t[2] - 12.6 / 20.0).abs() < 1e-12
+                && (t[3] - 14.8 / 20.0).abs() < 1e-12
+        );
         // Full vehicle 38 t + 2×3 t + 4×1.5 t = 50 t ⇒ 61.3 kN per wheel (physics.md §12.2).
         assert!((Vehicle::from_full(&v).static_wheel_load_n() - 61.3e3).abs() < 50.0);
     }

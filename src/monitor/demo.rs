@@ -6,7 +6,9 @@ use super::topics;
 use crate::bag::{BagError, Recorder, RecorderConfig, RecordingSummary};
 use crate::config::LoadedParams;
 use crate::predict::{FrequencyGrid, predict};
-use crate::ros::{AccelerationBlock, Header, QosProfile, RosMessage, Time, TrackState, TrainPassage, TypeInfo};
+use crate::ros::{
+    AccelerationBlock, Header, QosProfile, RosMessage, Time, TrackState, TrainPassage, TypeInfo,
+};
 use num_complex::Complex;
 use rand::SeedableRng;
 use rand::rngs::StdRng;
@@ -27,7 +29,11 @@ impl BandFault {
     /// pad): above the default 3 dB margin plus 6 dB error step plus the band's chi-square
     /// bound, so its fully covered 1/3-octave bands are judged ERROR.
     pub fn strong() -> BandFault {
-        BandFault { lower_hz: 200.0, upper_hz: 500.0, gain: 20.0 }
+        BandFault {
+            lower_hz: 200.0,
+            upper_hz: 500.0,
+            gain: 20.0,
+        }
     }
 }
 
@@ -56,13 +62,22 @@ pub fn gaussian_record(
             s *= fl.gain;
         }
         let sd = (s * fs_hz * n as f64 / 4.0).sqrt();
-        let (a, b): (f64, f64) = (StandardNormal.sample(&mut rng), StandardNormal.sample(&mut rng));
-        *slot = if 2 * k == n { Complex::new(a * sd * 2f64.sqrt(), 0.0) } else { Complex::new(a * sd, b * sd) };
+        let (a, b): (f64, f64) = (
+            StandardNormal.sample(&mut rng),
+            StandardNormal.sample(&mut rng),
+        );
+        *slot = if 2 * k == n {
+            Complex::new(a * sd * 2f64.sqrt(), 0.0)
+        } else {
+            Complex::new(a * sd, b * sd)
+        };
     }
     for k in 1..n.div_ceil(2) {
         spec[n - k] = spec[k].conj();
     }
-    FftPlanner::<f64>::new().plan_fft_inverse(n).process(&mut spec);
+    FftPlanner::<f64>::new()
+        .plan_fft_inverse(n)
+        .process(&mut spec);
     spec.iter().map(|c| c.re / n as f64).collect()
 }
 
@@ -72,7 +87,11 @@ fn interp(x: &[f64], y: &[f64], f: f64) -> f64 {
     }
     let i = x.partition_point(|&v| v <= f).clamp(1, x.len() - 1);
     let (x0, x1, y0, y1) = (x[i - 1], x[i], y[i - 1], y[i]);
-    if x1 == x0 { y0 } else { y0 + (y1 - y0) * (f - x0) / (x1 - x0) }
+    if x1 == x0 {
+        y0
+    } else {
+        y0 + (y1 - y0) * (f - x0) / (x1 - x0)
+    }
 }
 
 /// One simulated passage.
@@ -106,7 +125,11 @@ impl DemoSpec {
     /// the generator switched (announced by a TrackState), two with [`BandFault::strong`].
     pub fn demo(loaded: &LoadedParams, seed: u64) -> DemoSpec {
         let g = loaded.params.track.generator.enabled;
-        let p = |v, generator, fault| DemoPassage { speed_mps: v, generator, fault };
+        let p = |v, generator, fault| DemoPassage {
+            speed_mps: v,
+            generator,
+            fault,
+        };
         DemoSpec {
             sensors: vec!["rail_z_1".into(), "rail_z_2".into()],
             sample_rate_hz: 5000.0,
@@ -130,7 +153,12 @@ impl DemoSpec {
 
 /// The grid the demo synthesis uses for the model PSD.
 pub fn demo_grid() -> FrequencyGrid {
-    FrequencyGrid { fmin_hz: 1.0, fmax_hz: 2500.0, points: 2048, log: true }
+    FrequencyGrid {
+        fmin_hz: 1.0,
+        fmax_hz: 2500.0,
+        points: 2048,
+        log: true,
+    }
 }
 
 /// A message of the simulated bag.
@@ -152,24 +180,47 @@ pub fn demo_messages(loaded: &LoadedParams, spec: &DemoSpec) -> Result<Vec<DemoM
     let t0 = spec.t0_ns as f64;
     let mut msgs = Vec::new();
     let mut push = |topic, info: &TypeInfo, log: f64, data: Vec<u8>| {
-        msgs.push(DemoMessage { topic, info: info.clone(), log_time_ns: log.round() as u64, data })
+        msgs.push(DemoMessage {
+            topic,
+            info: info.clone(),
+            log_time_ns: log.round() as u64,
+            data,
+        })
     };
     let period = spec.passage_s + spec.gap_s;
     let total_s = spec.gap_s + period * spec.passages.len() as f64;
     let n_total = (total_s * fs).floor() as usize;
     // Per sensor: ambient record for the whole run, passage samples added on top.
     let mut records: Vec<Vec<f64>> = (0..spec.sensors.len())
-        .map(|s| gaussian_record(&[], &[], None, spec.floor_psd, fs, n_total, spec.seed ^ (0xA5A5 + s as u64)))
+        .map(|s| {
+            gaussian_record(
+                &[],
+                &[],
+                None,
+                spec.floor_psd,
+                fs,
+                n_total,
+                spec.seed ^ (0xA5A5 + s as u64),
+            )
+        })
         .collect();
     let mut generator = loaded.params.track.generator.enabled;
     let track = |g: bool, at: f64| TrackState {
-        header: Header { stamp: time(at), frame_id: "track".into() },
+        header: Header {
+            stamp: time(at),
+            frame_id: "track".into(),
+        },
         section_id: "demo".into(),
         pad_temperature_c: f64::NAN,
         generator_installed: g,
         irregularity_class: String::new(),
     };
-    push(topics::TRACK_STATE, TrackState::type_info(), t0, track(generator, t0).to_cdr());
+    push(
+        topics::TRACK_STATE,
+        TrackState::type_info(),
+        t0,
+        track(generator, t0).to_cdr(),
+    );
     for (i, p) in spec.passages.iter().enumerate() {
         let start_s = spec.gap_s + period * i as f64;
         let start = t0 + start_s * 1e9;
@@ -177,16 +228,31 @@ pub fn demo_messages(loaded: &LoadedParams, spec: &DemoSpec) -> Result<Vec<DemoM
         if p.generator != generator {
             generator = p.generator;
             let at = start - 1e9;
-            push(topics::TRACK_STATE, TrackState::type_info(), at, track(generator, at).to_cdr());
+            push(
+                topics::TRACK_STATE,
+                TrackState::type_info(),
+                at,
+                track(generator, at).to_cdr(),
+            );
         }
         let inputs = loaded.build(Some(p.generator));
-        let pred = predict(&inputs, p.speed_mps, &demo_grid(), loaded.params.track.pad.valid_max_hz)
-            .map_err(|e| format!("prediction at {} m/s: {e}", p.speed_mps))?;
-        let psd = pred.psd_of("rail_sensor_accel").ok_or("no rail_sensor_accel output")?;
+        let pred = predict(
+            &inputs,
+            p.speed_mps,
+            &demo_grid(),
+            loaded.params.track.pad.valid_max_hz,
+        )
+        .map_err(|e| format!("prediction at {} m/s: {e}", p.speed_mps))?;
+        let psd = pred
+            .psd_of("rail_sensor_accel")
+            .ok_or("no rail_sensor_accel output")?;
         let k0 = (start_s * fs).round() as usize;
         let n = (spec.passage_s * fs).round() as usize;
         for (s, rec) in records.iter_mut().enumerate() {
-            let seed = spec.seed.wrapping_mul(1000).wrapping_add(10 * i as u64 + s as u64);
+            let seed = spec
+                .seed
+                .wrapping_mul(1000)
+                .wrapping_add(10 * i as u64 + s as u64);
             let x = gaussian_record(&pred.frequency_hz, psd, p.fault, 0.0, fs, n, seed);
             for (k, v) in x.into_iter().enumerate() {
                 if let Some(r) = rec.get_mut(k0 + k) {
@@ -195,7 +261,10 @@ pub fn demo_messages(loaded: &LoadedParams, spec: &DemoSpec) -> Result<Vec<DemoM
             }
         }
         let msg = TrainPassage {
-            header: Header { stamp: time(end + 0.2e9), frame_id: "track".into() },
+            header: Header {
+                stamp: time(end + 0.2e9),
+                frame_id: "track".into(),
+            },
             passage_id: format!("demo-{:03}", i + 1),
             train_id: format!("T{}", 100 + i),
             vehicle_type: "paper".into(),
@@ -205,13 +274,21 @@ pub fn demo_messages(loaded: &LoadedParams, spec: &DemoSpec) -> Result<Vec<DemoM
             passage_end: time(end),
             axle_loads_n: vec![],
         };
-        push(topics::PASSAGE, TrainPassage::type_info(), end + 0.2e9, msg.to_cdr());
+        push(
+            topics::PASSAGE,
+            TrainPassage::type_info(),
+            end + 0.2e9,
+            msg.to_cdr(),
+        );
     }
     for (s, rec) in records.iter().enumerate() {
         for (j, chunk) in rec.chunks(spec.block_len).enumerate() {
             let stamp = t0 + (j * spec.block_len) as f64 / fs * 1e9;
             let block = AccelerationBlock {
-                header: Header { stamp: time(stamp), frame_id: spec.sensors[s].clone() },
+                header: Header {
+                    stamp: time(stamp),
+                    frame_id: spec.sensors[s].clone(),
+                },
                 sensor_id: spec.sensors[s].clone(),
                 axis: AccelerationBlock::AXIS_Z,
                 sample_rate_hz: fs,
@@ -220,7 +297,12 @@ pub fn demo_messages(loaded: &LoadedParams, spec: &DemoSpec) -> Result<Vec<DemoM
                 samples_mps2: chunk.iter().map(|&v| v as f32).collect(),
             };
             let log = stamp + chunk.len() as f64 / fs * 1e9;
-            push(topics::ACCELERATION, AccelerationBlock::type_info(), log, block.to_cdr());
+            push(
+                topics::ACCELERATION,
+                AccelerationBlock::type_info(),
+                log,
+                block.to_cdr(),
+            );
         }
     }
     msgs.sort_by_key(|m| m.log_time_ns);
@@ -228,26 +310,54 @@ pub fn demo_messages(loaded: &LoadedParams, spec: &DemoSpec) -> Result<Vec<DemoM
 }
 
 /// Writes `msgs` as one bag file at `path` with [`Recorder`] (zstd, no wall-clock flushes).
-pub fn write_bag(path: &Path, msgs: impl IntoIterator<Item = (String, TypeInfo, u64, u64, Vec<u8>)>) -> Result<RecordingSummary, BagError> {
-    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).map_or(PathBuf::from("."), Path::to_path_buf);
+pub fn write_bag(
+    path: &Path,
+    msgs: impl IntoIterator<Item = (String, TypeInfo, u64, u64, Vec<u8>)>,
+) -> Result<RecordingSummary, BagError> {
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .map_or(PathBuf::from("."), Path::to_path_buf);
     let mut cfg = RecorderConfig::new(&dir, format!(".tmp-{}", std::process::id()));
     cfg.flush_interval = None;
     let mut rec = Recorder::new(cfg)?;
-    rec.add_topic(topics::ACCELERATION, AccelerationBlock::type_info(), &[QosProfile::sensor_data()])?;
+    rec.add_topic(
+        topics::ACCELERATION,
+        AccelerationBlock::type_info(),
+        &[QosProfile::sensor_data()],
+    )?;
     for (topic, info, log, publish, data) in msgs {
         rec.write(&topic, &info, log, publish, &data)?;
     }
     let mut summary = rec.finish()?;
     if let Some(f) = summary.files.first_mut() {
-        std::fs::rename(&f.path, path).map_err(|source| BagError::Io { path: path.to_path_buf(), source })?;
+        std::fs::rename(&f.path, path).map_err(|source| BagError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
         f.path = path.to_path_buf();
     }
     Ok(summary)
 }
 
 /// Simulates `spec` and writes it to `path`.
-pub fn write_demo_bag(loaded: &LoadedParams, spec: &DemoSpec, path: &Path) -> Result<RecordingSummary, String> {
+pub fn write_demo_bag(
+    loaded: &LoadedParams,
+    spec: &DemoSpec,
+    path: &Path,
+) -> Result<RecordingSummary, String> {
     let msgs = demo_messages(loaded, spec)?;
-    write_bag(path, msgs.into_iter().map(|m| (m.topic.to_string(), m.info, m.log_time_ns, m.log_time_ns, m.data)))
-        .map_err(|e| format!("writing {}: {e}", path.display()))
+    write_bag(
+        path,
+        msgs.into_iter().map(|m| {
+            (
+                m.topic.to_string(),
+                m.info,
+                m.log_time_ns,
+                m.log_time_ns,
+                m.data,
+            )
+        }),
+    )
+    .map_err(|e| format!("writing {}: {e}", path.display()))
 }

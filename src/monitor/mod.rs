@@ -90,7 +90,12 @@ impl MonitorConfig {
         MonitorConfig {
             sensors,
             output: "rail_sensor_accel".into(),
-            grid: FrequencyGrid { fmin_hz: 1.0, fmax_hz: 2500.0, points: 2048, log: true },
+            grid: FrequencyGrid {
+                fmin_hz: 1.0,
+                fmax_hz: 2500.0,
+                points: 2048,
+                log: true,
+            },
             pad_valid_max_hz: 2000.0,
             stale_timeout_s: 5.0,
             finalize_delay_s: 1.0,
@@ -287,7 +292,10 @@ pub struct Monitor {
 }
 
 fn stamp(ns: u64) -> Header {
-    Header { stamp: Time::from_nanos(ns as i64), frame_id: String::new() }
+    Header {
+        stamp: Time::from_nanos(ns as i64),
+        frame_id: String::new(),
+    }
 }
 
 fn sev_u8(s: Severity) -> u8 {
@@ -319,21 +327,35 @@ pub fn severity_name(s: Severity) -> &'static str {
 
 impl Monitor {
     /// A monitor for the parameter set `loaded`, judging with `spectra`.
-    pub fn new(loaded: LoadedParams, spectra: SpectraConfig, cfg: MonitorConfig) -> Result<Monitor, String> {
-        spectra.validate().map_err(|e| format!("monitoring settings: {e}"))?;
+    pub fn new(
+        loaded: LoadedParams,
+        spectra: SpectraConfig,
+        cfg: MonitorConfig,
+    ) -> Result<Monitor, String> {
+        spectra
+            .validate()
+            .map_err(|e| format!("monitoring settings: {e}"))?;
         if cfg.sensors.is_empty() {
             return Err("monitor: no sensors configured".into());
         }
         if crate::predict::output(&cfg.output).is_none() {
-            return Err(format!("monitor: unknown prediction output {:?}", cfg.output));
+            return Err(format!(
+                "monitor: unknown prediction output {:?}",
+                cfg.output
+            ));
         }
-        let tracker = PersistenceTracker::new(spectra.deviation.persistence.clone()).map_err(|e| e.to_string())?;
+        let tracker = PersistenceTracker::new(spectra.deviation.persistence.clone())
+            .map_err(|e| e.to_string())?;
         let track = TrackCondition {
             generator: loaded.params.track.generator.enabled,
             pad_temperature_c: None,
             irregularity_class: String::new(),
         };
-        let sensors = cfg.sensors.iter().map(|s| (s.clone(), SensorState::default())).collect();
+        let sensors = cfg
+            .sensors
+            .iter()
+            .map(|s| (s.clone(), SensorState::default()))
+            .collect();
         Ok(Monitor {
             loaded,
             spectra,
@@ -395,7 +417,11 @@ impl Monitor {
     /// Totals so far.
     pub fn summary(&self) -> MonitorSummary {
         let mut s = self.summary.clone();
-        s.bad = self.bad.iter().map(|(k, v)| (k.name().to_string(), *v)).collect();
+        s.bad = self
+            .bad
+            .iter()
+            .map(|(k, v)| (k.name().to_string(), *v))
+            .collect();
         s
     }
 
@@ -407,8 +433,16 @@ impl Monitor {
             self.track.irregularity_class = class;
         }
         self.track.generator = t.generator_installed;
-        let has_table = self.loaded.params.track.pad.temperature.as_ref().is_some_and(|x| x.enabled);
-        self.track.pad_temperature_c = (has_table && t.pad_temperature_c.is_finite()).then_some(t.pad_temperature_c);
+        let has_table = self
+            .loaded
+            .params
+            .track
+            .pad
+            .temperature
+            .as_ref()
+            .is_some_and(|x| x.enabled);
+        self.track.pad_temperature_c =
+            (has_table && t.pad_temperature_c.is_finite()).then_some(t.pad_temperature_c);
     }
 
     fn on_block(&mut self, b: AccelerationBlock) {
@@ -438,7 +472,10 @@ impl Monitor {
 
     fn inputs(&self) -> EngineInputs {
         let mut inputs = self.loaded.build(Some(self.track.generator));
-        if let (Some(t), Some(table)) = (self.track.pad_temperature_c, inputs.track.pad.temperature.as_mut()) {
+        if let (Some(t), Some(table)) = (
+            self.track.pad_temperature_c,
+            inputs.track.pad.temperature.as_mut(),
+        ) {
             table.temperature_c = t;
         }
         if let Some(s) = parse_class(&self.track.irregularity_class) {
@@ -458,7 +495,12 @@ impl Monitor {
             return;
         }
         let inputs = self.inputs();
-        let pred = match predict(&inputs, p.speed_mps, &self.cfg.grid, self.cfg.pad_valid_max_hz) {
+        let pred = match predict(
+            &inputs,
+            p.speed_mps,
+            &self.cfg.grid,
+            self.cfg.pad_valid_max_hz,
+        ) {
             Ok(pr) => pr,
             Err(_) => {
                 self.count_bad(BadCause::PredictionFailed, None);
@@ -473,8 +515,14 @@ impl Monitor {
         let dev = &self.spectra.deviation;
         let margin = 10f64.powf(dev.model_margin_db / 10.0);
         for (id, st) in &self.sensors {
-            let fmax = st.last_rate_hz.map_or(self.cfg.grid.fmax_hz, |r| dev.usable_max_hz(r));
-            let bands = bands_between(self.spectra.band_kind, dev.min_freq_hz.max(self.cfg.grid.fmin_hz), fmax);
+            let fmax = st
+                .last_rate_hz
+                .map_or(self.cfg.grid.fmax_hz, |r| dev.usable_max_hz(r));
+            let bands = bands_between(
+                self.spectra.band_kind,
+                dev.min_freq_hz.max(self.cfg.grid.fmin_hz),
+                fmax,
+            );
             let mut m = PsdBands {
                 header: stamp(self.now_ns),
                 passage_id: p.passage_id.clone(),
@@ -482,7 +530,8 @@ impl Monitor {
                 ..Default::default()
             };
             for b in &bands {
-                let v = band_mean_square_from_grid(&freq, &psd, b).map_or(f64::NAN, |ms| ms / b.width_hz());
+                let v = band_mean_square_from_grid(&freq, &psd, b)
+                    .map_or(f64::NAN, |ms| ms / b.width_hz());
                 m.band_centre_hz.push(b.center_hz);
                 m.band_lower_hz.push(b.lower_hz);
                 m.band_upper_hz.push(b.upper_hz);
@@ -492,7 +541,12 @@ impl Monitor {
             }
             out.push(Output::Predicted(m));
         }
-        self.pending.push(Pending { msg: p, track: self.track.clone(), freq, psd });
+        self.pending.push(Pending {
+            msg: p,
+            track: self.track.clone(),
+            freq,
+            psd,
+        });
     }
 
     fn finalize_due(&mut self, all: bool, out: &mut Vec<Output>) {
@@ -503,7 +557,9 @@ impl Monitor {
                 .pending
                 .iter()
                 .enumerate()
-                .filter(|(_, p)| all || p.msg.passage_end.to_nanos().saturating_add(delay) <= self.now_ns as i64)
+                .filter(|(_, p)| {
+                    all || p.msg.passage_end.to_nanos().saturating_add(delay) <= self.now_ns as i64
+                })
                 .min_by_key(|(i, p)| (p.msg.passage_end.to_nanos(), *i))
                 .map(|(i, _)| i);
             let Some(i) = due else { break };
@@ -547,15 +603,29 @@ impl Monitor {
                 .channels
                 .iter()
                 .find(|c| c.channel == sr.sensor_id)
-                .map(|c| c.bands.iter().map(|b| b.lower_db.unwrap_or(f64::NAN)).collect())
+                .map(|c| {
+                    c.bands
+                        .iter()
+                        .map(|b| b.lower_db.unwrap_or(f64::NAN))
+                        .collect()
+                })
                 .unwrap_or_default();
             let upper: Vec<f64> = report
                 .channels
                 .iter()
                 .find(|c| c.channel == sr.sensor_id)
-                .map(|c| c.bands.iter().map(|b| b.upper_db.unwrap_or(f64::NAN)).collect())
+                .map(|c| {
+                    c.bands
+                        .iter()
+                        .map(|b| b.upper_db.unwrap_or(f64::NAN))
+                        .collect()
+                })
                 .unwrap_or_default();
-            let pred: Vec<f64> = sr.predicted_psd.iter().map(|v| v.unwrap_or(f64::NAN)).collect();
+            let pred: Vec<f64> = sr
+                .predicted_psd
+                .iter()
+                .map(|v| v.unwrap_or(f64::NAN))
+                .collect();
             out.push(Output::Measured(PsdBands {
                 header: stamp(self.now_ns),
                 passage_id: p.msg.passage_id.clone(),
@@ -564,8 +634,16 @@ impl Monitor {
                 band_lower_hz: sr.band_lower_hz.clone(),
                 band_upper_hz: sr.band_upper_hz.clone(),
                 predicted_psd: sr.measured_psd.clone(),
-                lower_psd: pred.iter().zip(&lower).map(|(p, l)| p * 10f64.powf(l / 10.0)).collect(),
-                upper_psd: pred.iter().zip(&upper).map(|(p, u)| p * 10f64.powf(u / 10.0)).collect(),
+                lower_psd: pred
+                    .iter()
+                    .zip(&lower)
+                    .map(|(p, l)| p * 10f64.powf(l / 10.0))
+                    .collect(),
+                upper_psd: pred
+                    .iter()
+                    .zip(&upper)
+                    .map(|(p, u)| p * 10f64.powf(u / 10.0))
+                    .collect(),
             }));
             out.push(Output::Deviation(SpectrumDeviation {
                 header: stamp(self.now_ns),
@@ -586,9 +664,17 @@ impl Monitor {
                 verdict: sev_u8(sr.verdict),
             }));
         }
-        let verdict = if sensors.is_empty() { Severity::Warn } else { report.severity };
+        let verdict = if sensors.is_empty() {
+            Severity::Warn
+        } else {
+            report.severity
+        };
         self.summary.passages_evaluated += 1;
-        *self.summary.verdicts.entry(severity_name(verdict).to_string()).or_default() += 1;
+        *self
+            .summary
+            .verdicts
+            .entry(severity_name(verdict).to_string())
+            .or_default() += 1;
         self.results.push(PassageResult {
             passage_id: p.msg.passage_id.clone(),
             train_id: p.msg.train_id.clone(),
@@ -637,7 +723,9 @@ impl Monitor {
                 continue;
             }
             if stream.is_none() {
-                let s = WelchStream::new(fs, self.spectra.welch.clone(), self.spectra.quality.clone()).ok()?;
+                let s =
+                    WelchStream::new(fs, self.spectra.welch.clone(), self.spectra.quality.clone())
+                        .ok()?;
                 stream = Some((s, fs));
             }
             let (s, _) = stream.as_mut()?;
@@ -645,12 +733,22 @@ impl Monitor {
             let start_s = ((b0 - t0) as f64 + k0 as f64 * dt_ns) * 1e-9;
             // Sequence numbers are only consistent for whole blocks: pass them only then.
             let seq = (k0 == 0).then_some(b.sequence);
-            let _ = s.push_block(&samples, BlockMeta { seq, start_time_s: Some(start_s) });
+            let _ = s.push_block(
+                &samples,
+                BlockMeta {
+                    seq,
+                    start_time_s: Some(start_s),
+                },
+            );
         }
         let (s, fs) = stream?;
         let est = s.estimate().ok()?;
         let dev = &self.spectra.deviation;
-        let bs = est.band_spectrum(self.spectra.band_kind, dev.min_freq_hz.max(self.cfg.grid.fmin_hz), fs / 2.0);
+        let bs = est.band_spectrum(
+            self.spectra.band_kind,
+            dev.min_freq_hz.max(self.cfg.grid.fmin_hz),
+            fs / 2.0,
+        );
         if bs.bands.is_empty() {
             return None;
         }
@@ -688,7 +786,8 @@ impl Monitor {
         }
         for st in self.sensors.values_mut() {
             while let Some(b) = st.blocks.front() {
-                let end = b.header.stamp.to_nanos() as f64 + b.samples_mps2.len() as f64 * 1e9 / b.sample_rate_hz;
+                let end = b.header.stamp.to_nanos() as f64
+                    + b.samples_mps2.len() as f64 * 1e9 / b.sample_rate_hz;
                 if end < horizon as f64 {
                     st.blocks.pop_front();
                 } else {
@@ -703,15 +802,30 @@ impl Monitor {
         let timeout = (self.cfg.stale_timeout_s * 1e9) as u64;
         let mut status = Vec::new();
         for (id, st) in &self.sensors {
-            let silent = st.last_log_ns.is_none_or(|t| self.now_ns.saturating_sub(t) > timeout);
+            let silent = st
+                .last_log_ns
+                .is_none_or(|t| self.now_ns.saturating_sub(t) > timeout);
             let (level, message) = if silent {
-                (DiagnosticStatus::STALE, format!("no data for more than {} s", self.cfg.stale_timeout_s))
+                (
+                    DiagnosticStatus::STALE,
+                    format!("no data for more than {} s", self.cfg.stale_timeout_s),
+                )
             } else {
                 match st.last_verdict {
-                    Some(Severity::Error) => (DiagnosticStatus::ERROR, "last passage deviates (error)".to_string()),
-                    Some(Severity::Warn) => (DiagnosticStatus::WARN, "last passage deviates (warn)".to_string()),
-                    _ if !st.bad.is_empty() => (DiagnosticStatus::WARN, "bad messages received".to_string()),
-                    Some(Severity::Ok) => (DiagnosticStatus::OK, "last passage consistent".to_string()),
+                    Some(Severity::Error) => (
+                        DiagnosticStatus::ERROR,
+                        "last passage deviates (error)".to_string(),
+                    ),
+                    Some(Severity::Warn) => (
+                        DiagnosticStatus::WARN,
+                        "last passage deviates (warn)".to_string(),
+                    ),
+                    _ if !st.bad.is_empty() => {
+                        (DiagnosticStatus::WARN, "bad messages received".to_string())
+                    }
+                    Some(Severity::Ok) => {
+                        (DiagnosticStatus::OK, "last passage consistent".to_string())
+                    }
                     None => (DiagnosticStatus::OK, "receiving".to_string()),
                 }
             };
@@ -719,7 +833,10 @@ impl Monitor {
                 key: "last_verdict".into(),
                 value: st.last_verdict.map_or("none", severity_name).into(),
             }];
-            values.extend(st.bad.iter().map(|(k, v)| KeyValue { key: format!("bad.{}", k.name()), value: v.to_string() }));
+            values.extend(st.bad.iter().map(|(k, v)| KeyValue {
+                key: format!("bad.{}", k.name()),
+                value: v.to_string(),
+            }));
             status.push(DiagnosticStatus {
                 level,
                 name: format!("symtrack_monitor: {id}"),
@@ -730,13 +847,31 @@ impl Monitor {
         }
         let n_bad: u64 = self.bad.values().sum();
         status.push(DiagnosticStatus {
-            level: if n_bad > 0 { DiagnosticStatus::WARN } else { DiagnosticStatus::OK },
+            level: if n_bad > 0 {
+                DiagnosticStatus::WARN
+            } else {
+                DiagnosticStatus::OK
+            },
             name: "symtrack_monitor: input".into(),
-            message: if n_bad > 0 { format!("{n_bad} bad messages") } else { "all messages valid".into() },
+            message: if n_bad > 0 {
+                format!("{n_bad} bad messages")
+            } else {
+                "all messages valid".into()
+            },
             hardware_id: String::new(),
-            values: self.bad.iter().map(|(k, v)| KeyValue { key: k.name().into(), value: v.to_string() }).collect(),
+            values: self
+                .bad
+                .iter()
+                .map(|(k, v)| KeyValue {
+                    key: k.name().into(),
+                    value: v.to_string(),
+                })
+                .collect(),
         });
-        DiagnosticArray { header: stamp(self.now_ns), status }
+        DiagnosticArray {
+            header: stamp(self.now_ns),
+            status,
+        }
     }
 }
 
@@ -747,7 +882,9 @@ pub fn parse_class(class: &str) -> Option<Spectrum> {
         "german_high" => Some(Spectrum::GermanHigh),
         c => {
             let g: u8 = c.strip_prefix("aar")?.parse().ok()?;
-            (1..=6).contains(&g).then_some(Spectrum::Aar { grade: g as _ })
+            (1..=6)
+                .contains(&g)
+                .then_some(Spectrum::Aar { grade: g as _ })
         }
     }
 }

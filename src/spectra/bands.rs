@@ -128,7 +128,11 @@ pub fn band_mean_square_from_grid(freq_hz: &[f64], psd: &[f64], band: &Band) -> 
 
 /// [`band_mean_square_from_grid`] for a grid the caller has already checked to be finite
 /// and strictly increasing (saves the O(n) check when integrating many bands).
-pub fn band_mean_square_on_increasing_grid(freq_hz: &[f64], psd: &[f64], band: &Band) -> Option<f64> {
+pub fn band_mean_square_on_increasing_grid(
+    freq_hz: &[f64],
+    psd: &[f64],
+    band: &Band,
+) -> Option<f64> {
     let (lower, upper) = (band.lower_hz, band.upper_hz);
     if freq_hz.len() != psd.len() || freq_hz.len() < 2 || !(lower < upper) {
         return None;

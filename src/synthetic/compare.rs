@@ -8,8 +8,8 @@ use super::spectrum::ModelSpectrum;
 use super::{DEFAULT_NOISE_FLOOR_PSD, SENSOR_CHANNEL, SyntheticError};
 use crate::config::EngineInputs;
 use crate::spectra::{
-    BandSpectrum, PassageReport, SpectraConfig, WelchEstimate, band_mean_square_from_grid, evaluate_channel,
-    evaluate_passage, welch,
+    BandSpectrum, PassageReport, SpectraConfig, WelchEstimate, band_mean_square_from_grid,
+    evaluate_channel, evaluate_passage, welch,
 };
 
 /// An acceleration record to be judged.
@@ -63,16 +63,35 @@ impl ComparisonConfig {
     /// Checks ranges.
     pub fn validate(&self) -> Result<(), SyntheticError> {
         if !(self.model_fmin_hz.is_finite() && self.model_fmin_hz > 0.0) {
-            return Err(SyntheticError::invalid("model_fmin_hz", self.model_fmin_hz, "must be finite and > 0 (Hz)"));
+            return Err(SyntheticError::invalid(
+                "model_fmin_hz",
+                self.model_fmin_hz,
+                "must be finite and > 0 (Hz)",
+            ));
         }
         if !(self.model_fmax_hz.is_finite() && self.model_fmax_hz > self.model_fmin_hz) {
-            return Err(SyntheticError::invalid("model_fmax_hz", self.model_fmax_hz, format!("must be finite and > model_fmin_hz = {}", self.model_fmin_hz)));
+            return Err(SyntheticError::invalid(
+                "model_fmax_hz",
+                self.model_fmax_hz,
+                format!(
+                    "must be finite and > model_fmin_hz = {}",
+                    self.model_fmin_hz
+                ),
+            ));
         }
         if !(self.noise_floor_psd.is_finite() && self.noise_floor_psd >= 0.0) {
-            return Err(SyntheticError::invalid("noise_floor_psd", self.noise_floor_psd, "must be finite and ≥ 0 ((m/s²)²/Hz)"));
+            return Err(SyntheticError::invalid(
+                "noise_floor_psd",
+                self.noise_floor_psd,
+                "must be finite and ≥ 0 ((m/s²)²/Hz)",
+            ));
         }
         if !(self.max_noise_fraction > 0.0 && self.max_noise_fraction <= 1.0) {
-            return Err(SyntheticError::invalid("max_noise_fraction", self.max_noise_fraction, "must be in (0, 1]"));
+            return Err(SyntheticError::invalid(
+                "max_noise_fraction",
+                self.max_noise_fraction,
+                "must be in (0, 1]",
+            ));
         }
         Ok(())
     }
@@ -169,21 +188,36 @@ pub fn compare_with_model(
     spectra.validate()?;
     let fs = record.sample_rate_hz;
     if !(fs.is_finite() && fs > 0.0) {
-        return Err(SyntheticError::invalid("sample_rate_hz", fs, "must be finite and > 0 (Hz)"));
+        return Err(SyntheticError::invalid(
+            "sample_rate_hz",
+            fs,
+            "must be finite and > 0 (Hz)",
+        ));
     }
     if !(record.speed_mps.is_finite() && record.speed_mps > 0.0) {
-        return Err(SyntheticError::invalid("speed_mps", record.speed_mps, "must be finite and > 0 (m/s)"));
+        return Err(SyntheticError::invalid(
+            "speed_mps",
+            record.speed_mps,
+            "must be finite and > 0 (m/s)",
+        ));
     }
     if (model.speed_mps / record.speed_mps - 1.0).abs() > 1e-9 {
         return Err(SyntheticError::invalid(
             "speed_mps",
             record.speed_mps,
-            format!("the model spectrum was predicted at {} m/s", model.speed_mps),
+            format!(
+                "the model spectrum was predicted at {} m/s",
+                model.speed_mps
+            ),
         ));
     }
     let record_s = record.samples.len() as f64 / fs;
     let p = record.passage;
-    if !(p.start_s.is_finite() && p.end_s.is_finite() && p.start_s >= 0.0 && p.end_s > p.start_s && p.end_s <= record_s * (1.0 + 1e-12))
+    if !(p.start_s.is_finite()
+        && p.end_s.is_finite()
+        && p.start_s >= 0.0
+        && p.end_s > p.start_s
+        && p.end_s <= record_s * (1.0 + 1e-12))
     {
         return Err(SyntheticError::invalid(
             "passage",
@@ -239,6 +273,10 @@ pub fn compare_with_model(
 impl Comparison {
     /// Predicted PSD (model + noise floor) on the model grid, for plotting.
     pub fn predicted_psd_with_noise(&self) -> Vec<f64> {
-        self.model.psd.iter().map(|s| s + self.noise_floor_psd).collect()
+        self.model
+            .psd
+            .iter()
+            .map(|s| s + self.noise_floor_psd)
+            .collect()
     }
 }

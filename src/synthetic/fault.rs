@@ -11,7 +11,10 @@ use crate::model::track::Generator;
 
 /// The paper's rail-borne generator (Δm = 15 kg/m, ΔI = 145.4 cm⁴, physics.md §3.2), used
 /// by [`FaultPreset::GeneratorAdded`] when no configured generator is given.
-pub const PAPER_GENERATOR: Generator = Generator { added_mass_kg_per_m: 15.0, added_second_moment_m4: 1.454e-6 };
+pub const PAPER_GENERATOR: Generator = Generator {
+    added_mass_kg_per_m: 15.0,
+    added_second_moment_m4: 1.454e-6,
+};
 
 /// Named fault scenarios, each with a kebab-case name for the command line
 /// (`symtrack check --synthetic NAME`). [`FaultPreset::fault`] gives the parameterised
@@ -97,7 +100,10 @@ impl FaultPreset {
                 }
             }
             FaultPreset::RoughTrack => Fault::Rougher { grades: 2 },
-            FaultPreset::LooseSensor => Fault::LooseSensor(SensorMount { natural_hz: 500.0, damping_ratio: 0.1 }),
+            FaultPreset::LooseSensor => Fault::LooseSensor(SensorMount {
+                natural_hz: 500.0,
+                damping_ratio: 0.1,
+            }),
         }
     }
 }
@@ -105,7 +111,8 @@ impl FaultPreset {
 impl std::str::FromStr for FaultPreset {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
-        Self::from_name(s).ok_or_else(|| format!("unknown preset '{s}'; allowed: {}", Self::names()))
+        Self::from_name(s)
+            .ok_or_else(|| format!("unknown preset '{s}'; allowed: {}", Self::names()))
     }
 }
 
@@ -139,10 +146,21 @@ impl SensorMount {
     /// Checks the parameters.
     pub fn validate(&self) -> Result<(), SyntheticError> {
         if !(self.natural_hz.is_finite() && self.natural_hz > 0.0 && self.natural_hz <= 1e6) {
-            return Err(SyntheticError::invalid("mount_natural_hz", self.natural_hz, "must be > 0 and ≤ 1e6 (Hz)"));
+            return Err(SyntheticError::invalid(
+                "mount_natural_hz",
+                self.natural_hz,
+                "must be > 0 and ≤ 1e6 (Hz)",
+            ));
         }
-        if !(self.damping_ratio.is_finite() && self.damping_ratio > 0.0 && self.damping_ratio <= 1.0) {
-            return Err(SyntheticError::invalid("mount_damping_ratio", self.damping_ratio, "must be in (0, 1]"));
+        if !(self.damping_ratio.is_finite()
+            && self.damping_ratio > 0.0
+            && self.damping_ratio <= 1.0)
+        {
+            return Err(SyntheticError::invalid(
+                "mount_damping_ratio",
+                self.damping_ratio,
+                "must be in (0, 1]",
+            ));
         }
         Ok(())
     }
@@ -196,11 +214,19 @@ impl Fault {
             Fault::Healthy => "no fault".into(),
             Fault::PadStiffness { factor } => format!("pad stiffness K0 × {factor:.2}"),
             Fault::RemoveGenerator => "generator removed".into(),
-            Fault::AddGenerator { added_mass_kg_per_m, added_second_moment_m4 } => {
-                format!("generator added (Δm = {added_mass_kg_per_m} kg/m, ΔI = {added_second_moment_m4:.4e} m⁴)")
+            Fault::AddGenerator {
+                added_mass_kg_per_m,
+                added_second_moment_m4,
+            } => {
+                format!(
+                    "generator added (Δm = {added_mass_kg_per_m} kg/m, ΔI = {added_second_moment_m4:.4e} m⁴)"
+                )
             }
             Fault::Rougher { grades } => format!("irregularity {grades} grade(s) rougher"),
-            Fault::LooseSensor(m) => format!("loose sensor: mount resonance f_n = {} Hz, ζ = {}", m.natural_hz, m.damping_ratio),
+            Fault::LooseSensor(m) => format!(
+                "loose sensor: mount resonance f_n = {} Hz, ζ = {}",
+                m.natural_hz, m.damping_ratio
+            ),
         }
     }
 
@@ -222,12 +248,19 @@ impl Fault {
     pub fn apply(&self, healthy: &EngineInputs) -> Result<FaultedModel, SyntheticError> {
         let mut inputs = healthy.clone();
         let mut sensor_mount = None;
-        let not_applicable = |reason: String| SyntheticError::NotApplicable { preset: self.preset_name(), reason };
+        let not_applicable = |reason: String| SyntheticError::NotApplicable {
+            preset: self.preset_name(),
+            reason,
+        };
         match *self {
             Fault::Healthy => {}
             Fault::PadStiffness { factor } => {
                 if !(factor.is_finite() && factor > 0.0 && factor <= 10.0) {
-                    return Err(SyntheticError::invalid("pad_factor", factor, "must be > 0 and ≤ 10"));
+                    return Err(SyntheticError::invalid(
+                        "pad_factor",
+                        factor,
+                        "must be > 0 and ≤ 10",
+                    ));
                 }
                 inputs.track.pad.k0_n_per_m *= factor;
             }
@@ -241,8 +274,14 @@ impl Fault {
                 }
                 inputs.track.generator = None;
             }
-            Fault::AddGenerator { added_mass_kg_per_m, added_second_moment_m4 } => {
-                let g = Generator { added_mass_kg_per_m, added_second_moment_m4 };
+            Fault::AddGenerator {
+                added_mass_kg_per_m,
+                added_second_moment_m4,
+            } => {
+                let g = Generator {
+                    added_mass_kg_per_m,
+                    added_second_moment_m4,
+                };
                 if inputs.track.generator.is_some() {
                     return Err(not_applicable(
                         "the configured track already has a generator (track.generator.enabled = true); \
@@ -268,7 +307,9 @@ impl Fault {
                     return Err(SyntheticError::invalid("grades", grades, "must be ≥ 1"));
                 }
                 inputs.irregularity.spectrum = match &inputs.irregularity.spectrum {
-                    Spectrum::Aar { grade } if *grade > grades => Spectrum::Aar { grade: grade - grades },
+                    Spectrum::Aar { grade } if *grade > grades => Spectrum::Aar {
+                        grade: grade - grades,
+                    },
                     Spectrum::Aar { grade } => {
                         return Err(not_applicable(format!(
                             "AAR grade {grade} has no grade {grades} step(s) rougher (grade 1 is the roughest)"
@@ -288,7 +329,10 @@ impl Fault {
                 sensor_mount = Some(m);
             }
         }
-        Ok(FaultedModel { inputs, sensor_mount })
+        Ok(FaultedModel {
+            inputs,
+            sensor_mount,
+        })
     }
 }
 
@@ -311,7 +355,10 @@ mod tests {
         for p in FaultPreset::ALL {
             assert_eq!(FaultPreset::from_name(p.name()), Some(p));
             assert_eq!(p.name().parse::<FaultPreset>(), Ok(p));
-            assert_eq!(serde_json::to_value(p).unwrap(), serde_json::Value::String(p.name().into()));
+            assert_eq!(
+                serde_json::to_value(p).unwrap(),
+                serde_json::Value::String(p.name().into())
+            );
         }
         let e = "pad-soft".parse::<FaultPreset>().unwrap_err();
         assert!(e.contains("pad-soft") && e.contains("loose-sensor"), "{e}");
@@ -319,14 +366,31 @@ mod tests {
 
     #[test]
     fn mount_transmissibility_limits() {
-        let m = SensorMount { natural_hz: 500.0, damping_ratio: 0.1 };
+        let m = SensorMount {
+            natural_hz: 500.0,
+            damping_ratio: 0.1,
+        };
         // Exact values of (1 + (2ζr)²)/((1 − r²)² + (2ζr)²): r → 0 → 1; r = 1 → 1 + 1/(4ζ²) = 26;
         // r = √2 → 1.
         assert!((m.power_gain(1e-6) - 1.0).abs() < 1e-12);
         assert!((m.power_gain(500.0) - 26.0).abs() < 1e-12);
         assert!((m.power_gain(500.0 * 2f64.sqrt()) - 1.0).abs() < 1e-12);
         assert!(m.power_gain(1000.0) < 0.2);
-        assert!(SensorMount { natural_hz: 0.0, damping_ratio: 0.1 }.validate().is_err());
-        assert!(SensorMount { natural_hz: 10.0, damping_ratio: 0.0 }.validate().is_err());
+        assert!(
+            SensorMount {
+                natural_hz: 0.0,
+                damping_ratio: 0.1
+            }
+            .validate()
+            .is_err()
+        );
+        assert!(
+            SensorMount {
+                natural_hz: 10.0,
+                damping_ratio: 0.0
+            }
+            .validate()
+            .is_err()
+        );
     }
 }

@@ -99,7 +99,8 @@ mod passage;
 mod spectrum;
 
 pub use compare::{
-    BandComparison, Comparison, ComparisonConfig, PassageRecord, compare_passage, compare_with_model,
+    BandComparison, Comparison, ComparisonConfig, PassageRecord, compare_passage,
+    compare_with_model,
 };
 pub use fault::{Fault, FaultPreset, FaultedModel, PAPER_GENERATOR, SensorMount};
 pub use passage::{
@@ -168,7 +169,15 @@ pub enum SyntheticError {
 }
 
 impl SyntheticError {
-    pub(crate) fn invalid(field: &'static str, value: impl std::fmt::Display, allowed: impl Into<String>) -> Self {
-        SyntheticError::Invalid { field, value: value.to_string(), allowed: allowed.into() }
+    pub(crate) fn invalid(
+        field: &'static str,
+        value: impl std::fmt::Display,
+        allowed: impl Into<String>,
+    ) -> Self {
+        SyntheticError::Invalid {
+            field,
+            value: value.to_string(),
+            allowed: allowed.into(),
+        }
     }
 }

@@ -5,16 +5,17 @@ use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 use rand_distr::StandardNormal;
 use rustfft::FftPlanner;
-use std::cell::RefCell;
 use serde::Serialize;
+use std::cell::RefCell;
 use std::f64::consts::PI;
 use std::ops::Range;
 
 use super::fault::Fault;
 use super::spectrum::ModelSpectrum;
 use super::{
-    DEFAULT_DURATION_S, DEFAULT_NOISE_FLOOR_PSD, DEFAULT_QUIET_S, DEFAULT_RAMP_S, DEFAULT_SAMPLE_RATE_HZ, MAX_SAMPLES,
-    SENSOR_CHANNEL, SYNTHESIS_FMAX_HZ, SYNTHESIS_FMIN_HZ, SyntheticError,
+    DEFAULT_DURATION_S, DEFAULT_NOISE_FLOOR_PSD, DEFAULT_QUIET_S, DEFAULT_RAMP_S,
+    DEFAULT_SAMPLE_RATE_HZ, MAX_SAMPLES, SENSOR_CHANNEL, SYNTHESIS_FMAX_HZ, SYNTHESIS_FMIN_HZ,
+    SyntheticError,
 };
 use crate::config::EngineInputs;
 
@@ -69,7 +70,11 @@ impl PassageSpec {
 
     /// The envelope.
     pub fn envelope(&self) -> PassageEnvelope {
-        PassageEnvelope { quiet_s: self.quiet_s, ramp_s: self.ramp_s, duration_s: self.duration_s }
+        PassageEnvelope {
+            quiet_s: self.quiet_s,
+            ramp_s: self.ramp_s,
+            duration_s: self.duration_s,
+        }
     }
 
     /// Samples in the record, `round(total_s · f_s)`.
@@ -80,13 +85,26 @@ impl PassageSpec {
     /// Checks every field; the messages name the field, the value and the allowed range.
     pub fn validate(&self) -> Result<(), SyntheticError> {
         if !(self.speed_mps.is_finite() && self.speed_mps > 0.0 && self.speed_mps <= 150.0) {
-            return Err(SyntheticError::invalid("speed_mps", self.speed_mps, "must be > 0 and ≤ 150 (m/s)"));
+            return Err(SyntheticError::invalid(
+                "speed_mps",
+                self.speed_mps,
+                "must be > 0 and ≤ 150 (m/s)",
+            ));
         }
-        if !(self.sample_rate_hz.is_finite() && (100.0..=200_000.0).contains(&self.sample_rate_hz)) {
-            return Err(SyntheticError::invalid("sample_rate_hz", self.sample_rate_hz, "must be in [100, 200000] (Hz)"));
+        if !(self.sample_rate_hz.is_finite() && (100.0..=200_000.0).contains(&self.sample_rate_hz))
+        {
+            return Err(SyntheticError::invalid(
+                "sample_rate_hz",
+                self.sample_rate_hz,
+                "must be in [100, 200000] (Hz)",
+            ));
         }
         if !(self.duration_s.is_finite() && self.duration_s > 0.0 && self.duration_s <= 3600.0) {
-            return Err(SyntheticError::invalid("duration_s", self.duration_s, "must be > 0 and ≤ 3600 (s)"));
+            return Err(SyntheticError::invalid(
+                "duration_s",
+                self.duration_s,
+                "must be > 0 and ≤ 3600 (s)",
+            ));
         }
         for (field, v) in [("ramp_s", self.ramp_s), ("quiet_s", self.quiet_s)] {
             if !(v.is_finite() && (0.0..=600.0).contains(&v)) {
@@ -94,15 +112,27 @@ impl PassageSpec {
             }
         }
         if !(self.noise_floor_psd.is_finite() && self.noise_floor_psd >= 0.0) {
-            return Err(SyntheticError::invalid("noise_floor_psd", self.noise_floor_psd, "must be finite and ≥ 0 ((m/s²)²/Hz)"));
+            return Err(SyntheticError::invalid(
+                "noise_floor_psd",
+                self.noise_floor_psd,
+                "must be finite and ≥ 0 ((m/s²)²/Hz)",
+            ));
         }
         if let Some(h) = &self.mains_hum {
             let nyquist = self.sample_rate_hz / 2.0;
             if !(h.frequency_hz.is_finite() && h.frequency_hz > 0.0 && h.frequency_hz < nyquist) {
-                return Err(SyntheticError::invalid("hum_frequency_hz", h.frequency_hz, format!("must be > 0 and < f_s/2 = {nyquist} (Hz)")));
+                return Err(SyntheticError::invalid(
+                    "hum_frequency_hz",
+                    h.frequency_hz,
+                    format!("must be > 0 and < f_s/2 = {nyquist} (Hz)"),
+                ));
             }
             if !(h.amplitude_mps2.is_finite() && h.amplitude_mps2 >= 0.0) {
-                return Err(SyntheticError::invalid("hum_amplitude_mps2", h.amplitude_mps2, "must be finite and ≥ 0 (m/s²)"));
+                return Err(SyntheticError::invalid(
+                    "hum_amplitude_mps2",
+                    h.amplitude_mps2,
+                    "must be finite and ≥ 0 (m/s²)",
+                ));
             }
         }
         let n = self.envelope().total_s() * self.sample_rate_hz;
@@ -118,7 +148,11 @@ impl PassageSpec {
             ));
         }
         if self.duration_s * self.sample_rate_hz < 2.0 {
-            return Err(SyntheticError::invalid("duration_s", self.duration_s, "the passage interval must hold at least 2 samples"));
+            return Err(SyntheticError::invalid(
+                "duration_s",
+                self.duration_s,
+                "the passage interval must hold at least 2 samples",
+            ));
         }
         Ok(())
     }
@@ -145,7 +179,10 @@ impl PassageEnvelope {
     /// The passage interval (gain exactly 1).
     pub fn interval(&self) -> PassageInterval {
         let start_s = self.quiet_s + self.ramp_s;
-        PassageInterval { start_s, end_s: start_s + self.duration_s }
+        PassageInterval {
+            start_s,
+            end_s: start_s + self.duration_s,
+        }
     }
 
     /// Amplitude gain at time `t_s` from the record start.
@@ -237,7 +274,11 @@ pub fn synthesize_gaussian<R: Rng + ?Sized>(
     let mut buf = vec![Complex64::new(0.0, 0.0); n];
     for k in 1..n / 2 {
         let s = psd_at(k as f64 * sample_rate_hz / nf);
-        let sigma = if s.is_finite() && s > 0.0 { (s * sample_rate_hz * nf / 4.0).sqrt() } else { 0.0 };
+        let sigma = if s.is_finite() && s > 0.0 {
+            (s * sample_rate_hz * nf / 4.0).sqrt()
+        } else {
+            0.0
+        };
         let a: f64 = rng.sample(StandardNormal);
         let b: f64 = rng.sample(StandardNormal);
         buf[k] = Complex64::new(sigma * a, sigma * b);
@@ -246,7 +287,9 @@ pub fn synthesize_gaussian<R: Rng + ?Sized>(
     thread_local! {
         static PLANNER: RefCell<FftPlanner<f64>> = RefCell::new(FftPlanner::new());
     }
-    PLANNER.with(|p| p.borrow_mut().plan_fft_inverse(n)).process(&mut buf);
+    PLANNER
+        .with(|p| p.borrow_mut().plan_fft_inverse(n))
+        .process(&mut buf);
     buf.truncate(n_samples);
     buf.into_iter().map(|z| z.re / nf).collect()
 }
@@ -254,7 +297,10 @@ pub fn synthesize_gaussian<R: Rng + ?Sized>(
 /// Synthesises a passage whose model part has the PSD `model` (already including any
 /// fault and sensor mount), per `spec`. The grid of `model` should reach `f_s/2`; the
 /// record has no model content outside it.
-pub fn synthesize_passage(model: &ModelSpectrum, spec: &PassageSpec) -> Result<SyntheticRecord, SyntheticError> {
+pub fn synthesize_passage(
+    model: &ModelSpectrum,
+    spec: &PassageSpec,
+) -> Result<SyntheticRecord, SyntheticError> {
     spec.validate()?;
     let fs = spec.sample_rate_hz;
     let n = spec.n_samples();
@@ -265,7 +311,9 @@ pub fn synthesize_passage(model: &ModelSpectrum, spec: &PassageSpec) -> Result<S
     let mut hum_rng = StdRng::seed_from_u64(master.random());
     let mut x = synthesize_gaussian(model.psd_cursor(), fs, n, &mut signal_rng);
     let noise_sigma = (spec.noise_floor_psd * fs / 2.0).sqrt();
-    let hum = spec.mains_hum.map(|h| (h, hum_rng.random::<f64>() * 2.0 * PI));
+    let hum = spec
+        .mains_hum
+        .map(|h| (h, hum_rng.random::<f64>() * 2.0 * PI));
     for (i, v) in x.iter_mut().enumerate() {
         let t = i as f64 / fs;
         *v *= env.gain(t);
@@ -277,14 +325,24 @@ pub fn synthesize_passage(model: &ModelSpectrum, spec: &PassageSpec) -> Result<S
             *v += h.amplitude_mps2 * (2.0 * PI * h.frequency_hz * t + phase).sin();
         }
     }
-    Ok(SyntheticRecord { samples: x, spec: spec.clone(), passage: env.interval(), fault: Fault::Healthy, target: model.clone() })
+    Ok(SyntheticRecord {
+        samples: x,
+        spec: spec.clone(),
+        passage: env.interval(),
+        fault: Fault::Healthy,
+        target: model.clone(),
+    })
 }
 
 /// Applies `fault` to `healthy`, predicts the sensor channel ([`SENSOR_CHANNEL`]) of the
 /// faulty system at `spec.speed_mps` on the [`fine_grids`](super::fine_grids) from
 /// [`SYNTHESIS_FMIN_HZ`] to `min(f_s/2, SYNTHESIS_FMAX_HZ)`, applies the sensor mount if
 /// any, and synthesises the passage.
-pub fn synthesize(healthy: &EngineInputs, fault: &Fault, spec: &PassageSpec) -> Result<SyntheticRecord, SyntheticError> {
+pub fn synthesize(
+    healthy: &EngineInputs,
+    fault: &Fault,
+    spec: &PassageSpec,
+) -> Result<SyntheticRecord, SyntheticError> {
     spec.validate()?;
     let faulted = fault.apply(healthy)?;
     let mut model = ModelSpectrum::predict_fine(
@@ -309,14 +367,37 @@ mod tests {
 
     #[test]
     fn envelope_is_continuous_and_exposes_its_interval() {
-        let env = PassageEnvelope { quiet_s: 1.0, ramp_s: 2.0, duration_s: 5.0 };
+        let env = PassageEnvelope {
+            quiet_s: 1.0,
+            ramp_s: 2.0,
+            duration_s: 5.0,
+        };
         assert_eq!(env.total_s(), 11.0);
-        assert_eq!(env.interval(), PassageInterval { start_s: 3.0, end_s: 8.0 });
-        for (t, g) in [(0.5, 0.0), (1.0, 0.0), (2.0, 0.5), (3.0, 1.0), (8.0, 1.0), (9.0, 0.5), (10.0, 0.0), (10.5, 0.0)] {
+        assert_eq!(
+            env.interval(),
+            PassageInterval {
+                start_s: 3.0,
+                end_s: 8.0
+            }
+        );
+        for (t, g) in [
+            (0.5, 0.0),
+            (1.0, 0.0),
+            (2.0, 0.5),
+            (3.0, 1.0),
+            (8.0, 1.0),
+            (9.0, 0.5),
+            (10.0, 0.0),
+            (10.5, 0.0),
+        ] {
             assert!((env.gain(t) - g).abs() < 1e-12, "t = {t}: {}", env.gain(t));
         }
         // Zero ramps: a rectangular window.
-        let flat = PassageEnvelope { quiet_s: 0.0, ramp_s: 0.0, duration_s: 4.0 };
+        let flat = PassageEnvelope {
+            quiet_s: 0.0,
+            ramp_s: 0.0,
+            duration_s: 4.0,
+        };
         assert!((0..=40).all(|i| flat.gain(i as f64 * 0.1) == 1.0));
         let r = env.interval().sample_range(100.0, 1100);
         assert_eq!(r, 300..800);
@@ -341,13 +422,50 @@ mod tests {
         let ok = PassageSpec::new(20.0);
         assert!(ok.validate().is_ok());
         for (spec, field) in [
-            (PassageSpec { sample_rate_hz: 0.0, ..ok.clone() }, "sample_rate_hz"),
-            (PassageSpec { duration_s: -1.0, ..ok.clone() }, "duration_s"),
-            (PassageSpec { speed_mps: f64::NAN, ..ok.clone() }, "speed_mps"),
-            (PassageSpec { noise_floor_psd: -1.0, ..ok.clone() }, "noise_floor_psd"),
-            (PassageSpec { duration_s: 3000.0, sample_rate_hz: 200_000.0, ..ok.clone() }, "duration_s"),
             (
-                PassageSpec { mains_hum: Some(MainsHum { frequency_hz: 5000.0, amplitude_mps2: 1.0 }), ..ok.clone() },
+                PassageSpec {
+                    sample_rate_hz: 0.0,
+                    ..ok.clone()
+                },
+                "sample_rate_hz",
+            ),
+            (
+                PassageSpec {
+                    duration_s: -1.0,
+                    ..ok.clone()
+                },
+                "duration_s",
+            ),
+            (
+                PassageSpec {
+                    speed_mps: f64::NAN,
+                    ..ok.clone()
+                },
+                "speed_mps",
+            ),
+            (
+                PassageSpec {
+                    noise_floor_psd: -1.0,
+                    ..ok.clone()
+                },
+                "noise_floor_psd",
+            ),
+            (
+                PassageSpec {
+                    duration_s: 3000.0,
+                    sample_rate_hz: 200_000.0,
+                    ..ok.clone()
+                },
+                "duration_s",
+            ),
+            (
+                PassageSpec {
+                    mains_hum: Some(MainsHum {
+                        frequency_hz: 5000.0,
+                        amplitude_mps2: 1.0,
+                    }),
+                    ..ok.clone()
+                },
                 "hum_frequency_hz",
             ),
         ] {

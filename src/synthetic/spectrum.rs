@@ -26,7 +26,11 @@ pub struct ModelSpectrum {
 /// `1 + rel_step` (at least 2).
 pub fn log_grid_points(fmin_hz: f64, fmax_hz: f64, rel_step: f64) -> usize {
     let n = ((fmax_hz / fmin_hz).ln() / rel_step.ln_1p()).ceil();
-    if n.is_finite() && n >= 1.0 { n as usize + 1 } else { 2 }
+    if n.is_finite() && n >= 1.0 {
+        n as usize + 1
+    } else {
+        2
+    }
 }
 
 /// The fine prediction grid from `fmin_hz` to `fmax_hz`: log spaced with relative step
@@ -38,12 +42,26 @@ pub fn fine_grids(fmin_hz: f64, fmax_hz: f64) -> Vec<FrequencyGrid> {
     let mut grids = Vec::new();
     let log_end = fmax_hz.min(crossover.max(fmin_hz));
     if log_end > fmin_hz {
-        grids.push(FrequencyGrid { fmin_hz, fmax_hz: log_end, points: log_grid_points(fmin_hz, log_end, GRID_REL_STEP), log: true });
+        grids.push(FrequencyGrid {
+            fmin_hz,
+            fmax_hz: log_end,
+            points: log_grid_points(fmin_hz, log_end, GRID_REL_STEP),
+            log: true,
+        });
     }
     if fmax_hz > log_end {
-        let start = if grids.is_empty() { log_end } else { log_end + GRID_LINEAR_STEP_HZ };
+        let start = if grids.is_empty() {
+            log_end
+        } else {
+            log_end + GRID_LINEAR_STEP_HZ
+        };
         let steps = ((fmax_hz - start) / GRID_LINEAR_STEP_HZ).ceil().max(1.0) as usize;
-        grids.push(FrequencyGrid { fmin_hz: start.min(fmax_hz), fmax_hz, points: steps + 1, log: false });
+        grids.push(FrequencyGrid {
+            fmin_hz: start.min(fmax_hz),
+            fmax_hz,
+            points: steps + 1,
+            log: false,
+        });
     }
     grids
 }
@@ -59,7 +77,10 @@ impl ModelSpectrum {
         grid: &FrequencyGrid,
         pad_valid_max_hz: f64,
     ) -> Result<ModelSpectrum, SyntheticError> {
-        if !(grid.fmin_hz.is_finite() && grid.fmin_hz > 0.0 && grid.fmax_hz.is_finite() && grid.fmax_hz > grid.fmin_hz)
+        if !(grid.fmin_hz.is_finite()
+            && grid.fmin_hz > 0.0
+            && grid.fmax_hz.is_finite()
+            && grid.fmax_hz > grid.fmin_hz)
         {
             return Err(SyntheticError::invalid(
                 "grid",
@@ -68,14 +89,30 @@ impl ModelSpectrum {
             ));
         }
         if !(speed_mps.is_finite() && speed_mps > 0.0) {
-            return Err(SyntheticError::invalid("speed_mps", speed_mps, "must be finite and > 0 (m/s)"));
+            return Err(SyntheticError::invalid(
+                "speed_mps",
+                speed_mps,
+                "must be finite and > 0 (m/s)",
+            ));
         }
         let pred = predict(inputs, speed_mps, grid, pad_valid_max_hz)?;
         let psd = pred
             .psd_of(channel)
-            .ok_or_else(|| SyntheticError::invalid("channel", channel, "must be one of the engine outputs (predict::OUTPUTS)"))?
+            .ok_or_else(|| {
+                SyntheticError::invalid(
+                    "channel",
+                    channel,
+                    "must be one of the engine outputs (predict::OUTPUTS)",
+                )
+            })?
             .to_vec();
-        Ok(ModelSpectrum { channel: channel.to_string(), speed_mps, freq_hz: pred.frequency_hz, psd, warnings: pred.warnings })
+        Ok(ModelSpectrum {
+            channel: channel.to_string(),
+            speed_mps,
+            freq_hz: pred.frequency_hz,
+            psd,
+            warnings: pred.warnings,
+        })
     }
 
     /// Same on the [`fine_grids`] from `fmin_hz` to `fmax_hz`: fine enough to resolve the
@@ -115,14 +152,19 @@ impl ModelSpectrum {
                 }
             }
         }
-        let mut out = out.ok_or_else(|| SyntheticError::invalid("grid", format!("{fmin_hz}–{fmax_hz} Hz"), "empty grid"))?;
+        let mut out = out.ok_or_else(|| {
+            SyntheticError::invalid("grid", format!("{fmin_hz}–{fmax_hz} Hz"), "empty grid")
+        })?;
         // The kept warning quotes its own sub-grid; quote the whole grid instead.
         const SPAN: &str = "the grid spans ";
         for w in &mut out.warnings {
             if let Some(i) = w.find(SPAN)
                 && let Some(j) = w[i + SPAN.len()..].find(" Hz")
             {
-                w.replace_range(i + SPAN.len()..i + SPAN.len() + j, &format!("{fmin_hz:.3}–{fmax_hz:.1}"));
+                w.replace_range(
+                    i + SPAN.len()..i + SPAN.len() + j,
+                    &format!("{fmin_hz:.3}–{fmax_hz:.1}"),
+                );
             }
         }
         Ok(out)
@@ -179,7 +221,12 @@ impl ModelSpectrum {
     /// resonance `|T(f)|²`).
     pub fn with_power_gain(&self, gain: impl Fn(f64) -> f64) -> ModelSpectrum {
         ModelSpectrum {
-            psd: self.freq_hz.iter().zip(&self.psd).map(|(f, s)| s * gain(*f)).collect(),
+            psd: self
+                .freq_hz
+                .iter()
+                .zip(&self.psd)
+                .map(|(f, s)| s * gain(*f))
+                .collect(),
             ..self.clone()
         }
     }
@@ -190,7 +237,13 @@ mod tests {
     use super::*;
 
     fn spectrum(freq_hz: Vec<f64>, psd: Vec<f64>) -> ModelSpectrum {
-        ModelSpectrum { channel: "x".into(), speed_mps: 1.0, freq_hz, psd, warnings: vec![] }
+        ModelSpectrum {
+            channel: "x".into(),
+            speed_mps: 1.0,
+            freq_hz,
+            psd,
+            warnings: vec![],
+        }
     }
 
     #[test]
@@ -215,7 +268,10 @@ mod tests {
 
     #[test]
     fn fine_grid_is_increasing_and_meets_both_steps() {
-        let f: Vec<f64> = fine_grids(0.5, 2560.0).iter().flat_map(|g| g.frequencies()).collect();
+        let f: Vec<f64> = fine_grids(0.5, 2560.0)
+            .iter()
+            .flat_map(|g| g.frequencies())
+            .collect();
         assert_eq!(f[0], 0.5);
         assert_eq!(*f.last().unwrap(), 2560.0);
         for w in f.windows(2) {

@@ -8,15 +8,26 @@ use symtrack::model::vehicle::Vehicle;
 
 pub fn paper_track(spacing_m: f64, generator: bool) -> Track {
     Track {
-        rail: Rail { youngs_modulus_pa: 2.059e11, second_moment_m4: 3.217e-5, mass_per_length_kg_per_m: 60.64, loss_factor: 0.0 },
-        generator: generator.then_some(Generator { added_mass_kg_per_m: 15.0, added_second_moment_m4: 1.454e-6 }),
+        rail: Rail {
+            youngs_modulus_pa: 2.059e11,
+            second_moment_m4: 3.217e-5,
+            mass_per_length_kg_per_m: 60.64,
+            loss_factor: 0.0,
+        },
+        generator: generator.then_some(Generator {
+            added_mass_kg_per_m: 15.0,
+            added_second_moment_m4: 1.454e-6,
+        }),
         spacing_m,
         elements_per_span: 7,
         pad: Pad {
             k0_n_per_m: 1.6e7,
             f0_hz: 4.0,
             exponent: 0.131,
-            damping: PadDamping::ViscousHysteretic { viscous_n_s_per_m: 5e4, loss_factor: 0.0 },
+            damping: PadDamping::ViscousHysteretic {
+                viscous_n_s_per_m: 5e4,
+                loss_factor: 0.0,
+            },
             temperature: None,
         },
         sleeper: None,
@@ -40,7 +51,10 @@ pub fn metro_vehicle() -> Vehicle {
 }
 
 pub fn aar5() -> Irregularity {
-    Irregularity { spectrum: Spectrum::Aar { grade: 5 }, extrapolate: Extrapolate::Formula }
+    Irregularity {
+        spectrum: Spectrum::Aar { grade: 5 },
+        extrapolate: Extrapolate::Formula,
+    }
 }
 
 pub const PAPER_SPACING_M: f64 = 0.4284;
