@@ -118,7 +118,8 @@ def main():
             c = f64(n, 12.5, 3.1)
             return Bands(header=hdr(t, ""), passage_id=f"R{i}", channel="acc-00", band_centre_hz=c,
                          band_lower_hz=c * 0.89, band_upper_hz=c * 1.12, predicted_psd=f64(n, 1e-4, 1e-5),
-                         lower_psd=f64(n, 0.5e-4, 1e-5), upper_psd=f64(n, 2e-4, 1e-5))
+                         lower_psd=f64(n, 0.5e-4, 1e-5), upper_psd=f64(n, 2e-4, 1e-5),
+                         measured_psd=f64(n, 1.2e-4, 1e-5))
         if cls is Dev:
             c = f64(n, 12.5, 3.1)
             return Dev(header=hdr(t, ""), passage_id=f"R{i}", sensor_id="acc-00", band_centre_hz=c,

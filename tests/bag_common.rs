@@ -384,6 +384,7 @@ pub fn probe_messages(t0: u64, rounds: usize) -> (Topics, Vec<Sent>) {
             predicted_psd: (0..n).map(|k| 1e-3 / (k as f64 + 1.1)).collect(),
             lower_psd: (0..n).map(|k| 0.5e-3 / (k as f64 + 1.1)).collect(),
             upper_psd: (0..n).map(|k| 2e-3 / (k as f64 + 1.1)).collect(),
+            measured_psd: (0..n).map(|k| 1.2e-3 / (k as f64 + 1.4)).collect(),
         };
         add(
             &mut topics,

@@ -146,6 +146,33 @@ fn recorded_passages_give_expected_verdicts() {
         .collect();
     assert_eq!(dev[0].verdict, 0);
     assert_eq!(dev[3].verdict, 2);
+    // Measured bands carry the measured PSD beside the prediction, band for band as in the
+    // deviation; predicted bands leave `measured_psd` empty.
+    let measured: Vec<_> = out
+        .iter()
+        .filter_map(|(_, o)| match o {
+            Output::Measured(m) => Some(m),
+            _ => None,
+        })
+        .collect();
+    for (m, d) in measured.iter().zip(&dev) {
+        assert_eq!(m.channel, d.sensor_id);
+        assert_eq!(m.measured_psd, d.measured_psd);
+        assert_eq!(m.band_centre_hz, d.band_centre_hz);
+        let same = |a: &[f64], b: &[f64]| {
+            a.len() == b.len()
+                && a.iter()
+                    .zip(b)
+                    .all(|(x, y)| x == y || (x.is_nan() && y.is_nan()))
+        };
+        assert!(same(&m.predicted_psd, &d.predicted_psd));
+        assert_eq!(m.header.stamp, d.header.stamp);
+    }
+    for (_, o) in &out {
+        if let Output::Predicted(p) = o {
+            assert!(p.measured_psd.is_empty());
+        }
+    }
     assert_eq!(dev[3].flag.len(), dev[3].band_centre_hz.len());
 
     // Determinism: a second monitor on the same bag gives bit-identical outputs.

@@ -125,8 +125,8 @@ pub enum Event {
 #[derive(Clone, Debug)]
 pub enum Output {
     Predicted(PsdBands),
-    /// Measured band PSDs: `predicted_psd` holds the *measured* band PSD, `lower_psd` /
-    /// `upper_psd` the acceptance interval of the measurement (prediction × bounds).
+    /// Measured band PSDs (`measured_psd`) beside the prediction and the acceptance interval
+    /// of the measurement (`lower_psd` / `upper_psd` = prediction × bounds).
     Measured(PsdBands),
     Deviation(SpectrumDeviation),
     Diagnostics(DiagnosticArray),
@@ -235,6 +235,7 @@ pub struct PassageResult {
     pub speed_mps: f64,
     pub start_ns: i64,
     pub end_ns: i64,
+    /// Due time of the evaluation: `passage_end + finalize_delay_s` (ns since the epoch).
     pub evaluated_at_ns: u64,
     pub track: TrackCondition,
     pub verdict: Severity,
@@ -571,6 +572,11 @@ impl Monitor {
     fn evaluate(&mut self, p: Pending, out: &mut Vec<Output>) {
         let t0 = p.msg.passage_start.to_nanos();
         let t1 = p.msg.passage_end.to_nanos();
+        // Outputs are stamped with the due time, not with the log time of whichever event
+        // triggered the evaluation, so a live run and its replay stamp them identically.
+        let at = t1
+            .saturating_add((self.cfg.finalize_delay_s * 1e9) as i64)
+            .max(0) as u64;
         let dev = self.spectra.deviation.clone();
         let mut channels = Vec::new();
         let mut sensors = Vec::new();
@@ -627,13 +633,13 @@ impl Monitor {
                 .map(|v| v.unwrap_or(f64::NAN))
                 .collect();
             out.push(Output::Measured(PsdBands {
-                header: stamp(self.now_ns),
+                header: stamp(at),
                 passage_id: p.msg.passage_id.clone(),
                 channel: sr.sensor_id.clone(),
                 band_centre_hz: sr.band_centre_hz.clone(),
                 band_lower_hz: sr.band_lower_hz.clone(),
                 band_upper_hz: sr.band_upper_hz.clone(),
-                predicted_psd: sr.measured_psd.clone(),
+                predicted_psd: pred.clone(),
                 lower_psd: pred
                     .iter()
                     .zip(&lower)
@@ -644,9 +650,10 @@ impl Monitor {
                     .zip(&upper)
                     .map(|(p, u)| p * 10f64.powf(u / 10.0))
                     .collect(),
+                measured_psd: sr.measured_psd.clone(),
             }));
             out.push(Output::Deviation(SpectrumDeviation {
-                header: stamp(self.now_ns),
+                header: stamp(at),
                 passage_id: p.msg.passage_id.clone(),
                 sensor_id: sr.sensor_id.clone(),
                 band_centre_hz: sr.band_centre_hz.clone(),
@@ -681,7 +688,7 @@ impl Monitor {
             speed_mps: p.msg.speed_mps,
             start_ns: t0,
             end_ns: t1,
-            evaluated_at_ns: self.now_ns,
+            evaluated_at_ns: at,
             track: p.track,
             verdict,
             sensors,

@@ -344,8 +344,9 @@ ros_message! {
 
 ros_message! {
     "symtrack_msgs/msg/PsdBands", include_str!("../../msg/msg/PsdBands.msg");
-    /// Model-predicted band PSDs of one channel for one passage, with bounds. All arrays have
-    /// one entry per band.
+    /// Band PSDs of one channel for one passage: the prediction with its bounds and, on the
+    /// measured-bands topic, the measured band PSDs. All arrays have one entry per band
+    /// (`measured_psd` is empty on predicted bands).
     #[derive(Default)]
     pub struct PsdBands {
         /// `stamp`: time of the prediction.
@@ -366,6 +367,8 @@ ros_message! {
         pub lower_psd: Vec<f64>,
         /// [(m/s²)²/Hz] Upper bound of the prediction.
         pub upper_psd: Vec<f64>,
+        /// [(m/s²)²/Hz] Band-averaged measured PSD; empty on predicted bands.
+        pub measured_psd: Vec<f64>,
     }
 }
 
