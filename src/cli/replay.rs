@@ -5,7 +5,7 @@ use super::{CliError, CliResult, ParamArgs};
 use crate::bag::BagReader;
 use crate::monitor::demo::write_bag;
 use crate::monitor::{
-    BadCause, Event, Monitor, MonitorConfig, Output, PassageResult, decode_event, severity_name,
+    Emitted, Monitor, MonitorConfig, PassageResult, Pipeline, output_cdr, severity_name,
 };
 use crate::ros::{AccelerationBlock, RosMessage};
 use crate::spectra::{DeviationFlag, Severity};
@@ -33,9 +33,9 @@ pub struct ReplayArgs {
     /// Sensor ids to accept (repeatable); default: every sensor found in the bags.
     #[arg(long = "sensor", value_name = "ID")]
     sensors: Vec<String>,
-    /// Diagnostics period (s of log time).
-    #[arg(long, default_value_t = 1.0)]
-    tick_s: f64,
+    /// Diagnostics period (s of log time; default node.pipeline.tick_s of the parameters).
+    #[arg(long, value_name = "S")]
+    tick_s: Option<f64>,
     /// Republish to ROS 2 at R× recorded speed (not available yet).
     #[arg(long, value_name = "R")]
     rate: Option<f64>,
@@ -53,11 +53,10 @@ pub fn run(a: ReplayArgs) -> CliResult<()> {
             "replay --rate: republishing to ROS 2 is not available yet (replay offline without --rate)".into(),
         ));
     }
-    if !(a.tick_s.is_finite() && a.tick_s > 0.0) {
-        return Err(CliError::Usage(format!(
-            "--tick-s {}: must be > 0",
-            a.tick_s
-        )));
+    if let Some(t) = a.tick_s
+        && !(t.is_finite() && t > 0.0)
+    {
+        return Err(CliError::Usage(format!("--tick-s {t}: must be > 0 s")));
     }
     for p in &a.inputs {
         if !p.exists() {
@@ -84,19 +83,33 @@ pub fn run(a: ReplayArgs) -> CliResult<()> {
             found.insert(b.sensor_id);
         }
     }
-    let sensors: Vec<String> = if a.sensors.is_empty() {
-        found.into_iter().collect()
-    } else {
+    // Sensors: --sensor, else those of the parameter file, else every block sensor in the bags;
+    // Imu sensors of the parameter file are always added.
+    let node_cfg = &loaded.params.node;
+    let mut sensors: Vec<String> = if !a.sensors.is_empty() {
         a.sensors.clone()
+    } else if !node_cfg.sensors.is_empty() {
+        node_cfg.sensors.clone()
+    } else {
+        found.into_iter().collect()
     };
+    for id in node_cfg.imu.keys() {
+        if !sensors.contains(id) {
+            sensors.push(id.clone());
+        }
+    }
     if sensors.is_empty() {
         return Err(CliError::Runtime(
-            "replay: no AccelerationBlock messages in the bags".into(),
+            "replay: no AccelerationBlock messages in the bags and no sensors in node.sensors / node.imu".into(),
         ));
     }
     let spectra = loaded.params.monitoring.clone();
+    let node = loaded.params.node.clone();
     let cfg = MonitorConfig::from_params(&loaded, sensors);
-    let mut monitor = Monitor::new(loaded, spectra, cfg).map_err(CliError::Runtime)?;
+    let monitor = Monitor::new(loaded, spectra, cfg).map_err(CliError::Runtime)?;
+    let tick_s = a.tick_s.unwrap_or(node.pipeline.tick_s);
+    let mut pipeline =
+        Pipeline::new(monitor, tick_s, &node.imu_sensors()).map_err(CliError::Runtime)?;
 
     let bar = ProgressBar::new(total);
     bar.set_style(
@@ -105,20 +118,21 @@ pub fn run(a: ReplayArgs) -> CliResult<()> {
     );
     let mut written: Vec<(String, crate::ros::TypeInfo, u64, u64, Vec<u8>)> = Vec::new();
     let keep = a.out.is_some();
-    let emit = |outs: Vec<Output>, t: u64, written: &mut Vec<_>| {
+    let topics = &node.topics;
+    let emit = |outs: Vec<Emitted>, written: &mut Vec<_>| {
         if keep {
-            for o in outs {
-                let (info, data) = match &o {
-                    Output::Predicted(m) | Output::Measured(m) => (m.type_info_dyn(), m.to_cdr()),
-                    Output::Deviation(m) => (m.type_info_dyn(), m.to_cdr()),
-                    Output::Diagnostics(m) => (m.type_info_dyn(), m.to_cdr()),
-                };
-                written.push((o.topic().to_string(), info, t, t, data));
+            for e in outs {
+                let (info, data) = output_cdr(&e.output);
+                written.push((
+                    topics.of(&e.output).to_string(),
+                    info,
+                    e.log_time_ns,
+                    e.log_time_ns,
+                    data,
+                ));
             }
         }
     };
-    let tick_ns = (a.tick_s * 1e9).round().max(1.0) as u64;
-    let mut next_tick: Option<u64> = None;
     let mut counts = Counts {
         messages: 0,
         other: 0,
@@ -147,35 +161,22 @@ pub fn run(a: ReplayArgs) -> CliResult<()> {
         };
         bar.inc(1);
         counts.messages += 1;
-        let t = m.log_time_ns;
-        let nt = next_tick.get_or_insert(t.div_ceil(tick_ns) * tick_ns);
-        while *nt <= t {
-            let at = *nt;
-            let outs = monitor.handle(Event::Tick, at);
-            emit(outs, at, &mut written);
-            *nt += tick_ns;
-        }
+        let (_, outs) = pipeline.message(m.topic(), m.type_name(), &m.data, m.log_time_ns);
         if keep {
             written.push((
                 m.topic().to_string(),
                 m.channel.type_info(),
-                t,
+                m.log_time_ns,
                 m.publish_time_ns,
                 m.data.clone(),
             ));
         }
-        match decode_event(m.type_name(), &m.data) {
-            Ok(Some(ev)) => {
-                let outs = monitor.handle(ev, t);
-                emit(outs, t, &mut written);
-            }
-            Ok(None) => counts.other += 1,
-            Err(_) => monitor.count_bad(BadCause::Undecodable, None),
-        }
+        emit(outs, &mut written);
     }
-    let last_t = written.last().map(|w| w.2).unwrap_or(0);
-    let outs = monitor.finish();
-    emit(outs, last_t, &mut written);
+    counts.other = pipeline.other_messages();
+    let outs = pipeline.finish();
+    emit(outs, &mut written);
+    let monitor = pipeline.monitor();
     bar.finish_and_clear();
 
     if let Some(out) = &a.out {
@@ -206,16 +207,6 @@ pub fn run(a: ReplayArgs) -> CliResult<()> {
     }
     print_summary(&monitor, &counts, &damage, read_error.as_deref());
     Ok(())
-}
-
-trait DynInfo {
-    fn type_info_dyn(&self) -> crate::ros::TypeInfo;
-}
-
-impl<M: RosMessage> DynInfo for M {
-    fn type_info_dyn(&self) -> crate::ros::TypeInfo {
-        M::type_info().clone()
-    }
 }
 
 fn safe(s: &str) -> String {

@@ -5,8 +5,10 @@
 //! allowed range; the same validation runs on command-line overrides (`--set a.b=v`).
 //! [`Params::build`] turns a valid parameter set into the physics types of [`crate::model`].
 
+mod node;
 mod schema;
 
+pub use node::*;
 pub use schema::*;
 
 use crate::model::contact::{Tread, hertz_stiffness};
@@ -553,6 +555,9 @@ impl Params {
                 e.to_string(),
                 "see the monitoring settings in README",
             );
+        }
+        if let Err(e) = self.node.validate() {
+            c.0.push(e);
         }
         match c.0.into_iter().next() {
             Some(e) => Err(e),

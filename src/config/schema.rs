@@ -33,6 +33,10 @@ pub struct Params {
     /// fields have defaults, see [`crate::spectra::SpectraConfig`].
     #[serde(default)]
     pub monitoring: crate::spectra::SpectraConfig,
+    /// The monitoring node and the replay pipeline (names, topics, QoS, recording); all
+    /// fields have defaults, see [`crate::config::NodeConfig`].
+    #[serde(default)]
+    pub node: super::NodeConfig,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -34,6 +34,7 @@ use serde::Serialize;
 use std::collections::{BTreeMap, VecDeque};
 
 pub mod demo;
+pub mod imu;
 
 /// Topic names of the monitoring node (inputs and derived outputs).
 pub mod topics {
@@ -52,6 +53,9 @@ pub mod topics {
     /// Output: [`crate::ros::DiagnosticArray`].
     pub const DIAGNOSTICS: &str = "/diagnostics";
 }
+
+pub mod driver;
+pub use driver::{Emitted, MessageKind, Pipeline, output_cdr};
 
 /// Settings of the pipeline besides [`SpectraConfig`].
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -103,11 +107,23 @@ impl MonitorConfig {
         }
     }
 
-    /// As [`MonitorConfig::new`] with `pad_valid_max_hz` from the parameter file.
+    /// The pipeline of the parameter file (`node.pipeline`, `track.pad.valid_max_hz`).
     pub fn from_params(loaded: &LoadedParams, sensors: Vec<String>) -> MonitorConfig {
-        let mut c = MonitorConfig::new(sensors);
-        c.pad_valid_max_hz = loaded.params.track.pad.valid_max_hz;
-        c
+        let p = &loaded.params.node.pipeline;
+        MonitorConfig {
+            sensors,
+            output: p.output.clone(),
+            grid: FrequencyGrid {
+                fmin_hz: p.fmin_hz,
+                fmax_hz: p.fmax_hz,
+                points: p.points,
+                log: true,
+            },
+            pad_valid_max_hz: loaded.params.track.pad.valid_max_hz,
+            stale_timeout_s: p.stale_timeout_s,
+            finalize_delay_s: p.finalize_delay_s,
+            retention_s: p.retention_s,
+        }
     }
 }
 

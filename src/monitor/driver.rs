@@ -1,0 +1,206 @@
+//! The one pipeline behind `symtrack replay` and `symtrack node`: raw CDR messages in log-time
+//! order → [`Event`]s → [`Monitor`], with diagnostics ticks on a fixed log-time grid.
+//!
+//! Both front ends hand every message to [`Pipeline::message`] as the bytes that are (or were)
+//! recorded, with the log time that is (or was) recorded, and the live node additionally calls
+//! [`Pipeline::advance`] from its timer. Ticks fall on multiples of the tick period, starting
+//! after the first message, and are always processed before a message with a later log time,
+//! so a replay of the node's own bag sees the identical event sequence and gives bit-identical
+//! outputs up to the last recorded input.
+
+use super::{BadCause, Event, Monitor, Output, decode_event};
+use crate::ros::{AccelerationBlock, Imu, RosMessage, TypeInfo};
+use std::collections::BTreeMap;
+
+use super::imu::{ImuAssembler, ImuSensorConfig};
+
+/// An output with the log time at which the pipeline produced it (ns since the epoch).
+#[derive(Clone, Debug)]
+pub struct Emitted {
+    pub log_time_ns: u64,
+    pub output: Output,
+}
+
+/// What a message turned out to be.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MessageKind {
+    /// Decoded and handed to the monitor (possibly rejected there as bad input).
+    Input,
+    /// A type the pipeline does not consume (its own outputs, rosout, …).
+    Other,
+    /// Could not be decoded; counted as [`BadCause::Undecodable`].
+    Undecodable,
+}
+
+/// Monitor + tick scheduling + Imu assembly.
+pub struct Pipeline {
+    monitor: Monitor,
+    tick_ns: u64,
+    next_tick_ns: Option<u64>,
+    last_log_ns: u64,
+    imu: BTreeMap<String, ImuAssembler>,
+    other: u64,
+}
+
+impl Pipeline {
+    /// `tick_s`: diagnostics period (s of log time, > 0). `imu`: sensors that publish
+    /// `sensor_msgs/Imu`, by topic (their sensor ids must be sensors of the monitor).
+    pub fn new(monitor: Monitor, tick_s: f64, imu: &[ImuSensorConfig]) -> Result<Pipeline, String> {
+        if !(tick_s.is_finite() && tick_s > 0.0) {
+            return Err(format!("tick period {tick_s} s: must be > 0"));
+        }
+        let mut assemblers = BTreeMap::new();
+        for c in imu {
+            if !monitor.config().sensors.contains(&c.sensor_id) {
+                return Err(format!(
+                    "imu sensor {:?} is not among the monitored sensors",
+                    c.sensor_id
+                ));
+            }
+            let a = ImuAssembler::new(c.clone())?;
+            if assemblers.insert(c.topic.clone(), a).is_some() {
+                return Err(format!("imu topic {:?} configured twice", c.topic));
+            }
+        }
+        Ok(Pipeline {
+            monitor,
+            tick_ns: (tick_s * 1e9).round().max(1.0) as u64,
+            next_tick_ns: None,
+            last_log_ns: 0,
+            imu: assemblers,
+            other: 0,
+        })
+    }
+
+    /// The monitor (results, summary, config).
+    pub fn monitor(&self) -> &Monitor {
+        &self.monitor
+    }
+
+    /// Messages of types the pipeline does not consume.
+    pub fn other_messages(&self) -> u64 {
+        self.other
+    }
+
+    /// The log time to record for a message received at `now_ns`: never earlier than the
+    /// previous one, so recording order = processing order.
+    pub fn log_time(&self, now_ns: u64) -> u64 {
+        now_ns.max(self.last_log_ns)
+    }
+
+    /// Processes one message (`data`: CDR with its encapsulation header, as recorded).
+    pub fn message(
+        &mut self,
+        topic: &str,
+        type_name: &str,
+        data: &[u8],
+        log_time_ns: u64,
+    ) -> (MessageKind, Vec<Emitted>) {
+        let t = self.log_time(log_time_ns);
+        self.last_log_ns = t;
+        let mut out = Vec::new();
+        let nt = self
+            .next_tick_ns
+            .get_or_insert(t.div_ceil(self.tick_ns) * self.tick_ns);
+        while *nt <= t {
+            let at = *nt;
+            *nt += self.tick_ns;
+            emit(&mut out, at, self.monitor.handle(Event::Tick, at));
+        }
+        let kind = if type_name == Imu::TYPE_NAME {
+            self.imu_message(topic, data, t, &mut out)
+        } else {
+            match decode_event(type_name, data) {
+                Ok(Some(ev)) => {
+                    emit(&mut out, t, self.monitor.handle(ev, t));
+                    MessageKind::Input
+                }
+                Ok(None) => {
+                    self.other += 1;
+                    MessageKind::Other
+                }
+                Err(_) => {
+                    self.monitor.count_bad(BadCause::Undecodable, None);
+                    MessageKind::Undecodable
+                }
+            }
+        };
+        (kind, out)
+    }
+
+    fn imu_message(
+        &mut self,
+        topic: &str,
+        data: &[u8],
+        t: u64,
+        out: &mut Vec<Emitted>,
+    ) -> MessageKind {
+        let Some(a) = self.imu.get_mut(topic) else {
+            self.other += 1;
+            return MessageKind::Other;
+        };
+        let Ok(imu) = Imu::from_cdr(data) else {
+            let id = a.config().sensor_id.clone();
+            self.monitor.count_bad(BadCause::Undecodable, Some(&id));
+            return MessageKind::Undecodable;
+        };
+        let r = a.push(&imu);
+        if let Some(cause) = r.bad {
+            let id = a.config().sensor_id.clone();
+            self.monitor.count_bad(cause, Some(&id));
+        }
+        for b in r.blocks {
+            emit(out, t, self.monitor.handle(Event::Block(b), t));
+        }
+        MessageKind::Input
+    }
+
+    /// Emits the ticks due up to `now_ns` (live timer). Does nothing before the first message.
+    pub fn advance(&mut self, now_ns: u64) -> Vec<Emitted> {
+        let mut out = Vec::new();
+        if let Some(nt) = self.next_tick_ns.as_mut() {
+            while *nt <= now_ns {
+                let at = *nt;
+                *nt += self.tick_ns;
+                self.last_log_ns = self.last_log_ns.max(at);
+                emit(&mut out, at, self.monitor.handle(Event::Tick, at));
+            }
+        }
+        out
+    }
+
+    /// End of input: partial Imu blocks, pending passages, final diagnostics.
+    pub fn finish(&mut self) -> Vec<Emitted> {
+        let t = self.last_log_ns;
+        let mut out = Vec::new();
+        let partial: Vec<AccelerationBlock> = self
+            .imu
+            .values_mut()
+            .filter_map(ImuAssembler::flush)
+            .collect();
+        for b in partial {
+            emit(&mut out, t, self.monitor.handle(Event::Block(b), t));
+        }
+        emit(&mut out, t, self.monitor.finish());
+        out
+    }
+}
+
+fn emit(out: &mut Vec<Emitted>, t: u64, outputs: Vec<Output>) {
+    out.extend(outputs.into_iter().map(|output| Emitted {
+        log_time_ns: t,
+        output,
+    }));
+}
+
+/// Type and CDR bytes (with encapsulation header) of an output, for recording.
+pub fn output_cdr(o: &Output) -> (TypeInfo, Vec<u8>) {
+    fn of<M: RosMessage>(m: &M) -> (TypeInfo, Vec<u8>) {
+        (M::type_info().clone(), m.to_cdr())
+    }
+    match o {
+        Output::Predicted(m) | Output::Measured(m) => of(m),
+        Output::Deviation(m) => of(m),
+        Output::Diagnostics(m) => of(m),
+    }
+}
