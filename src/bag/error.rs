@@ -39,6 +39,9 @@ pub enum BagError {
         /// Type of the rejected write.
         requested: String,
     },
+    /// The background recording thread could not start, failed or stopped early.
+    #[error("recorder thread: {0}")]
+    Thread(String),
     /// The recorder was used after a failed write left it without a writable file.
     #[error("recorder is closed after an earlier error")]
     Closed,

@@ -5,6 +5,7 @@
 mod bag;
 mod check;
 mod compare;
+mod node;
 pub mod plot;
 mod replay;
 mod simulate;
@@ -51,13 +52,22 @@ enum Command {
     Bag(bag::BagArgs),
     /// Write a demo bag of synthetic wayside passages.
     Simulate(simulate::SimulateArgs),
+    /// Run the live ROS 2 monitoring node (parameters, topics and QoS from the parameter
+    /// file's node: section; records everything to MCAP; SIGINT/SIGTERM stop it cleanly).
+    /// Accepts a trailing `--ros-args` section as `ros2 run` / `ros2 launch` pass it.
+    Node(node::NodeArgs),
 }
 
 /// Parameter file and single-value overrides, shared by all subcommands.
 #[derive(Args, Debug, Clone)]
 pub struct ParamArgs {
     /// ROS 2 parameter file (YAML).
-    #[arg(long, value_name = "FILE", default_value = "config/paper.yaml")]
+    #[arg(
+        long,
+        visible_alias = "params-file",
+        value_name = "FILE",
+        default_value = "config/paper.yaml"
+    )]
     pub params: PathBuf,
     /// Override one value, KEY relative to ros__parameters (repeatable),
     /// e.g. --set vehicle.speed_mps=22.2 --set track.pad.k0_n_per_m=2e7.
@@ -186,7 +196,7 @@ pub(crate) fn runtime<E: std::fmt::Display>(what: &str) -> impl FnOnce(E) -> Cli
 
 /// Entry point used by `main`.
 pub fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = Cli::parse_from(node::translate_ros_args(std::env::args().collect()));
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
@@ -209,6 +219,7 @@ fn run(cli: Cli) -> CliResult<()> {
         Command::Replay(a) => replay::run(a),
         Command::Bag(a) => bag::run(a),
         Command::Simulate(a) => simulate::run(a),
+        Command::Node(a) => node::run(a),
     }
 }
 

@@ -174,7 +174,7 @@ pub fn run(a: ReplayArgs) -> CliResult<()> {
         emit(outs, &mut written);
     }
     counts.other = pipeline.other_messages();
-    let outs = pipeline.finish();
+    let outs = pipeline.finish(0);
     emit(outs, &mut written);
     let monitor = pipeline.monitor();
     bar.finish_and_clear();

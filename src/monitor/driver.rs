@@ -77,6 +77,11 @@ impl Pipeline {
         &self.monitor
     }
 
+    /// Counts a message that arrived but could not be decoded (live subscriptions).
+    pub fn count_undecodable(&mut self) {
+        self.monitor.count_bad(BadCause::Undecodable, None);
+    }
+
     /// Messages of types the pipeline does not consume.
     pub fn other_messages(&self) -> u64 {
         self.other
@@ -169,8 +174,10 @@ impl Pipeline {
         out
     }
 
-    /// End of input: partial Imu blocks, pending passages, final diagnostics.
-    pub fn finish(&mut self) -> Vec<Emitted> {
+    /// End of input at `now_ns` (the live node passes the wall clock; a replay passes 0 to
+    /// finish at its last log time): partial Imu blocks, pending passages, final diagnostics.
+    pub fn finish(&mut self, now_ns: u64) -> Vec<Emitted> {
+        self.last_log_ns = self.last_log_ns.max(now_ns);
         let t = self.last_log_ns;
         let mut out = Vec::new();
         let partial: Vec<AccelerationBlock> = self

@@ -8,12 +8,15 @@
 //! * [`cdr`]: encapsulated CDR (XCDR1) as ROS 2 sends and rosbag2 stores it;
 //! * [`schema`]: `ros2msg` schema texts with dependencies, as rosbag2 writes them;
 //! * [`qos`]: QoS profiles and the `offered_qos_profiles` channel metadata;
-//! * [`msgdef`]: a `.msg` parser.
+//! * [`msgdef`]: a `.msg` parser;
+//! * [`node`]: the live monitoring node (ros2-client + tokio), [`params`]: its ROS parameters.
 
 pub mod cdr;
 pub mod message;
 pub mod msgdef;
 pub mod msgs;
+pub mod node;
+pub mod params;
 pub mod qos;
 pub mod schema;
 

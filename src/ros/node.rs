@@ -1,0 +1,524 @@
+//! The live monitoring node on ros2-client + tokio: subscriptions → [`Pipeline`] →
+//! publications, everything recorded by a [`BackgroundRecorder`].
+//!
+//! Each received message is re-encoded to CDR once; those bytes are recorded and are what the
+//! pipeline decodes, with the log time that is recorded, so `symtrack replay` of the node's bag
+//! runs the identical event sequence. Names, topics, QoS and the pipeline come from the
+//! parameter file's `node:` section; every parameter is declared (read-only) so the standard
+//! parameter services answer `ros2 param list/get`.
+
+use crate::bag::{BackgroundRecorder, RecorderConfig, RecordingSummary, now_ns};
+use crate::config::{DurabilityKind, LoadedParams, QosSetting, ReliabilityKind};
+use crate::monitor::{
+    Emitted, Monitor, MonitorConfig, MonitorSummary, Output, Pipeline, output_cdr,
+};
+use crate::ros::{
+    AccelerationBlock, DiagnosticArray, Imu, PsdBands, RosMessage, SpectrumDeviation, TrackState,
+    TrainPassage, TypeInfo,
+};
+use futures::StreamExt;
+use ros2_client::log::LogLevel;
+use ros2_client::{
+    Context, MessageTypeName, Name, Node, NodeName, NodeOptions, ParameterValue, Publisher, rosout,
+};
+use serde::de::DeserializeOwned;
+use std::collections::{BTreeMap, BTreeSet};
+use std::net::Ipv4Addr;
+use std::time::{Duration, Instant};
+use tokio::sync::mpsc;
+
+/// How to run the node.
+pub struct NodeRunOptions {
+    pub loaded: LoadedParams,
+    /// Recording settings; `None` = do not record.
+    pub recording: Option<RecorderConfig>,
+    /// Stop after this long (tests, demos); `None` = until SIGINT/SIGTERM.
+    pub run_for: Option<Duration>,
+    /// DDS domain (`ROS_DOMAIN_ID`).
+    pub domain_id: u16,
+    /// Restrict DDS to the loopback interface (`ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`).
+    pub localhost_only: bool,
+}
+
+/// What the node did, printed at shutdown.
+#[derive(Debug)]
+pub struct NodeReport {
+    pub fully_qualified_name: String,
+    pub received: u64,
+    pub published: u64,
+    pub publish_errors: u64,
+    pub summary: MonitorSummary,
+    pub recording: Option<Result<RecordingSummary, String>>,
+    /// Passage-start latencies: receipt of the passage to the last predicted band published (s).
+    pub prediction_latency_s: Vec<f64>,
+    /// Why the node stopped.
+    pub stop_reason: String,
+}
+
+/// ROS_DOMAIN_ID (0..=232, default 0) and the localhost-only switches of ROS 2.
+pub fn dds_environment() -> Result<(u16, bool), String> {
+    let domain = match std::env::var("ROS_DOMAIN_ID") {
+        Ok(s) if !s.trim().is_empty() => {
+            let d: u16 = s
+                .trim()
+                .parse()
+                .map_err(|_| format!("ROS_DOMAIN_ID = {s}: must be an integer 0..=232"))?;
+            if d > 232 {
+                return Err(format!("ROS_DOMAIN_ID = {d}: must be 0..=232"));
+            }
+            d
+        }
+        _ => 0,
+    };
+    let range = std::env::var("ROS_AUTOMATIC_DISCOVERY_RANGE").unwrap_or_default();
+    if range == "OFF" {
+        return Err(
+            "ROS_AUTOMATIC_DISCOVERY_RANGE = OFF is not supported by RustDDS (use LOCALHOST or SUBNET)"
+                .into(),
+        );
+    }
+    let localhost =
+        range == "LOCALHOST" || std::env::var("ROS_LOCALHOST_ONLY").as_deref() == Ok("1");
+    Ok((domain, localhost))
+}
+
+/// One message from a subscription task: CDR bytes as recorded, or why it could not be read.
+struct Incoming {
+    topic: String,
+    type_name: &'static str,
+    info: &'static TypeInfo,
+    data: Result<Vec<u8>, String>,
+    publish_time_ns: Option<u64>,
+}
+
+fn type_name_of<M: RosMessage>() -> MessageTypeName {
+    let mut parts = M::TYPE_NAME.split('/');
+    let pkg = parts.next().unwrap_or_default();
+    let name = parts.last().unwrap_or_default();
+    MessageTypeName::new(pkg, name)
+}
+
+fn qos_profile(q: &QosSetting) -> ros2_client::QosProfile {
+    use ros2_client::qos::{Durability, History, Reliability, WhenFull};
+    ros2_client::QosProfile::subscription_default()
+        .reliability(match q.reliability {
+            ReliabilityKind::Reliable => Reliability::Reliable {
+                when_full: WhenFull::Wait(Duration::from_millis(100)),
+            },
+            ReliabilityKind::BestEffort => Reliability::BestEffort,
+        })
+        .durability(match q.durability {
+            DurabilityKind::Volatile => Durability::Volatile,
+            DurabilityKind::TransientLocal => Durability::TransientLocal,
+        })
+        .history(History::KeepLast {
+            depth: q.depth as usize,
+        })
+}
+
+fn subscribe<M>(
+    node: &mut Node,
+    topic: &str,
+    qos: &QosSetting,
+    tx: mpsc::UnboundedSender<Incoming>,
+) -> Result<tokio::task::JoinHandle<()>, String>
+where
+    M: RosMessage + ros2_client::Message + DeserializeOwned + Send + 'static,
+{
+    let name = Name::parse(topic).map_err(|e| format!("topic {topic}: {e:?}"))?;
+    let t = node
+        .create_topic(&name, type_name_of::<M>(), &qos_profile(qos))
+        .map_err(|e| format!("topic {topic}: {e:?}"))?;
+    let sub = node
+        .create_subscription::<M>(&t, None)
+        .map_err(|e| format!("subscription {topic}: {e:?}"))?;
+    let topic = topic.to_string();
+    Ok(tokio::spawn(async move {
+        let mut stream = std::pin::pin!(sub.async_stream());
+        while let Some(r) = stream.next().await {
+            let item = match r {
+                Ok((m, info)) => Incoming {
+                    topic: topic.clone(),
+                    type_name: M::TYPE_NAME,
+                    info: M::type_info(),
+                    data: Ok(m.to_cdr()),
+                    publish_time_ns: info.source_timestamp().map(|t| t.to_nanos().max(0) as u64),
+                },
+                Err(e) => Incoming {
+                    topic: topic.clone(),
+                    type_name: M::TYPE_NAME,
+                    info: M::type_info(),
+                    data: Err(format!("{e:?}")),
+                    publish_time_ns: None,
+                },
+            };
+            if tx.send(item).is_err() {
+                break;
+            }
+        }
+    }))
+}
+
+fn publisher<M>(node: &mut Node, topic: &str, qos: &QosSetting) -> Result<Publisher<M>, String>
+where
+    M: RosMessage + ros2_client::Message,
+{
+    let name = Name::parse(topic).map_err(|e| format!("topic {topic}: {e:?}"))?;
+    let t = node
+        .create_topic(&name, type_name_of::<M>(), &qos_profile(qos))
+        .map_err(|e| format!("topic {topic}: {e:?}"))?;
+    node.create_publisher::<M>(&t, None)
+        .map_err(|e| format!("publisher {topic}: {e:?}"))
+}
+
+struct Publishers {
+    predicted: Publisher<PsdBands>,
+    measured: Publisher<PsdBands>,
+    deviation: Publisher<SpectrumDeviation>,
+    diagnostics: Publisher<DiagnosticArray>,
+}
+
+impl Publishers {
+    async fn publish(&self, o: Output) -> Result<(), String> {
+        let r = match o {
+            Output::Predicted(m) => self
+                .predicted
+                .async_publish(m)
+                .await
+                .map_err(|e| format!("{e:?}")),
+            Output::Measured(m) => self
+                .measured
+                .async_publish(m)
+                .await
+                .map_err(|e| format!("{e:?}")),
+            Output::Deviation(m) => self
+                .deviation
+                .async_publish(m)
+                .await
+                .map_err(|e| format!("{e:?}")),
+            Output::Diagnostics(m) => self
+                .diagnostics
+                .async_publish(m)
+                .await
+                .map_err(|e| format!("{e:?}")),
+        };
+        r
+    }
+}
+
+/// Runs the node until SIGINT/SIGTERM (or `run_for`), then finishes the bag and leaves the
+/// DDS graph. Errors before the node is up are returned; afterwards bad input and publish or
+/// recording failures are counted and logged, never fatal.
+pub async fn run(opts: NodeRunOptions) -> Result<NodeReport, String> {
+    let loaded = opts.loaded;
+    let nc = loaded.params.node.clone();
+    let sensors = nc.all_sensor_ids();
+    if sensors.is_empty() {
+        return Err(
+            "node.sensors = []: configure at least one sensor (node.sensors or node.imu.<id>)"
+                .into(),
+        );
+    }
+    let spectra = loaded.params.monitoring.clone();
+    let mcfg = MonitorConfig::from_params(&loaded, sensors.clone());
+    let params = crate::ros::params::ros_parameters(&loaded.params);
+    let monitor = Monitor::new(loaded, spectra, mcfg)?;
+    let mut pipeline = Pipeline::new(monitor, nc.pipeline.tick_s, &nc.imu_sensors())?;
+
+    // Recording first: a node that cannot record must not pretend to run.
+    let mut recorder = match opts.recording {
+        Some(cfg) => Some(BackgroundRecorder::start(cfg).map_err(|e| format!("recording: {e}"))?),
+        None => None,
+    };
+
+    let mut dpb = ros2_client::dds::rustdds::DomainParticipantBuilder::new(opts.domain_id);
+    if opts.localhost_only {
+        dpb = dpb.with_only_networks([Ipv4Addr::LOCALHOST]);
+    }
+    let dp = dpb.build().map_err(|e| format!("DDS participant: {e:?}"))?;
+    let ctx = Context::from_domain_participant(dp).map_err(|e| format!("ROS context: {e:?}"))?;
+
+    let declared: BTreeMap<String, ParameterValue> = params.iter().cloned().collect();
+    let mut options = NodeOptions::new().enable_rosout(true);
+    for (k, v) in &params {
+        options = options.declare_parameter(k, v.clone());
+    }
+    let frozen = declared.clone();
+    options = options.parameter_validator(Box::new(move |name, v| {
+        if name == "use_sim_time" && *v == ParameterValue::Boolean(false) {
+            return Ok(());
+        }
+        match frozen.get(name) {
+            Some(d) if d == v => Ok(()),
+            _ => Err(format!(
+                "{name}: symtrack parameters are read-only while the node runs; \
+                 edit the parameter file and restart"
+            )),
+        }
+    }));
+    let node_name = NodeName::new(&nc.namespace, &nc.name)
+        .map_err(|e| format!("node.name / node.namespace: {e:?}"))?;
+    let mut node = ctx
+        .new_node(node_name, options)
+        .map_err(|e| format!("creating node {}: {e:?}", nc.fully_qualified_name()))?;
+    let spinner = node.spinner().map_err(|e| format!("spinner: {e:?}"))?;
+    let spin = tokio::spawn(spinner.spin());
+
+    let (tx, mut rx) = mpsc::unbounded_channel::<Incoming>();
+    let mut tasks = Vec::new();
+    let q = &nc.qos;
+    let t = &nc.topics;
+    let mut in_topics: Vec<(
+        String,
+        &'static TypeInfo,
+        ros2_client::QosProfile,
+        QosSetting,
+    )> = Vec::new();
+    if !nc.sensors.is_empty() {
+        tasks.push(subscribe::<AccelerationBlock>(
+            &mut node,
+            &t.acceleration,
+            &q.sensor_data,
+            tx.clone(),
+        )?);
+        in_topics.push((
+            t.acceleration.clone(),
+            AccelerationBlock::type_info(),
+            qos_profile(&q.sensor_data),
+            q.sensor_data.clone(),
+        ));
+    }
+    for c in nc.imu_sensors() {
+        tasks.push(subscribe::<Imu>(
+            &mut node,
+            &c.topic,
+            &q.sensor_data,
+            tx.clone(),
+        )?);
+        in_topics.push((
+            c.topic.clone(),
+            Imu::type_info(),
+            qos_profile(&q.sensor_data),
+            q.sensor_data.clone(),
+        ));
+    }
+    tasks.push(subscribe::<TrainPassage>(
+        &mut node,
+        &t.train_passage,
+        &q.events,
+        tx.clone(),
+    )?);
+    in_topics.push((
+        t.train_passage.clone(),
+        TrainPassage::type_info(),
+        qos_profile(&q.events),
+        q.events.clone(),
+    ));
+    tasks.push(subscribe::<TrackState>(
+        &mut node,
+        &t.track_state,
+        &q.events,
+        tx.clone(),
+    )?);
+    in_topics.push((
+        t.track_state.clone(),
+        TrackState::type_info(),
+        qos_profile(&q.events),
+        q.events.clone(),
+    ));
+    drop(tx);
+    let pubs = Publishers {
+        predicted: publisher(&mut node, &t.predicted_bands, &q.outputs)?,
+        measured: publisher(&mut node, &t.measured_bands, &q.outputs)?,
+        deviation: publisher(&mut node, &t.spectrum_deviation, &q.outputs)?,
+        diagnostics: publisher(&mut node, &t.diagnostics, &q.outputs)?,
+    };
+    if let Some(r) = recorder.as_mut() {
+        for (topic, info, _, setting) in &in_topics {
+            r.add_topic(topic, info, &[setting.profile()]);
+        }
+        for (topic, info) in [
+            (&t.predicted_bands, PsdBands::type_info()),
+            (&t.measured_bands, PsdBands::type_info()),
+            (&t.spectrum_deviation, SpectrumDeviation::type_info()),
+            (&t.diagnostics, DiagnosticArray::type_info()),
+        ] {
+            r.add_topic(topic, info, &[q.outputs.profile()]);
+        }
+    }
+    let fqn = nc.fully_qualified_name();
+    rosout!(
+        node,
+        LogLevel::Info,
+        "{fqn} up: {} sensors, {} parameters, recording {}",
+        sensors.len(),
+        params.len(),
+        if recorder.is_some() { "on" } else { "off" }
+    );
+    eprintln!(
+        "symtrack node {fqn}: ready (domain {}, {} sensors: {}; recording {})",
+        opts.domain_id,
+        sensors.len(),
+        sensors.join(", "),
+        recorder
+            .as_ref()
+            .map_or("off".to_string(), |_| "on".to_string())
+    );
+
+    let mut report = NodeReport {
+        fully_qualified_name: fqn.clone(),
+        received: 0,
+        published: 0,
+        publish_errors: 0,
+        summary: pipeline.monitor().summary(),
+        recording: None,
+        prediction_latency_s: Vec::new(),
+        stop_reason: String::new(),
+    };
+    let mut logged_causes: BTreeSet<String> = BTreeSet::new();
+    let mut logged_record_error = false;
+    let tick_period = Duration::from_secs_f64((nc.pipeline.tick_s / 4.0).clamp(0.01, 0.25));
+    let mut tick = tokio::time::interval(tick_period);
+    tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+    let flush_every = Duration::from_secs_f64(nc.recording.flush_interval_s);
+    let mut last_flush = Instant::now();
+    let mut sigterm = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate())
+        .map_err(|e| format!("SIGTERM handler: {e}"))?;
+    let deadline = opts.run_for.map(|d| tokio::time::Instant::now() + d);
+    let sleep_until = async move {
+        match deadline {
+            Some(d) => tokio::time::sleep_until(d).await,
+            None => std::future::pending::<()>().await,
+        }
+    };
+    tokio::pin!(sleep_until);
+
+    loop {
+        let mut emitted: Vec<Emitted> = Vec::new();
+        let mut received_at: Option<Instant> = None;
+        tokio::select! {
+            _ = tokio::signal::ctrl_c() => { report.stop_reason = "SIGINT".into(); break; }
+            _ = sigterm.recv() => { report.stop_reason = "SIGTERM".into(); break; }
+            _ = &mut sleep_until => { report.stop_reason = "run time elapsed".into(); break; }
+            _ = tick.tick() => {
+                emitted = pipeline.advance(now_ns());
+                if let Some(r) = recorder.as_mut() && last_flush.elapsed() >= flush_every {
+                    r.flush();
+                    last_flush = Instant::now();
+                }
+            }
+            inc = rx.recv() => {
+                let Some(inc) = inc else { report.stop_reason = "all subscriptions closed".into(); break; };
+                received_at = Some(Instant::now());
+                report.received += 1;
+                let t = pipeline.log_time(now_ns());
+                match inc.data {
+                    Ok(data) => {
+                        if let Some(r) = recorder.as_mut() {
+                            r.write(&inc.topic, inc.info, t, inc.publish_time_ns.unwrap_or(t), data.clone());
+                        }
+                        let (_, outs) = tokio::task::block_in_place(|| {
+                            pipeline.message(&inc.topic, inc.type_name, &data, t)
+                        });
+                        emitted = outs;
+                    }
+                    Err(e) => {
+                        pipeline.count_undecodable();
+                        if logged_causes.insert(format!("undecodable:{}", inc.topic)) {
+                            rosout!(node, LogLevel::Warn, "undecodable message on {}: {e} (logged once per topic)", inc.topic);
+                        }
+                    }
+                }
+            }
+        }
+        let had_prediction = emitted
+            .iter()
+            .any(|e| matches!(e.output, Output::Predicted(_)));
+        for e in emitted {
+            if let Some(r) = recorder.as_mut() {
+                let (info, data) = output_cdr(&e.output);
+                r.write(
+                    nc.topics.of(&e.output),
+                    &info,
+                    e.log_time_ns,
+                    now_ns(),
+                    data,
+                );
+            }
+            if let Output::Deviation(d) = &e.output
+                && d.verdict > 0
+            {
+                rosout!(
+                    node,
+                    if d.verdict >= 2 {
+                        LogLevel::Error
+                    } else {
+                        LogLevel::Warn
+                    },
+                    "passage {} sensor {}: {} of {} bands flagged",
+                    d.passage_id,
+                    d.sensor_id,
+                    d.n_flagged,
+                    d.n_tested
+                );
+            }
+            match pubs.publish(e.output).await {
+                Ok(()) => report.published += 1,
+                Err(err) => {
+                    report.publish_errors += 1;
+                    if logged_causes.insert("publish".into()) {
+                        rosout!(node, LogLevel::Warn, "publish failed: {err} (logged once)");
+                    }
+                }
+            }
+        }
+        if had_prediction && let Some(t0) = received_at {
+            report.prediction_latency_s.push(t0.elapsed().as_secs_f64());
+        }
+        for (cause, n) in pipeline.monitor().summary().bad {
+            if logged_causes.insert(cause.clone()) {
+                rosout!(
+                    node,
+                    LogLevel::Warn,
+                    "bad input: {cause} ({n} so far; counted in /diagnostics, logged once per cause)"
+                );
+            }
+        }
+        if !logged_record_error && let Some(err) = recorder.as_ref().and_then(|r| r.error()) {
+            logged_record_error = true;
+            rosout!(
+                node,
+                LogLevel::Error,
+                "recording failed: {err}; the node keeps monitoring"
+            );
+        }
+    }
+
+    // Shutdown: evaluate what is pending, publish it, finish the bag, leave the graph.
+    for e in pipeline.finish(now_ns()) {
+        if let Some(r) = recorder.as_mut() {
+            let (info, data) = output_cdr(&e.output);
+            r.write(
+                nc.topics.of(&e.output),
+                &info,
+                e.log_time_ns,
+                now_ns(),
+                data,
+            );
+        }
+        if pubs.publish(e.output).await.is_ok() {
+            report.published += 1;
+        }
+    }
+    report.recording = recorder.map(|r| r.finish().map_err(|e| e.to_string()));
+    report.summary = pipeline.monitor().summary();
+    for t in tasks {
+        t.abort();
+    }
+    node.stop_spinner();
+    let _ = tokio::time::timeout(Duration::from_secs(1), spin).await;
+    drop(pubs);
+    drop(node);
+    drop(ctx);
+    Ok(report)
+}
