@@ -34,6 +34,7 @@ use serde::Serialize;
 use std::collections::{BTreeMap, VecDeque};
 
 pub mod demo;
+pub mod imu;
 
 /// Topic names of the monitoring node (inputs and derived outputs).
 pub mod topics {
@@ -168,6 +169,8 @@ pub enum BadCause {
     UnknownIrregularityClass,
     /// A sensor without usable samples in a passage, or its evaluation failed.
     NoUsableData,
+    /// Sample (e.g. `sensor_msgs/Imu`) whose stamp is not later than the previous one.
+    NonIncreasingStamp,
 }
 
 impl BadCause {
@@ -183,6 +186,7 @@ impl BadCause {
             BadCause::PredictionFailed => "prediction_failed",
             BadCause::UnknownIrregularityClass => "unknown_irregularity_class",
             BadCause::NoUsableData => "no_usable_data",
+            BadCause::NonIncreasingStamp => "non_increasing_stamp",
         }
     }
 }
