@@ -16,6 +16,10 @@
 //! * Every closed block consumes a sequence number, also when it is dropped (estimated rate
 //!   outside the tolerance, or fewer than [`MIN_BLOCK_SAMPLES`] samples): downstream a dropped
 //!   block is a missing block, not silently spliced-out data.
+//! * A stamp must exceed the latest accepted stamp, also across blocks, so emitted blocks never
+//!   overlap in time (the `WelchStream` rejects a block that starts before the previous one
+//!   ends). After a clock step backwards, messages are rejected until their stamps pass the
+//!   latest accepted one again.
 //!
 //! Deterministic (depends only on the message sequence) and never panics.
 
@@ -93,13 +97,13 @@ pub struct ImuSensorConfig {
     /// Measuring axis (default `z`).
     #[serde(default = "default_axis")]
     pub axis: ImuAxis,
-    /// [Hz] Nominal sampling rate, > 0; sets the gap threshold and the rate check.
+    /// Nominal sampling rate (Hz), > 0; sets the gap threshold and the rate check.
     pub sample_rate_hz: f64,
-    /// [1] Accepted relative deviation of a block's estimated rate from the nominal one
-    /// (default 0.02 = ±2 %).
+    /// Accepted relative deviation of a block's estimated rate from the nominal one
+    /// (dimensionless, default 0.02 = ±2 %).
     #[serde(default = "default_rate_tolerance")]
     pub rate_tolerance: f64,
-    /// [1] Samples per emitted block (default 256, ≥ 8).
+    /// Samples per emitted block (default 256, ≥ 8).
     #[serde(default = "default_block_samples")]
     pub block_samples: usize,
 }
@@ -245,14 +249,15 @@ impl ImuPush {
 #[derive(Clone, Debug)]
 pub struct ImuAssembler {
     cfg: ImuSensorConfig,
-    /// [ns] Largest stamp step that is not a gap.
+    /// Largest stamp step that is not a gap (ns).
     max_step_ns: f64,
     samples: Vec<f32>,
     /// Header (stamp, frame) of the first buffered sample.
     first: Header,
-    /// [ns] Stamp of the last buffered sample.
+    /// Stamp of the last buffered sample (ns since the epoch).
     last_buffered_ns: i64,
-    /// [ns] Stamp of the last accepted sample (also across blocks): later stamps must exceed it.
+    /// Stamp of the last accepted sample (ns since the epoch, also across blocks): later
+    /// stamps must exceed it.
     last_accepted_ns: Option<i64>,
     /// Sequence number of the next closed block.
     next_seq: u64,
@@ -364,8 +369,9 @@ impl ImuAssembler {
             return;
         }
         // Stamps strictly increase within a block, so the span is ≥ (n − 1) ns > 0. Both
-        // factors are exact in f64 (integers < 2^53), so whole-nanosecond periods give the
-        // nominal rate exactly.
+        // operands are integers exact in f64 (< 2^53), so the quotient is the correctly
+        // rounded rate: equal spans give bit-equal rates, and a whole-nanosecond period gives
+        // exactly 1e9 / period when representable (1 ms → 1000 Hz).
         let span_ns = (self.last_buffered_ns - self.first.stamp.to_nanos()) as f64;
         let rate = (n - 1) as f64 * 1e9 / span_ns;
         let nominal = self.cfg.sample_rate_hz;
