@@ -222,25 +222,44 @@ pub fn validate_imu_sensors(cfgs: &[ImuSensorConfig], sensors: &[String]) -> Res
 }
 
 /// What one [`ImuAssembler::push`] (or [`ImuAssembler::finish`]) produced.
+///
+/// Every problem is reported exactly once: a driver that counts `bad` (with
+/// [`super::Monitor::count_bad`]) sees each rejected message and each dropped block, except
+/// for the rare push that does both (a rejected stamp that cuts off a block which is then
+/// dropped), whose second cause is in `also_bad`; [`ImuPush::causes`] yields both.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct ImuPush {
     /// Completed blocks, oldest first (at most one per push).
     pub blocks: Vec<AccelerationBlock>,
-    /// Why this message was rejected (not buffered): [`BadCause::NonFiniteSamples`] or
-    /// [`BadCause::NonIncreasingStamp`]; `None` if it was accepted.
+    /// First problem of this push: why the message was rejected ([`BadCause::NonFiniteSamples`],
+    /// [`BadCause::NonIncreasingStamp`]), else why a block it closed was dropped instead of
+    /// emitted ([`BadCause::BadSampleRate`]: estimated rate outside the tolerance;
+    /// [`BadCause::EmptyBlock`]: fewer than [`MIN_BLOCK_SAMPLES`] samples).
     pub bad: Option<BadCause>,
-    /// Why a block closed by this push was dropped instead of emitted:
-    /// [`BadCause::BadSampleRate`] (estimated rate outside the tolerance) or
-    /// [`BadCause::EmptyBlock`] (fewer than [`MIN_BLOCK_SAMPLES`] samples). Reported once per
-    /// dropped block.
-    pub dropped: Option<BadCause>,
+    /// The message was rejected (not buffered); then `bad` is its cause.
+    pub rejected: bool,
+    /// Why a block was dropped when the same push also rejected the message.
+    pub also_bad: Option<BadCause>,
 }
 
 impl ImuPush {
-    /// Every problem of this push (message rejection, then dropped block): what a driver
-    /// passes to [`super::Monitor::count_bad`].
+    /// Every problem of this push, each once: what a driver passes to
+    /// [`super::Monitor::count_bad`].
     pub fn causes(&self) -> impl Iterator<Item = BadCause> + '_ {
-        self.bad.into_iter().chain(self.dropped)
+        self.bad.into_iter().chain(self.also_bad)
+    }
+
+    fn reject(&mut self, cause: BadCause) {
+        self.rejected = true;
+        self.bad = Some(cause);
+    }
+
+    fn drop_block(&mut self, cause: BadCause) {
+        if self.bad.is_none() {
+            self.bad = Some(cause);
+        } else {
+            self.also_bad = Some(cause);
+        }
     }
 }
 
@@ -292,19 +311,19 @@ impl ImuAssembler {
     }
 
     /// Feeds one message (in arrival / log-time order). Returns the completed block, if any,
-    /// and whether this message was rejected or a block was dropped ([`ImuPush`]).
+    /// whether this message was rejected and whether a block was dropped ([`ImuPush`]).
     pub fn push(&mut self, imu: &Imu) -> ImuPush {
         let mut out = ImuPush::default();
         // A finite f64 beyond the f32 range would become ±inf in the block: reject it here.
         let value = self.cfg.axis.component(&imu.linear_acceleration) as f32;
         if !value.is_finite() {
-            out.bad = Some(BadCause::NonFiniteSamples);
+            out.reject(BadCause::NonFiniteSamples);
             return out;
         }
         let t = imu.header.stamp.to_nanos();
         if let Some(last) = self.last_accepted_ns {
             if t <= last {
-                out.bad = Some(BadCause::NonIncreasingStamp);
+                out.reject(BadCause::NonIncreasingStamp);
                 self.break_contiguity(&mut out);
                 return out;
             }
@@ -334,7 +353,7 @@ impl ImuAssembler {
     }
 
     /// As [`ImuAssembler::flush`], also reporting a dropped partial block in
-    /// [`ImuPush::dropped`].
+    /// [`ImuPush::bad`].
     pub fn finish(&mut self) -> ImuPush {
         let mut out = ImuPush::default();
         self.close(&mut out);
@@ -365,7 +384,7 @@ impl ImuAssembler {
             Vec::with_capacity(self.cfg.block_samples),
         );
         if n < MIN_BLOCK_SAMPLES {
-            out.dropped = Some(BadCause::EmptyBlock);
+            out.drop_block(BadCause::EmptyBlock);
             return;
         }
         // Stamps strictly increase within a block, so the span is ≥ (n − 1) ns > 0. Both
@@ -376,7 +395,7 @@ impl ImuAssembler {
         let rate = (n - 1) as f64 * 1e9 / span_ns;
         let nominal = self.cfg.sample_rate_hz;
         if !(rate.is_finite() && (rate / nominal - 1.0).abs() <= self.cfg.rate_tolerance) {
-            out.dropped = Some(BadCause::BadSampleRate);
+            out.drop_block(BadCause::BadSampleRate);
             return;
         }
         out.blocks.push(AccelerationBlock {
@@ -456,7 +475,7 @@ mod tests {
         assert!(
             pushes
                 .iter()
-                .all(|p| p.bad.is_none() && p.dropped.is_none())
+                .all(|p| p.causes().count() == 0 && !p.rejected)
         );
         let mut blocks = blocks_of(&pushes);
         assert_eq!(blocks.len(), 4);
@@ -522,6 +541,7 @@ mod tests {
         let t1 = T0 + 310 * 1_000_000;
         let at_gap = a.push(&imu_z(Time::from_nanos(t1), 2.0));
         assert_eq!(at_gap.bad, None, "the post-gap message is accepted");
+        assert!(!at_gap.rejected);
         assert_eq!(at_gap.blocks.len(), 1);
         assert_eq!(at_gap.blocks[0].samples_mps2.len(), 44);
         assert_eq!(at_gap.blocks[0].sequence, 1);
@@ -548,8 +568,9 @@ mod tests {
         feed(&mut a, T0, 1e6, &[1.0; 260]);
         let p = a.push(&imu_z(Time::from_nanos(T0 + 300 * 1_000_000), 1.0));
         assert!(p.blocks.is_empty());
-        assert_eq!(p.dropped, Some(BadCause::EmptyBlock));
-        assert_eq!(p.bad, None);
+        assert_eq!(p.bad, Some(BadCause::EmptyBlock));
+        assert!(!p.rejected, "the post-gap message itself is accepted");
+        assert_eq!(p.also_bad, None);
         let rest = blocks_of(&feed(&mut a, T0 + 301 * 1_000_000, 1e6, &[1.0; 255]));
         assert_eq!(rest[0].sequence, 3);
         assert_eq!(rest[0].header.stamp, Time::from_nanos(T0 + 300 * 1_000_000));
@@ -561,7 +582,7 @@ mod tests {
         })
         .unwrap();
         let p = feed(&mut a, T0, 1.25e6, &[1.0; 16]);
-        assert!(p.iter().all(|p| p.dropped.is_none()));
+        assert!(p.iter().all(|p| p.bad.is_none()));
         assert_eq!(blocks_of(&p).len(), 1);
     }
 
@@ -571,9 +592,9 @@ mod tests {
             let mut a = ImuAssembler::new(cfg(1000.0, 64)).unwrap();
             let pushes = feed(&mut a, T0, 1e9 / actual, &vec![0.5; 3 * 64]);
             assert!(blocks_of(&pushes).is_empty(), "{actual} Hz");
-            let reports: Vec<_> = pushes.iter().filter_map(|p| p.dropped).collect();
+            let reports: Vec<_> = pushes.iter().flat_map(|p| p.causes()).collect();
             assert_eq!(reports, vec![BadCause::BadSampleRate; 3], "{actual} Hz");
-            assert!(pushes.iter().all(|p| p.bad.is_none()));
+            assert!(pushes.iter().all(|p| !p.rejected && p.also_bad.is_none()));
             // Dropped blocks consume sequence numbers: the next good block shows the loss.
             let t = T0 + (3 * 64) as i64 * (1e9 / actual) as i64;
             let good = blocks_of(&feed(&mut a, t, 1e6, &[0.5; 64]));
@@ -583,7 +604,7 @@ mod tests {
         for actual in [1015.0, 1000.0 / 1.015] {
             let mut a = ImuAssembler::new(cfg(1000.0, 64)).unwrap();
             let pushes = feed(&mut a, T0, 1e9 / actual, &vec![0.5; 3 * 64]);
-            assert!(pushes.iter().all(|p| p.dropped.is_none()));
+            assert!(pushes.iter().all(|p| p.bad.is_none()));
             let blocks = blocks_of(&pushes);
             assert_eq!(blocks.len(), 3, "{actual} Hz");
             for b in &blocks {
@@ -599,6 +620,7 @@ mod tests {
         for (k, bad) in [(40, f64::NAN), (41, f64::INFINITY), (42, 1e300)] {
             let p = a.push(&imu_z(stamp_at(T0, k, 1e6), bad));
             assert_eq!(p.bad, Some(BadCause::NonFiniteSamples), "{bad}");
+            assert!(p.rejected && p.also_bad.is_none());
             assert!(p.blocks.is_empty());
         }
         assert_eq!(a.buffered(), 40, "rejected values are not buffered");
@@ -634,7 +656,7 @@ mod tests {
         for back in [5, 1] {
             let p = a.push(&imu_z(stamp_at(T0, back, 1e6), 9.0));
             assert_eq!(p.bad, Some(BadCause::NonIncreasingStamp));
-            assert!(p.blocks.is_empty() && p.dropped.is_none());
+            assert!(p.blocks.is_empty() && p.rejected && p.also_bad.is_none());
         }
         assert_eq!(a.buffered(), 0);
         let next = blocks_of(
@@ -650,7 +672,8 @@ mod tests {
         feed(&mut a, T0 + 84_000_000, 1e6, &[1.0; 3]);
         let p = a.push(&imu_z(Time::from_nanos(T0), 1.0));
         assert_eq!(p.bad, Some(BadCause::NonIncreasingStamp));
-        assert_eq!(p.dropped, Some(BadCause::EmptyBlock));
+        assert!(p.rejected);
+        assert_eq!(p.also_bad, Some(BadCause::EmptyBlock));
         assert_eq!(
             p.causes().collect::<Vec<_>>(),
             [BadCause::NonIncreasingStamp, BadCause::EmptyBlock]
@@ -663,12 +686,12 @@ mod tests {
         feed(&mut a, T0, 1e6, &[1.0; 7]);
         let f = a.finish();
         assert!(f.blocks.is_empty());
-        assert_eq!(f.dropped, Some(BadCause::EmptyBlock));
+        assert_eq!(f.bad, Some(BadCause::EmptyBlock));
         // A flush is no gap: contiguous data continues with the next number, no skip.
         let b = blocks_of(&feed(&mut a, T0 + 7_000_000, 1e6, &[1.0; 64]));
         assert_eq!(b[0].sequence, 1);
         feed(&mut a, T0 + 71_000_000, 1e9 / 1100.0, &[1.0; 20]);
-        assert_eq!(a.finish().dropped, Some(BadCause::BadSampleRate));
+        assert_eq!(a.finish().bad, Some(BadCause::BadSampleRate));
     }
 
     #[test]
