@@ -150,8 +150,8 @@ impl Pipeline {
             return MessageKind::Undecodable;
         };
         let r = a.push(&imu);
-        if let Some(cause) = r.bad {
-            let id = a.config().sensor_id.clone();
+        let id = a.config().sensor_id.clone();
+        for cause in r.causes() {
             self.monitor.count_bad(cause, Some(&id));
         }
         for b in r.blocks {

@@ -184,6 +184,8 @@ pub enum BadCause {
     UnknownIrregularityClass,
     /// A sensor without usable samples in a passage, or its evaluation failed.
     NoUsableData,
+    /// Sample (e.g. `sensor_msgs/Imu`) whose stamp is not later than the previous one.
+    NonIncreasingStamp,
 }
 
 impl BadCause {
@@ -199,9 +201,16 @@ impl BadCause {
             BadCause::PredictionFailed => "prediction_failed",
             BadCause::UnknownIrregularityClass => "unknown_irregularity_class",
             BadCause::NoUsableData => "no_usable_data",
+            BadCause::NonIncreasingStamp => "non_increasing_stamp",
         }
     }
 }
+
+/// Blocks of one passage whose sample rates differ by at most this (relative) are one
+/// stream at the first block's rate. Rates estimated from jittery stamps (Imu input: 100 µs
+/// jitter on 256 samples at 1 kHz moves the estimate by ~5e-4) still agree; a frequency
+/// scale error of 1e-3 is far below a 1/3-octave band's width (23 %).
+pub const SAME_RATE_TOLERANCE: f64 = 1e-3;
 
 /// Maximum accepted passage speed (m/s).
 pub const MAX_SPEED_MPS: f64 = 150.0;
@@ -741,7 +750,10 @@ impl Monitor {
             if k0 >= k1 {
                 continue;
             }
-            if stream.as_ref().is_some_and(|(_, r)| *r != fs) {
+            if stream
+                .as_ref()
+                .is_some_and(|(_, r)| (fs / *r - 1.0).abs() > SAME_RATE_TOLERANCE)
+            {
                 // Rate change inside a passage: keep the first rate only.
                 continue;
             }
