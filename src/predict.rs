@@ -4,7 +4,11 @@
 
 use crate::config::EngineInputs;
 use crate::model::irregularity::Extrapolate;
-use crate::model::pem::{CoupledModel, PseudoResponse, SolveError};
+use crate::model::pem::{
+    CondensedFrequency, CoupledModel, PseudoResponse, SolveError, TrackMethod, pseudo_excitation,
+};
+use crate::model::track::Track;
+use crate::model::vehicle::Vehicle;
 use crate::spectra::bands::band_mean_square_on_increasing_grid;
 use crate::spectra::{BandKind, bands_between};
 use serde::ser::{Serialize, SerializeMap, Serializer};
@@ -291,6 +295,141 @@ pub fn predict(
     let freq = grid.frequencies();
     let model = coupled_model(inputs, speed_mps)?;
     let responses = pseudo_responses(&model, &freq)?;
+    Ok(summarise(
+        inputs,
+        speed_mps,
+        grid,
+        pad_valid_max_hz,
+        freq,
+        &responses,
+    ))
+}
+
+/// The speed-independent part of [`predict`] for one track state on one grid: per grid
+/// frequency the rail receptances at the four contacts and the sensor, the condensed vehicle
+/// and the factorised coupled 4×4 matrix ([`CondensedFrequency`]).
+///
+/// The vehicle stands on the track and the irregularity moves under it (physics.md §9), so
+/// none of this depends on the speed; the speed (and the irregularity spectrum) enter only
+/// through the pseudo excitation r̃ = √S_r(f; v) e^{−iωt_j(v)}. Prepare once per track state
+/// (generator, pad temperature, configuration) and call [`predict_prepared`] per passage.
+///
+/// Valid for the inputs it was built from, except `speed_mps` and `irregularity`:
+/// [`matches`](Self::matches) tells. Every track method is supported (finite-element
+/// receptances are speed-independent too).
+#[derive(Clone, Debug)]
+pub struct PreparedTrack {
+    track: Track,
+    vehicle: Vehicle,
+    hertz_n_per_m: f64,
+    track_method: TrackMethod,
+    contact_phase_m: f64,
+    sensor_offset_m: f64,
+    grid: FrequencyGrid,
+    freq: Vec<f64>,
+    condensed: Vec<CondensedFrequency>,
+}
+
+impl PreparedTrack {
+    /// Evaluates the receptances and the vehicle condensation on every frequency of `grid`
+    /// (the cost of a full prediction minus the per-speed tail). Fails with the error
+    /// [`predict`] would give for these inputs at any speed: the first failing frequency,
+    /// in grid order, receptance before vehicle.
+    pub fn new(inputs: &EngineInputs, grid: &FrequencyGrid) -> Result<PreparedTrack, SolveError> {
+        let freq = grid.frequencies();
+        // The speed only sets `CoupledModel::speed_mps`, which the track and vehicle parts
+        // never read.
+        let model = coupled_model(inputs, inputs.speed_mps)?;
+        let condensed = freq
+            .iter()
+            .map(|&f| {
+                let (h, hs) = model.track_receptance(f)?;
+                model.condense(f, &h, &hs)
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(PreparedTrack {
+            track: inputs.track.clone(),
+            vehicle: inputs.vehicle,
+            hertz_n_per_m: inputs.hertz_n_per_m,
+            track_method: inputs.track_method,
+            contact_phase_m: inputs.contact_phase_m,
+            sensor_offset_m: inputs.sensor_offset_m,
+            grid: *grid,
+            freq,
+            condensed,
+        })
+    }
+
+    /// Whether this preparation holds for `inputs` on `grid` (everything that determines
+    /// it compares equal; speed and irregularity are free).
+    pub fn matches(&self, inputs: &EngineInputs, grid: &FrequencyGrid) -> bool {
+        self.grid == *grid
+            && self.track == inputs.track
+            && self.vehicle == inputs.vehicle
+            && self.hertz_n_per_m == inputs.hertz_n_per_m
+            && self.track_method == inputs.track_method
+            && self.contact_phase_m == inputs.contact_phase_m
+            && self.sensor_offset_m == inputs.sensor_offset_m
+    }
+
+    /// The grid frequencies (Hz).
+    pub fn frequencies(&self) -> &[f64] {
+        &self.freq
+    }
+
+    /// Per-frequency condensed quantities, in grid order.
+    pub fn condensed(&self) -> &[CondensedFrequency] {
+        &self.condensed
+    }
+}
+
+/// [`predict`] from a [`PreparedTrack`]: only the per-speed work (pseudo excitation, 4×4
+/// back-substitution, PSDs, peaks, bands). Bit-identical to `predict(inputs, speed_mps,
+/// grid, pad_valid_max_hz)`: the prepared quantities are the operands `predict` computes
+/// on its way (same functions, same arguments), and the per-speed tail runs the same
+/// operations in the same order. If `prepared` does not [match](PreparedTrack::matches)
+/// `inputs` and `grid`, falls back to [`predict`].
+pub fn predict_prepared(
+    prepared: &PreparedTrack,
+    inputs: &EngineInputs,
+    speed_mps: f64,
+    grid: &FrequencyGrid,
+    pad_valid_max_hz: f64,
+) -> Result<Prediction, SolveError> {
+    if !prepared.matches(inputs, grid) {
+        return predict(inputs, speed_mps, grid, pad_valid_max_hz);
+    }
+    let responses = prepared
+        .condensed
+        .iter()
+        .map(|c| {
+            c.solve(pseudo_excitation(
+                &inputs.vehicle,
+                &inputs.irregularity,
+                speed_mps,
+                c.freq_hz,
+            ))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(summarise(
+        inputs,
+        speed_mps,
+        grid,
+        pad_valid_max_hz,
+        prepared.freq.clone(),
+        &responses,
+    ))
+}
+
+/// PSDs, peaks, bands and warnings from the pseudo responses on `freq`.
+fn summarise(
+    inputs: &EngineInputs,
+    speed_mps: f64,
+    grid: &FrequencyGrid,
+    pad_valid_max_hz: f64,
+    freq: Vec<f64>,
+    responses: &[PseudoResponse],
+) -> Prediction {
     let mut psd = Vec::with_capacity(OUTPUTS.len());
     for o in &OUTPUTS {
         psd.push((
@@ -332,7 +471,7 @@ pub fn predict(
         crate::model::pem::TrackMethod::Fem { spans } => format!("fem ({spans} spans)"),
         crate::model::pem::TrackMethod::Rigid => "rigid".to_string(),
     };
-    Ok(Prediction {
+    Prediction {
         schema: PREDICT_SCHEMA,
         speed_mps,
         generator: inputs.track.generator.is_some(),
@@ -350,7 +489,7 @@ pub fn predict(
         bands,
         rms: Ordered(rms),
         warnings,
-    })
+    }
 }
 
 /// ∫ y dx by the trapezoid rule.
@@ -411,5 +550,214 @@ fn band_table(freq: &[f64], psd: &[(String, Vec<f64>)]) -> BandTable {
         upper_hz: bands.iter().map(|b| b.upper_hz).collect(),
         mean_psd: Ordered(mean_psd),
         rms: Ordered(rms),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::pad::PadDamping;
+    use crate::model::pem::TrackMethod;
+    use std::path::Path;
+
+    fn paper(generator: bool) -> EngineInputs {
+        crate::config::load(
+            Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/config/paper.yaml")),
+            &[],
+        )
+        .unwrap()
+        .build(Some(generator))
+    }
+
+    /// Bit-for-bit equality of two predictions: every f64 compared by its bits (NaN bands
+    /// included), strings and labels by value.
+    fn assert_bit_identical(a: &Prediction, b: &Prediction, what: &str) {
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&a.frequency_hz), bits(&b.frequency_hz), "{what}: grid");
+        assert_eq!(a.psd.0.len(), b.psd.0.len());
+        for ((na, pa), (nb, pb)) in a.psd.0.iter().zip(&b.psd.0) {
+            assert_eq!(na, nb);
+            assert_eq!(bits(pa), bits(pb), "{what}: psd {na}");
+        }
+        for ((na, pa), (_, pb)) in a.bands.mean_psd.0.iter().zip(&b.bands.mean_psd.0) {
+            assert_eq!(bits(pa), bits(pb), "{what}: band mean {na}");
+        }
+        for ((na, pa), (_, pb)) in a.bands.rms.0.iter().zip(&b.bands.rms.0) {
+            assert_eq!(bits(pa), bits(pb), "{what}: band rms {na}");
+        }
+        for ((na, ra), (_, rb)) in a.rms.0.iter().zip(&b.rms.0) {
+            assert_eq!(ra.to_bits(), rb.to_bits(), "{what}: rms {na}");
+        }
+        for ((na, pa), (_, pb)) in a.peaks.0.iter().zip(&b.peaks.0) {
+            let pk = |v: &[Peak]| {
+                v.iter()
+                    .map(|p| (p.frequency_hz.to_bits(), p.psd.to_bits()))
+                    .collect::<Vec<_>>()
+            };
+            assert_eq!(pk(pa), pk(pb), "{what}: peaks {na}");
+        }
+        assert_eq!(a.bands.label, b.bands.label);
+        assert_eq!(bits(&a.bands.center_hz), bits(&b.bands.center_hz));
+        assert_eq!(a.warnings, b.warnings, "{what}: warnings");
+        assert_eq!(
+            (
+                a.schema,
+                a.speed_mps.to_bits(),
+                a.generator,
+                &a.track_method
+            ),
+            (
+                b.schema,
+                b.speed_mps.to_bits(),
+                b.generator,
+                &b.track_method
+            )
+        );
+        assert_eq!(
+            a.hertz_stiffness_n_per_m.to_bits(),
+            b.hertz_stiffness_n_per_m.to_bits()
+        );
+    }
+
+    const GRID: FrequencyGrid = FrequencyGrid {
+        fmin_hz: 0.5,
+        fmax_hz: 2500.0,
+        points: 512,
+        log: true,
+    };
+
+    /// The prepared path must reproduce `predict` exactly: it evaluates the same functions
+    /// on the same operands (receptances and condensation are speed-independent), so any
+    /// difference at all, even one ulp, would mean a speed-dependent quantity was cached or
+    /// frequencies were mismatched. Speeds span the monitor's accepted range.
+    #[test]
+    fn prepared_prediction_is_bit_identical_to_predict() {
+        let speeds = [0.5, 13.9, 22.2, 41.7, 83.3, 150.0];
+        for generator in [false, true] {
+            let inputs = paper(generator);
+            let prepared = PreparedTrack::new(&inputs, &GRID).unwrap();
+            assert!(prepared.matches(&inputs, &GRID));
+            for v in speeds {
+                let a = predict(&inputs, v, &GRID, 1000.0).unwrap();
+                let b = predict_prepared(&prepared, &inputs, v, &GRID, 1000.0).unwrap();
+                assert_bit_identical(&a, &b, &format!("generator {generator}, {v} m/s"));
+            }
+            // The irregularity is free too (the monitor switches class per track state).
+            let mut other = inputs.clone();
+            other.irregularity.spectrum = crate::model::irregularity::Spectrum::GermanHigh;
+            assert!(prepared.matches(&other, &GRID));
+            let a = predict(&other, 30.0, &GRID, 1000.0).unwrap();
+            let b = predict_prepared(&prepared, &other, 30.0, &GRID, 1000.0).unwrap();
+            assert_bit_identical(&a, &b, "German high irregularity");
+        }
+    }
+
+    /// Same, over pad damping models (viscous is the paper's; undamped pads take the
+    /// limiting-absorption branch of the symplectic solver; causal) and the other track
+    /// methods: the finite-element rail (small grid, 50 spans — its cost) and the rigid rail.
+    /// A failing preparation gives the error `predict` gives.
+    #[test]
+    fn prepared_prediction_is_bit_identical_for_damping_models_and_track_methods() {
+        let base = paper(true);
+        let mut cases = Vec::new();
+        for damping in [
+            PadDamping::ViscousHysteretic {
+                viscous_n_s_per_m: 0.0,
+                loss_factor: 0.0,
+            },
+            PadDamping::ViscousHysteretic {
+                viscous_n_s_per_m: 0.0,
+                loss_factor: 0.25,
+            },
+            PadDamping::Causal,
+        ] {
+            let mut i = base.clone();
+            i.track.pad.damping = damping;
+            cases.push((format!("{damping:?}"), i, GRID));
+        }
+        let small = FrequencyGrid {
+            fmin_hz: 1.0,
+            fmax_hz: 2000.0,
+            points: 48,
+            log: true,
+        };
+        let mut fem = base.clone();
+        fem.track_method = TrackMethod::Fem { spans: 30 };
+        assert_eq!(
+            PreparedTrack::new(&fem, &small).unwrap_err(),
+            predict(&fem, 20.0, &small, 1000.0).unwrap_err(),
+            "30 spans are shorter than the vehicle"
+        );
+        fem.track_method = TrackMethod::Fem { spans: 50 };
+        cases.push(("fem".into(), fem, small));
+        let mut rigid = base.clone();
+        rigid.track_method = TrackMethod::Rigid;
+        cases.push(("rigid".into(), rigid, GRID));
+        for (name, inputs, grid) in cases {
+            let prepared = PreparedTrack::new(&inputs, &grid).unwrap();
+            for v in [8.0, 55.0, 120.0] {
+                let a = predict(&inputs, v, &grid, 1000.0).unwrap();
+                let b = predict_prepared(&prepared, &inputs, v, &grid, 1000.0).unwrap();
+                assert_bit_identical(&a, &b, &format!("{name}, {v} m/s"));
+            }
+        }
+    }
+
+    /// A preparation for another track state (generator off), grid or method is detected
+    /// and `predict_prepared` falls back to the full prediction instead of mixing states.
+    #[test]
+    fn mismatched_preparation_falls_back_to_predict() {
+        let off = paper(false);
+        let on = paper(true);
+        let prepared = PreparedTrack::new(&off, &GRID).unwrap();
+        assert!(!prepared.matches(&on, &GRID));
+        let other_grid = FrequencyGrid {
+            points: 300,
+            ..GRID
+        };
+        assert!(!prepared.matches(&off, &other_grid));
+        let mut warm = on.clone();
+        warm.track.pad.k0_n_per_m *= 0.8;
+        assert!(!prepared.matches(&warm, &GRID));
+        let a = predict(&on, 40.0, &GRID, 1000.0).unwrap();
+        let b = predict_prepared(&prepared, &on, 40.0, &GRID, 1000.0).unwrap();
+        assert_bit_identical(&a, &b, "fallback");
+        let c = predict_prepared(&prepared, &on, 40.0, &other_grid, 1000.0).unwrap();
+        assert_eq!(c.frequency_hz.len(), 300);
+    }
+
+    /// Independent reference for the prepared path: the rail-sensor and wheelset PSDs at a
+    /// few grid frequencies recomputed from the full 14×14 block system of physics.md §9.2
+    /// ([`CoupledModel::solve_block`], no condensation, no caching) with receptances from a
+    /// model built at the passage speed. Tolerance 1e-8 relative on the PSD: the two solves
+    /// differ only by round-off (tests/pem.rs bounds the amplitudes at 1e-9, PSD ≈ 2×).
+    #[test]
+    fn prepared_prediction_matches_the_block_system() {
+        let inputs = paper(true);
+        let prepared = PreparedTrack::new(&inputs, &GRID).unwrap();
+        for v in [15.0, 60.0, 110.0] {
+            let pred = predict_prepared(&prepared, &inputs, v, &GRID, 1000.0).unwrap();
+            let model = coupled_model(&inputs, v).unwrap();
+            for i in (0..GRID.points).step_by(37) {
+                let f = pred.frequency_hz[i];
+                let (h, hs) = model.track_receptance(f).unwrap();
+                let r = model.pseudo_excitation(f);
+                let b = model.solve_block(f, &h, &hs, r).unwrap();
+                let w4 = (2.0 * PI * f).powi(4);
+                for (name, reference) in [
+                    ("rail_sensor_accel", w4 * b.rail_sensor.norm_sqr()),
+                    ("wheelset1_accel", w4 * b.vehicle[6].norm_sqr()),
+                    ("contact_force3", b.contact_force[2].norm_sqr()),
+                    ("car_body_bounce_accel", w4 * b.vehicle[0].norm_sqr()),
+                ] {
+                    let got = pred.psd_of(name).unwrap()[i];
+                    let rel = (got - reference).abs() / reference;
+                    assert!(
+                        rel <= 1e-8,
+                        "{name} at {f} Hz, {v} m/s: {got} vs {reference}"
+                    );
+                }
+            }
+        }
     }
 }

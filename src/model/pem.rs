@@ -18,7 +18,7 @@ use super::linalg::C64;
 use super::symplectic::{InfiniteTrack, TrackError};
 use super::track::Track;
 use super::vehicle::{Mat10, Vehicle, dynamic_stiffness};
-use nalgebra::{SMatrix, SVector};
+use nalgebra::{Const, LU, SMatrix, SVector};
 use std::f64::consts::PI;
 
 /// How the rail receptance is obtained.
@@ -64,6 +64,26 @@ pub struct PseudoResponse {
     pub rail_sensor: C64,
 }
 
+/// Excitation-independent quantities of the coupled solve at one frequency
+/// ([`CoupledModel::condense`]): rail receptances, vehicle condensation and the factorised
+/// 4×4 coupled matrix. Depends on the track, the vehicle, k_h, the contact/sensor positions
+/// and the frequency — not on the speed or the irregularity spectrum.
+#[derive(Clone, Debug)]
+pub struct CondensedFrequency {
+    pub freq_hz: f64,
+    /// Contact–contact rail receptance H (m/N).
+    pub h: SMatrix<C64, 4, 4>,
+    /// Sensor–contact receptance row h_s (m/N).
+    pub hs: [C64; 4],
+    hertz_n_per_m: f64,
+    /// D_ss⁻¹ D_sw (sprung DOFs per wheel displacement).
+    x: SMatrix<C64, 6, 4>,
+    /// Vehicle dynamic stiffness at the wheels K_w.
+    kw: SMatrix<C64, 4, 4>,
+    /// LU factors of (I + k_h H) K_w + k_h I.
+    a_lu: LU<C64, Const<4>, Const<4>>,
+}
+
 /// The coupled model at one speed, ready to be evaluated frequency by frequency.
 #[derive(Clone, Debug)]
 pub struct CoupledModel {
@@ -76,6 +96,46 @@ pub struct CoupledModel {
     /// Contact positions X_1…X_4 along the track (m); supports at multiples of the spacing.
     pub contact_positions_m: [f64; 4],
     pub sensor_position_m: f64,
+}
+
+impl CondensedFrequency {
+    /// Response to the irregularity amplitudes `r` at the four wheels: the per-excitation
+    /// tail of [`CoupledModel::solve_with`] (the same operations on the same operands, so
+    /// the result is bit-identical to `solve_with` with the receptances stored here).
+    pub fn solve(&self, r: [C64; 4]) -> Result<PseudoResponse, SolveError> {
+        let kh = C64::new(self.hertz_n_per_m, 0.0);
+        let rv = SVector::<C64, 4>::from_column_slice(&r) * kh;
+        let zw = self
+            .a_lu
+            .solve(&rv)
+            .ok_or(SolveError::Singular(self.freq_hz))?;
+        let p = -(self.kw * zw);
+        let zs = -(self.x * zw);
+        let mut vehicle = [C64::new(0.0, 0.0); 10];
+        vehicle[..6].copy_from_slice(zs.as_slice());
+        vehicle[6..].copy_from_slice(zw.as_slice());
+        Ok(CoupledModel::response(
+            self.freq_hz,
+            vehicle,
+            p,
+            &self.h,
+            &self.hs,
+        ))
+    }
+}
+
+/// Pseudo excitation r̃_j = √S_r(f) e^{−iωt_j} (m/√Hz) of `vehicle` at `speed_mps`.
+pub fn pseudo_excitation(
+    vehicle: &Vehicle,
+    irregularity: &Irregularity,
+    speed_mps: f64,
+    freq_hz: f64,
+) -> [C64; 4] {
+    let amp = irregularity.temporal_psd(freq_hz, speed_mps).sqrt();
+    let omega = 2.0 * PI * freq_hz;
+    vehicle
+        .time_lags_s(speed_mps)
+        .map(|t| C64::from_polar(amp, -omega * t))
 }
 
 impl CoupledModel {
@@ -139,14 +199,7 @@ impl CoupledModel {
 
     /// Pseudo excitation r̃_j = √S_r(f) e^{−iωt_j} (m/√Hz).
     pub fn pseudo_excitation(&self, freq_hz: f64) -> [C64; 4] {
-        let amp = self
-            .irregularity
-            .temporal_psd(freq_hz, self.speed_mps)
-            .sqrt();
-        let omega = 2.0 * PI * freq_hz;
-        self.vehicle
-            .time_lags_s(self.speed_mps)
-            .map(|t| C64::from_polar(amp, -omega * t))
+        pseudo_excitation(&self.vehicle, &self.irregularity, self.speed_mps, freq_hz)
     }
 
     /// Response to the given irregularity amplitudes at the four wheels.
@@ -170,6 +223,23 @@ impl CoupledModel {
         hs: &[C64; 4],
         r: [C64; 4],
     ) -> Result<PseudoResponse, SolveError> {
+        let c = self.condense(freq_hz, h, hs)?;
+        c.solve(r)
+    }
+
+    /// The excitation-independent part of [`solve_with`](Self::solve_with) at one frequency:
+    /// the sprung-DOF condensation D_ss⁻¹ D_sw, the wheel stiffness K_w and the LU factors of
+    /// the 4×4 coupled matrix. None of it depends on the speed or the irregularity (these
+    /// enter only through r̃), so it can be kept per frequency and reused for every passage.
+    ///
+    /// Fails exactly where `solve_with` would fail, for any right-hand side: nalgebra's
+    /// `LU::solve` returns `None` iff a pivot of U is zero, which is `!is_invertible()`.
+    pub fn condense(
+        &self,
+        freq_hz: f64,
+        h: &SMatrix<C64, 4, 4>,
+        hs: &[C64; 4],
+    ) -> Result<CondensedFrequency, SolveError> {
         let omega = 2.0 * PI * freq_hz;
         let (k, c, m) = &self.matrices;
         let dv = dynamic_stiffness(k, c, m, omega);
@@ -182,18 +252,22 @@ impl CoupledModel {
         let kh = C64::new(self.hertz_n_per_m, 0.0);
         let eye = SMatrix::<C64, 4, 4>::identity();
         let a = (eye + h * kh) * kw + eye * kh;
-        let rv = SVector::<C64, 4>::from_column_slice(&r) * kh;
-        let zw = a.lu().solve(&rv).ok_or(SolveError::Singular(freq_hz))?;
-        let p = -(kw * zw);
-        let zs = -(x * zw);
-        let mut vehicle = [C64::new(0.0, 0.0); 10];
-        vehicle[..6].copy_from_slice(zs.as_slice());
-        vehicle[6..].copy_from_slice(zw.as_slice());
-        Ok(self.response(freq_hz, vehicle, p, h, hs))
+        let a_lu = a.lu();
+        if !a_lu.is_invertible() {
+            return Err(SolveError::Singular(freq_hz));
+        }
+        Ok(CondensedFrequency {
+            freq_hz,
+            hertz_n_per_m: self.hertz_n_per_m,
+            h: *h,
+            hs: *hs,
+            x,
+            kw,
+            a_lu,
+        })
     }
 
     fn response(
-        &self,
         freq_hz: f64,
         vehicle: [C64; 10],
         p: SVector<C64, 4>,
@@ -242,7 +316,7 @@ impl CoupledModel {
         let mut vehicle = [C64::new(0.0, 0.0); 10];
         vehicle.copy_from_slice(&x.as_slice()[..10]);
         let p = SVector::<C64, 4>::from_column_slice(&x.as_slice()[10..]);
-        Ok(self.response(freq_hz, vehicle, p, h, hs))
+        Ok(Self::response(freq_hz, vehicle, p, h, hs))
     }
 
     /// Pseudo response to the random irregularity at `freq_hz`.

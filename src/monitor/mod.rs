@@ -20,7 +20,9 @@
 
 use crate::config::{EngineInputs, LoadedParams};
 use crate::model::irregularity::Spectrum;
-use crate::predict::{FrequencyGrid, predict};
+use crate::model::pem::SolveError;
+use crate::model::track::Track;
+use crate::predict::{FrequencyGrid, PreparedTrack, predict, predict_prepared};
 use crate::ros::{
     AccelerationBlock, DiagnosticArray, DiagnosticStatus, Header, KeyValue, PsdBands,
     SpectrumDeviation, Time, TrackState, TrainPassage,
@@ -290,6 +292,12 @@ pub struct Monitor {
     summary: MonitorSummary,
     results: Vec<PassageResult>,
     now_ns: u64,
+    /// Speed-independent part of the prediction for the current track state, keyed by the
+    /// track it was built for (the only part of the engine inputs a track-state message
+    /// changes; vehicle, contact law, positions and grid come from the fixed configuration).
+    /// Built in `on_track` when the track changes, or lazily by the first passage; a failed
+    /// preparation is kept too (every passage on that track would fail the same way).
+    prepared: Option<(Track, Result<PreparedTrack, SolveError>)>,
 }
 
 fn stamp(ns: u64) -> Header {
@@ -369,6 +377,7 @@ impl Monitor {
             summary: MonitorSummary::default(),
             results: Vec::new(),
             now_ns: 0,
+            prepared: None,
         })
     }
 
@@ -444,6 +453,17 @@ impl Monitor {
             .is_some_and(|x| x.enabled);
         self.track.pad_temperature_c =
             (has_table && t.pad_temperature_c.is_finite()).then_some(t.pad_temperature_c);
+        // Re-prepare now (track-state messages are rare) so the next passage only pays the
+        // per-speed part.
+        let inputs = self.inputs();
+        if self
+            .prepared
+            .as_ref()
+            .is_none_or(|(t, _)| *t != inputs.track)
+        {
+            let prepared = PreparedTrack::new(&inputs, &self.cfg.grid);
+            self.prepared = Some((inputs.track, prepared));
+        }
     }
 
     fn on_block(&mut self, b: AccelerationBlock) {
@@ -496,12 +516,33 @@ impl Monitor {
             return;
         }
         let inputs = self.inputs();
-        let pred = match predict(
-            &inputs,
-            p.speed_mps,
-            &self.cfg.grid,
-            self.cfg.pad_valid_max_hz,
-        ) {
+        if self
+            .prepared
+            .as_ref()
+            .is_none_or(|(t, _)| *t != inputs.track)
+        {
+            let prepared = PreparedTrack::new(&inputs, &self.cfg.grid);
+            self.prepared = Some((inputs.track.clone(), prepared));
+        }
+        // Bit-identical to `predict(&inputs, speed, grid, pad_valid_max_hz)` (and falls back
+        // to it should the preparation not match the inputs).
+        let pred = match &self.prepared {
+            Some((_, Ok(prepared))) => predict_prepared(
+                prepared,
+                &inputs,
+                p.speed_mps,
+                &self.cfg.grid,
+                self.cfg.pad_valid_max_hz,
+            ),
+            Some((_, Err(e))) => Err(e.clone()),
+            None => predict(
+                &inputs,
+                p.speed_mps,
+                &self.cfg.grid,
+                self.cfg.pad_valid_max_hz,
+            ),
+        };
+        let pred = match pred {
             Ok(pr) => pr,
             Err(_) => {
                 self.count_bad(BadCause::PredictionFailed, None);
