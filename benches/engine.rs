@@ -1,5 +1,6 @@
 //! Engine benchmarks (figures in BENCHMARKS.md):
 //! - full prediction, 4096 log-spaced frequencies 0.5–2000 Hz, all outputs (target ≤ 10 ms);
+//!   the same from a prepared track (per-speed part only), and the preparation itself;
 //! - receptance of the 4 contacts + sensor over the same grid, symplectic vs a finite-element
 //!   rail just long enough for ≤ 1 % agreement (target ratio ≥ 30×);
 //! - natural frequencies, 20 modes with the fixed-point iteration.
@@ -11,7 +12,7 @@ use symtrack::config;
 use symtrack::model::fem::FiniteTrack;
 use symtrack::model::modes::natural_frequencies;
 use symtrack::model::symplectic::InfiniteTrack;
-use symtrack::predict::{FrequencyGrid, coupled_model, predict};
+use symtrack::predict::{FrequencyGrid, PreparedTrack, coupled_model, predict, predict_prepared};
 
 const GRID: FrequencyGrid = FrequencyGrid {
     fmin_hz: 0.5,
@@ -35,6 +36,17 @@ fn bench_predict(c: &mut Criterion) {
     g.sample_size(30);
     g.bench_function("full_4096_log_0.5-2000Hz", |b| {
         b.iter(|| black_box(predict(&inp, inp.speed_mps, &GRID, 1000.0).unwrap()))
+    });
+    // The per-speed part only: receptances and vehicle condensation prepared once per
+    // track state (bit-identical result, see predict::PreparedTrack).
+    let prepared = PreparedTrack::new(&inp, &GRID).unwrap();
+    g.bench_function("prepared_4096_log_0.5-2000Hz", |b| {
+        b.iter(|| {
+            black_box(predict_prepared(&prepared, &inp, inp.speed_mps, &GRID, 1000.0).unwrap())
+        })
+    });
+    g.bench_function("prepare_track_4096_log_0.5-2000Hz", |b| {
+        b.iter(|| black_box(PreparedTrack::new(&inp, &GRID).unwrap()))
     });
     g.finish();
 }
