@@ -86,6 +86,12 @@ fn warm_monitor(l: &LoadedParams, cfg: &MonitorConfig) -> Monitor {
     m
 }
 
+/// `cargo bench` passes `--bench`; `cargo test --all-targets` (scripts/test) runs this binary
+/// without it, and criterion then runs each benchmark once — keep the extra loops short too.
+fn bench_mode() -> bool {
+    std::env::args().any(|a| a == "--bench")
+}
+
 fn percentile(sorted: &[Duration], q: f64) -> Duration {
     let i = ((sorted.len() as f64 - 1.0) * q).round() as usize;
     sorted[i]
@@ -140,7 +146,7 @@ fn passage_percentiles(l: &LoadedParams, cfg: &MonitorConfig, n: usize) {
 fn bench_passage(c: &mut Criterion) {
     let l = loaded();
     let cfg = config_4096(&l);
-    passage_percentiles(&l, &cfg, 200);
+    passage_percentiles(&l, &cfg, if bench_mode() { 200 } else { 4 });
 
     let mut g = c.benchmark_group("passage_4096");
     g.sample_size(50);
@@ -247,8 +253,9 @@ fn bench_replay(c: &mut Criterion) {
     }
     let sensors: Vec<String> = sensors.into_iter().collect();
     let recorded_s = (last - first) as f64 * 1e-9;
+    let runs = if bench_mode() { 5 } else { 1 };
     let mut t = Vec::new();
-    for _ in 0..5 {
+    for _ in 0..runs {
         let s = Instant::now();
         black_box(replay_once(&l, &sensors, &bag));
         t.push(s.elapsed());
@@ -257,7 +264,7 @@ fn bench_replay(c: &mut Criterion) {
     let med = percentile(&t, 0.5);
     eprintln!(
         "replay of bags/demo.mcap: {n} messages, {recorded_s:.1} s recorded, sensors {sensors:?}; \
-         median of 5 runs {:.1} ms = {:.0}x real time",
+         median of {runs} runs {:.1} ms = {:.0}x real time",
         ms(med),
         recorded_s / med.as_secs_f64()
     );
