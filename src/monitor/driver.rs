@@ -72,6 +72,11 @@ impl Pipeline {
         })
     }
 
+    /// See [`Monitor::prepare`].
+    pub fn prepare(&mut self) {
+        self.monitor.prepare();
+    }
+
     /// The monitor (results, summary, config).
     pub fn monitor(&self) -> &Monitor {
         &self.monitor

@@ -480,6 +480,14 @@ impl Monitor {
             (has_table && t.pad_temperature_c.is_finite()).then_some(t.pad_temperature_c);
         // Re-prepare now (track-state messages are rare) so the next passage only pays the
         // per-speed part.
+        self.prepare();
+    }
+
+    /// Computes the speed-independent part of the prediction (track receptances, vehicle
+    /// condensation) for the current track state unless it is already there. Passages call
+    /// it lazily; the live node calls it at start-up so that the first passage is fast too.
+    /// Outputs do not depend on when it runs.
+    pub fn prepare(&mut self) {
         let inputs = self.inputs();
         if self
             .prepared
@@ -540,15 +548,8 @@ impl Monitor {
             self.count_bad(BadCause::EndBeforeStart, None);
             return;
         }
+        self.prepare();
         let inputs = self.inputs();
-        if self
-            .prepared
-            .as_ref()
-            .is_none_or(|(t, _)| *t != inputs.track)
-        {
-            let prepared = PreparedTrack::new(&inputs, &self.cfg.grid);
-            self.prepared = Some((inputs.track.clone(), prepared));
-        }
         // Bit-identical to `predict(&inputs, speed, grid, pad_valid_max_hz)` (and falls back
         // to it should the preparation not match the inputs).
         let pred = match &self.prepared {

@@ -224,6 +224,8 @@ pub async fn run(opts: NodeRunOptions) -> Result<NodeReport, String> {
     let params = crate::ros::params::ros_parameters(&loaded.params);
     let monitor = Monitor::new(loaded, spectra, mcfg)?;
     let mut pipeline = Pipeline::new(monitor, nc.pipeline.tick_s, &nc.imu_sensors())?;
+    // Track receptances for the configured track state before the first passage arrives.
+    pipeline.prepare();
 
     // Recording first: a node that cannot record must not pretend to run.
     let mut recorder = match opts.recording {
