@@ -1,0 +1,625 @@
+//! End-to-end test of the live node (`symtrack node`) inside a private network namespace.
+//!
+//! The test process re-executes itself under `unshare -n` (loopback only, multicast route on
+//! `lo` for RustDDS self-delivery), starts the node binary, and talks to it with ros2-client:
+//! it publishes a track state, two passages (healthy, and with a strong +13 dB band fault)
+//! and the two sensors' acceleration blocks in real time, interleaved with every kind of bad
+//! message, and receives predicted bands, measured bands, deviations and diagnostics.
+//!
+//! Checked against the library, computed on the same data:
+//! * what the node published = [`Pipeline`] run on the messages as sent (predicted bands up to
+//!   their header stamp, which is the node's receipt time; measured bands and deviations
+//!   exactly, CDR bytes compared, so NaN = NaN);
+//! * live vs replay: [`Pipeline`] run on the node's own bag gives byte-identical predicted
+//!   bands, measured bands and deviations, and identical diagnostics up to the last input;
+//! * the bag holds every message sent (recording went on through the bad messages), the bad
+//!   messages are counted per cause in /diagnostics, the node exits 0 on SIGINT.
+
+mod netns;
+
+use futures::StreamExt;
+use ros2_client::{Context, MessageTypeName, Name, NodeName, NodeOptions, Publisher};
+use std::collections::BTreeMap;
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+use symtrack::bag::{BagReader, now_ns};
+use symtrack::config::LoadedParams;
+use symtrack::monitor::demo::{BandFault, DemoPassage, DemoSpec, demo_messages};
+use symtrack::monitor::{Monitor, MonitorConfig, Output, Pipeline, decode_event};
+use symtrack::ros::{
+    AccelerationBlock, DiagnosticArray, Header, PsdBands, RosMessage, SpectrumDeviation, Time,
+    TrackState, TrainPassage,
+};
+
+const NAMESPACE: &str = "/e2e";
+
+/// Kills the node on every path out of the test.
+struct NodeProcess {
+    child: Child,
+    stderr: std::sync::mpsc::Receiver<String>,
+    log: Vec<String>,
+}
+
+impl NodeProcess {
+    fn start(record_dir: &Path) -> NodeProcess {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_symtrack"))
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .args(["node", "--params-file", "config/site.yaml"])
+            .args(overrides().iter().flat_map(|o| ["--set", o.as_str()]))
+            .arg("--record-dir")
+            .arg(record_dir)
+            .args(["--run-for", "120"])
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("start symtrack node");
+        let err = child.stderr.take().expect("stderr");
+        let (tx, rx) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            for line in BufReader::new(err).lines().map_while(Result::ok) {
+                if tx.send(line).is_err() {
+                    break;
+                }
+            }
+        });
+        NodeProcess {
+            child,
+            stderr: rx,
+            log: Vec::new(),
+        }
+    }
+
+    fn wait_for_line(&mut self, needle: &str, timeout: Duration) -> bool {
+        let end = Instant::now() + timeout;
+        while Instant::now() < end {
+            match self.stderr.recv_timeout(Duration::from_millis(100)) {
+                Ok(l) => {
+                    let hit = l.contains(needle);
+                    self.log.push(l);
+                    if hit {
+                        return true;
+                    }
+                }
+                Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {}
+                Err(_) => return false,
+            }
+        }
+        false
+    }
+
+    /// SIGINT, then the exit status and the rest of stderr.
+    fn interrupt(&mut self) -> (Option<i32>, Vec<String>) {
+        let _ = Command::new("kill")
+            .args(["-INT", &self.child.id().to_string()])
+            .status();
+        let end = Instant::now() + Duration::from_secs(20);
+        let status = loop {
+            if let Ok(Some(s)) = self.child.try_wait() {
+                break s.code();
+            }
+            if Instant::now() > end {
+                let _ = self.child.kill();
+                break None;
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        };
+        while let Ok(l) = self.stderr.recv_timeout(Duration::from_millis(300)) {
+            self.log.push(l);
+        }
+        (status, self.log.clone())
+    }
+}
+
+impl Drop for NodeProcess {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+fn overrides() -> Vec<String> {
+    vec![
+        format!("node.namespace={NAMESPACE}"),
+        "node.pipeline.tick_s=0.5".into(),
+        "node.pipeline.finalize_delay_s=0.5".into(),
+        "node.pipeline.stale_timeout_s=3.0".into(),
+    ]
+}
+
+fn loaded() -> LoadedParams {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    symtrack::config::load(&root.join("config/site.yaml"), &overrides()).expect("site.yaml")
+}
+
+fn pipeline(loaded: &LoadedParams) -> Pipeline {
+    let node = &loaded.params.node;
+    let cfg = MonitorConfig::from_params(loaded, node.all_sensor_ids());
+    let monitor = Monitor::new(loaded.clone(), loaded.params.monitoring.clone(), cfg).unwrap();
+    Pipeline::new(monitor, node.pipeline.tick_s, &node.imu_sensors()).unwrap()
+}
+
+/// One message to send: topic, type, offset from the start (ns), CDR bytes.
+#[derive(Clone)]
+struct ToSend {
+    topic: String,
+    type_name: &'static str,
+    offset_ns: u64,
+    data: Vec<u8>,
+}
+
+fn header(ns: i64, frame: &str) -> Header {
+    Header {
+        stamp: Time::from_nanos(ns),
+        frame_id: frame.into(),
+    }
+}
+
+/// The demo scenario starting at `t0_ns` plus one message of every bad kind, sorted by time;
+/// offsets count from the returned base time (the earliest message, ns since the epoch).
+fn scenario(loaded: &LoadedParams, t0_ns: i64) -> (u64, Vec<ToSend>) {
+    let p = |v, fault| DemoPassage {
+        speed_mps: v,
+        generator: false,
+        fault,
+    };
+    let spec = DemoSpec {
+        sensors: vec!["rail_z_1".into(), "rail_z_2".into()],
+        sample_rate_hz: 5000.0,
+        block_len: 512,
+        passage_s: 2.5,
+        gap_s: 1.5,
+        floor_psd: 1e-8,
+        passages: vec![p(18.0, None), p(22.0, Some(BandFault::strong()))],
+        seed: 11,
+        t0_ns,
+    };
+    let topics = &loaded.params.node.topics;
+    let demo = demo_messages(loaded, &spec).unwrap();
+    let base = demo
+        .iter()
+        .map(|m| m.log_time_ns)
+        .min()
+        .unwrap()
+        .min(t0_ns as u64);
+    let at_t0 = t0_ns as u64 - base;
+    let mut out: Vec<ToSend> = demo
+        .into_iter()
+        .map(|m| {
+            let type_name = match m.info.type_name.as_str() {
+                n if n == AccelerationBlock::TYPE_NAME => AccelerationBlock::TYPE_NAME,
+                n if n == TrainPassage::TYPE_NAME => TrainPassage::TYPE_NAME,
+                n if n == TrackState::TYPE_NAME => TrackState::TYPE_NAME,
+                n => panic!("unexpected demo type {n}"),
+            };
+            let topic = match type_name {
+                t if t == AccelerationBlock::TYPE_NAME => &topics.acceleration,
+                t if t == TrainPassage::TYPE_NAME => &topics.train_passage,
+                _ => &topics.track_state,
+            };
+            ToSend {
+                topic: topic.clone(),
+                type_name,
+                offset_ns: m.log_time_ns - base,
+                data: m.data,
+            }
+        })
+        .collect();
+    // Bad input, in the quiet time before the first passage (0.4 … 0.9 s).
+    let block = |id: &str, rate: f64, samples: Vec<f32>| AccelerationBlock {
+        header: header(t0_ns + 400_000_000, id),
+        sensor_id: id.into(),
+        axis: AccelerationBlock::AXIS_Z,
+        sample_rate_hz: rate,
+        sequence: 1_000_000,
+        full_scale_mps2: 0.0,
+        samples_mps2: samples,
+    };
+    let passage = |id: &str, speed: f64, start: i64, end: i64| TrainPassage {
+        header: header(t0_ns + 400_000_000, ""),
+        passage_id: id.into(),
+        train_id: "bad".into(),
+        speed_mps: speed,
+        passage_start: Time::from_nanos(t0_ns + start),
+        passage_end: Time::from_nanos(t0_ns + end),
+        ..Default::default()
+    };
+    let bad: Vec<(&'static str, &String, Vec<u8>)> = vec![
+        (
+            AccelerationBlock::TYPE_NAME,
+            &topics.acceleration,
+            block("rail_z_1", 5000.0, vec![0.1, f32::NAN, 0.2]).to_cdr(),
+        ),
+        (
+            AccelerationBlock::TYPE_NAME,
+            &topics.acceleration,
+            block("rail_z_2", 0.0, vec![0.1; 16]).to_cdr(),
+        ),
+        (
+            AccelerationBlock::TYPE_NAME,
+            &topics.acceleration,
+            block("rail_z_2", -5000.0, vec![0.1; 16]).to_cdr(),
+        ),
+        (
+            AccelerationBlock::TYPE_NAME,
+            &topics.acceleration,
+            block("rail_z_1", 5000.0, vec![]).to_cdr(),
+        ),
+        (
+            AccelerationBlock::TYPE_NAME,
+            &topics.acceleration,
+            block("rail_z_9", 5000.0, vec![0.1; 16]).to_cdr(),
+        ),
+        (
+            TrainPassage::TYPE_NAME,
+            &topics.train_passage,
+            passage("bad-speed-0", 0.0, 0, 1).to_cdr(),
+        ),
+        (
+            TrainPassage::TYPE_NAME,
+            &topics.train_passage,
+            passage("bad-speed-absurd", 9.0e3, 0, 1).to_cdr(),
+        ),
+        (
+            TrainPassage::TYPE_NAME,
+            &topics.train_passage,
+            passage("bad-end", 12.0, 900_000_000, 800_000_000).to_cdr(),
+        ),
+    ];
+    for (i, (type_name, topic, data)) in bad.into_iter().enumerate() {
+        out.push(ToSend {
+            topic: topic.clone(),
+            type_name,
+            offset_ns: at_t0 + 400_000_000 + 50_000_000 * i as u64,
+            data,
+        });
+    }
+    out.sort_by_key(|m| m.offset_ns);
+    (base, out)
+}
+
+/// Library run on the sent messages with their scheduled times.
+fn expected(loaded: &LoadedParams, msgs: &[ToSend], t0_ns: u64) -> Vec<Output> {
+    let mut p = pipeline(loaded);
+    let mut out = Vec::new();
+    for m in msgs {
+        let (_, e) = p.message(&m.topic, m.type_name, &m.data, t0_ns + m.offset_ns);
+        out.extend(e.into_iter().map(|e| e.output));
+    }
+    out.extend(p.finish(0).into_iter().map(|e| e.output));
+    out
+}
+
+fn cdr(o: &Output) -> Vec<u8> {
+    symtrack::monitor::output_cdr(o).1
+}
+
+/// Predicted bands without the header (its stamp is the receipt time of the passage).
+fn without_header(o: &Output) -> Vec<u8> {
+    match o {
+        Output::Predicted(p) => PsdBands {
+            header: Header::default(),
+            ..p.clone()
+        }
+        .to_cdr(),
+        o => cdr(o),
+    }
+}
+
+fn of_kind<'a>(outs: &'a [Output], kind: &str) -> Vec<&'a Output> {
+    outs.iter()
+        .filter(|o| {
+            matches!(
+                (kind, o),
+                ("predicted", Output::Predicted(_))
+                    | ("measured", Output::Measured(_))
+                    | ("deviation", Output::Deviation(_))
+                    | ("diagnostics", Output::Diagnostics(_))
+            )
+        })
+        .collect()
+}
+
+fn ros_type<M: RosMessage>() -> MessageTypeName {
+    let parts: Vec<&str> = M::TYPE_NAME.split('/').collect();
+    MessageTypeName::new(parts[0], parts[2])
+}
+
+fn reliable(depth: usize) -> ros2_client::QosProfile {
+    use ros2_client::qos::{History, WhenFull};
+    ros2_client::QosProfile::publisher_default()
+        .reliability_reliable(WhenFull::Wait(Duration::from_millis(500)))
+        .history(History::KeepLast { depth })
+}
+
+fn record_dir() -> PathBuf {
+    let d = std::env::temp_dir().join(format!("symtrack-node-live-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+#[test]
+fn live_node_end_to_end() {
+    if !netns::enter("live_node_end_to_end") {
+        return;
+    }
+    let loaded = loaded();
+    let dir = record_dir();
+    let mut node = NodeProcess::start(&dir);
+    assert!(
+        node.wait_for_line(": ready", Duration::from_secs(60)),
+        "node did not become ready: {:?}",
+        node.log
+    );
+
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .unwrap();
+    let received: Vec<(Instant, Output)>;
+    let sent: Vec<ToSend>;
+    let t0_ns: u64;
+    let mut passage_sent_at: BTreeMap<String, Instant> = BTreeMap::new();
+    {
+        let _guard = rt.enter();
+        let ctx = Context::new().expect("DDS context");
+        let mut client = ctx
+            .new_node(
+                NodeName::new("/e2e_client", "tester").unwrap(),
+                NodeOptions::new().enable_rosout(false),
+            )
+            .unwrap();
+        let spin = rt.spawn(client.spinner().unwrap().spin());
+        let topics = loaded.params.node.topics.clone();
+        let topic = |client: &mut ros2_client::Node, name: &str, t: MessageTypeName| {
+            client
+                .create_topic(&Name::parse(name).unwrap(), t, &reliable(200))
+                .unwrap()
+        };
+        let t_acc = topic(
+            &mut client,
+            &topics.acceleration,
+            ros_type::<AccelerationBlock>(),
+        );
+        let t_pas = topic(
+            &mut client,
+            &topics.train_passage,
+            ros_type::<TrainPassage>(),
+        );
+        let t_trk = topic(&mut client, &topics.track_state, ros_type::<TrackState>());
+        let t_pre = topic(&mut client, &topics.predicted_bands, ros_type::<PsdBands>());
+        let t_mea = topic(&mut client, &topics.measured_bands, ros_type::<PsdBands>());
+        let t_dev = topic(
+            &mut client,
+            &topics.spectrum_deviation,
+            ros_type::<SpectrumDeviation>(),
+        );
+        let t_dia = topic(
+            &mut client,
+            &topics.diagnostics,
+            ros_type::<DiagnosticArray>(),
+        );
+        let p_acc: Publisher<AccelerationBlock> = client.create_publisher(&t_acc, None).unwrap();
+        let p_pas: Publisher<TrainPassage> = client.create_publisher(&t_pas, None).unwrap();
+        let p_trk: Publisher<TrackState> = client.create_publisher(&t_trk, None).unwrap();
+        let s_pre = client
+            .create_subscription::<PsdBands>(&t_pre, None)
+            .unwrap();
+        let s_mea = client
+            .create_subscription::<PsdBands>(&t_mea, None)
+            .unwrap();
+        let s_dev = client
+            .create_subscription::<SpectrumDeviation>(&t_dev, None)
+            .unwrap();
+        let s_dia = client
+            .create_subscription::<DiagnosticArray>(&t_dia, None)
+            .unwrap();
+
+        let discovery = Instant::now();
+        rt.block_on(async {
+            let all = async {
+                p_acc.wait_for_subscription(&client).await;
+                p_pas.wait_for_subscription(&client).await;
+                p_trk.wait_for_subscription(&client).await;
+                s_pre.wait_for_publisher(&client).await;
+                s_mea.wait_for_publisher(&client).await;
+                s_dev.wait_for_publisher(&client).await;
+                s_dia.wait_for_publisher(&client).await;
+            };
+            tokio::time::timeout(Duration::from_secs(30), all)
+                .await
+                .expect("node and test client did not match within 30 s");
+        });
+        println!("discovery: {:.2} s", discovery.elapsed().as_secs_f64());
+
+        let (base, msgs) = scenario(&loaded, (now_ns() + 700_000_000) as i64);
+        t0_ns = base;
+        sent = msgs;
+        let lead = Duration::from_nanos(base.saturating_sub(now_ns()));
+        let start = Instant::now() + lead;
+        let n_dev_expected = 4;
+        let collected = rt.block_on(async {
+            let mut got: Vec<(Instant, Output)> = Vec::new();
+            let mut pre = Box::pin(s_pre.async_stream());
+            let mut mea = Box::pin(s_mea.async_stream());
+            let mut dev = Box::pin(s_dev.async_stream());
+            let mut dia = Box::pin(s_dia.async_stream());
+            let mut i = 0usize;
+            let mut deadline: Option<tokio::time::Instant> = None;
+            loop {
+                let next_send = sent
+                    .get(i)
+                    .map(|m| start + Duration::from_nanos(m.offset_ns));
+                let send_at = next_send.map(tokio::time::Instant::from_std);
+                tokio::select! {
+                    _ = async { tokio::time::sleep_until(send_at.unwrap()).await }, if send_at.is_some() => {
+                        let m = &sent[i];
+                        i += 1;
+                        match m.type_name {
+                            t if t == AccelerationBlock::TYPE_NAME => {
+                                p_acc.async_publish(AccelerationBlock::from_cdr(&m.data).unwrap()).await.unwrap()
+                            }
+                            t if t == TrainPassage::TYPE_NAME => {
+                                let p = TrainPassage::from_cdr(&m.data).unwrap();
+                                passage_sent_at.insert(p.passage_id.clone(), Instant::now());
+                                p_pas.async_publish(p).await.unwrap()
+                            }
+                            _ => p_trk.async_publish(TrackState::from_cdr(&m.data).unwrap()).await.unwrap(),
+                        }
+                        if i == sent.len() {
+                            deadline = Some(tokio::time::Instant::now() + Duration::from_secs(20));
+                        }
+                    }
+                    Some(Ok((m, _))) = pre.next() => got.push((Instant::now(), Output::Predicted(m))),
+                    Some(Ok((m, _))) = mea.next() => got.push((Instant::now(), Output::Measured(m))),
+                    Some(Ok((m, _))) = dev.next() => got.push((Instant::now(), Output::Deviation(m))),
+                    Some(Ok((m, _))) = dia.next() => got.push((Instant::now(), Output::Diagnostics(m))),
+                    _ = async { tokio::time::sleep_until(deadline.unwrap()).await }, if deadline.is_some() => break,
+                }
+                let n_dev = got.iter().filter(|(_, o)| matches!(o, Output::Deviation(_))).count();
+                if i == sent.len() && n_dev >= n_dev_expected {
+                    // One more diagnostics tick after the last deviation.
+                    let until = tokio::time::Instant::now() + Duration::from_millis(1200);
+                    while let Ok(Some(Ok((m, _)))) = tokio::time::timeout_at(until, dia.next()).await {
+                        got.push((Instant::now(), Output::Diagnostics(m)));
+                    }
+                    break;
+                }
+            }
+            got
+        });
+        received = collected;
+        client.stop_spinner();
+        let _ = rt.block_on(async { tokio::time::timeout(Duration::from_secs(1), spin).await });
+    }
+
+    let (status, log) = node.interrupt();
+    println!("node stderr:\n  {}", log.join("\n  "));
+    assert_eq!(status, Some(0), "node exit status");
+    assert!(log.iter().any(|l| l.contains("stopped (SIGINT)")));
+
+    // Passage → predicted bands at the test client (DDS both ways included).
+    for (id, t) in &passage_sent_at {
+        if let Some((at, _)) = received
+            .iter()
+            .find(|(_, o)| matches!(o, Output::Predicted(p) if &p.passage_id == id))
+        {
+            println!(
+                "passage {id}: predicted bands after {:.1} ms",
+                (*at - *t).as_secs_f64() * 1e3
+            );
+        }
+    }
+
+    let got: Vec<Output> = received.into_iter().map(|(_, o)| o).collect();
+    let exp = expected(&loaded, &sent, t0_ns);
+    for kind in ["predicted", "measured", "deviation"] {
+        let g: Vec<Vec<u8>> = of_kind(&got, kind)
+            .into_iter()
+            .map(without_header)
+            .collect();
+        let e: Vec<Vec<u8>> = of_kind(&exp, kind)
+            .into_iter()
+            .map(without_header)
+            .collect();
+        assert_eq!(g.len(), 4, "{kind}: 2 passages × 2 sensors received");
+        assert_eq!(g, e, "{kind}: node output = library on the same data");
+    }
+    let verdicts: Vec<(String, u8)> = of_kind(&got, "deviation")
+        .into_iter()
+        .map(|o| match o {
+            Output::Deviation(d) => (d.sensor_id.clone(), d.verdict),
+            _ => unreachable!(),
+        })
+        .collect();
+    assert_eq!(
+        verdicts.iter().map(|v| v.1).collect::<Vec<_>>(),
+        vec![0, 0, 2, 2],
+        "healthy passage OK, faulty passage ERROR: {verdicts:?}"
+    );
+    let measured_has_data = of_kind(&got, "measured").iter().all(|o| {
+        matches!(o, Output::Measured(m) if !m.measured_psd.is_empty() && m.measured_psd.len() == m.predicted_psd.len())
+    });
+    assert!(measured_has_data);
+
+    // Bad messages: counted per cause and reported in /diagnostics.
+    let last_diag = of_kind(&got, "diagnostics")
+        .into_iter()
+        .next_back()
+        .and_then(|o| match o {
+            Output::Diagnostics(d) => Some(d.clone()),
+            _ => None,
+        })
+        .expect("diagnostics received");
+    let input = last_diag
+        .status
+        .iter()
+        .find(|s| s.name == "symtrack_monitor: input")
+        .expect("input status");
+    let counts: BTreeMap<&str, &str> = input
+        .values
+        .iter()
+        .map(|kv| (kv.key.as_str(), kv.value.as_str()))
+        .collect();
+    for (cause, n) in [
+        ("non_finite_samples", "1"),
+        ("bad_sample_rate", "2"),
+        ("empty_block", "1"),
+        ("unknown_sensor", "1"),
+        ("bad_speed", "2"),
+        ("end_before_start", "1"),
+    ] {
+        assert_eq!(counts.get(cause), Some(&n), "{cause} in {counts:?}");
+    }
+    assert!(
+        log.iter().any(|l| l.contains("bad input:")),
+        "summary reports bad input"
+    );
+
+    // The bag: every sent message, and its replay equals what the node published.
+    let reader = BagReader::open([&dir]).expect("node bag");
+    let msgs: Vec<_> = reader.map(|m| m.expect("bag message")).collect();
+    let inputs: Vec<&_> = msgs
+        .iter()
+        .filter(|m| matches!(decode_event(m.type_name(), &m.data), Ok(Some(_))))
+        .collect();
+    assert_eq!(inputs.len(), sent.len(), "every sent message recorded");
+    let mut sent_bytes: Vec<&[u8]> = sent.iter().map(|m| m.data.as_slice()).collect();
+    let mut rec_bytes: Vec<&[u8]> = inputs.iter().map(|m| m.data.as_slice()).collect();
+    sent_bytes.sort();
+    rec_bytes.sort();
+    assert!(sent_bytes == rec_bytes, "recorded payloads = sent payloads");
+
+    let mut replay = pipeline(&loaded);
+    let mut replayed = Vec::new();
+    for m in &msgs {
+        let (_, e) = replay.message(m.topic(), m.type_name(), &m.data, m.log_time_ns);
+        replayed.extend(e.into_iter().map(|e| e.output));
+    }
+    let last_input_ns = inputs.last().unwrap().log_time_ns;
+    for kind in ["predicted", "measured", "deviation"] {
+        let g: Vec<Vec<u8>> = of_kind(&got, kind).into_iter().map(cdr).collect();
+        let r: Vec<Vec<u8>> = of_kind(&replayed, kind).into_iter().map(cdr).collect();
+        assert_eq!(
+            g, r,
+            "{kind}: live = replay of the node's bag, byte for byte"
+        );
+    }
+    let diag_upto = |outs: &[Output]| -> Vec<Vec<u8>> {
+        of_kind(outs, "diagnostics")
+            .into_iter()
+            .filter(|o| matches!(o, Output::Diagnostics(d) if d.header.stamp.to_unix_nanos() <= last_input_ns))
+            .map(cdr)
+            .collect()
+    };
+    let live_diag = diag_upto(&got);
+    assert!(live_diag.len() >= 8, "{} diagnostics", live_diag.len());
+    assert_eq!(
+        live_diag,
+        diag_upto(&replayed),
+        "diagnostics: live = replay up to the last input"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
