@@ -558,7 +558,8 @@ fn run_in_netns() {
         floor_psd: 1e-8,
         passages: vec![passage(None), passage(Some(BandFault::strong()))],
         seed: 7,
-        t0_ns: (now_ns() + 3_000_000_000) as i64,
+        // Lead time for the peer: start-up ~0.3 s, discovery ~0.1 s, settle 0.5 s.
+        t0_ns: (now_ns() + 2_000_000_000) as i64,
     };
     assert_eq!(spec.sensors, ["rail_z_1", "rail_z_2"]);
     let msgs = demo_messages(&loaded, &spec).expect("scenario");
@@ -627,6 +628,11 @@ fn run_in_netns() {
         .unwrap_or_else(|e| panic!("{e}"));
     println!("{}", node.output());
     assert!(node_status.success(), "the node exited with {node_status}");
+    let node_log = node.output();
+    assert!(
+        !node_log.contains("bad input:") && node_log.contains("(0 publish errors)"),
+        "the node reports bad input or publish errors"
+    );
     let total_s = t_start.elapsed().as_secs_f64();
 
     // What the peer received.
