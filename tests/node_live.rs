@@ -623,3 +623,132 @@ fn live_node_end_to_end() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `symtrack replay --rate R` republishes the bag (originals with their recorded QoS, plus
+/// the derived topics) in real time × R: a ros2-client subscriber receives every deviation
+/// (reliable) and the acceleration blocks (best effort, loopback: none lost) with the
+/// recorded spacing divided by R.
+#[test]
+fn replay_rate_republishes_to_ros_topics() {
+    if !netns::enter("replay_rate_republishes_to_ros_topics") {
+        return;
+    }
+    use ros2_client::qos::History;
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let bag = root.join("bags/demo.mcap");
+    let blocks_in_bag: Vec<u64> = BagReader::open([&bag])
+        .unwrap()
+        .map(|m| m.unwrap())
+        .filter(|m| m.type_name() == AccelerationBlock::TYPE_NAME)
+        .map(|m| m.log_time_ns)
+        .collect();
+    let span_s = (blocks_in_bag.last().unwrap() - blocks_in_bag[0]) as f64 * 1e-9;
+    let rate = 16.0;
+
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .unwrap();
+    let _guard = rt.enter();
+    let ctx = Context::new().expect("DDS context");
+    let mut client = ctx
+        .new_node(
+            NodeName::new("/e2e_client", "listener").unwrap(),
+            NodeOptions::new().enable_rosout(false),
+        )
+        .unwrap();
+    let spin = rt.spawn(client.spinner().unwrap().spin());
+    let best_effort =
+        ros2_client::QosProfile::subscription_default().history(History::KeepLast { depth: 2000 });
+    let t_acc = client
+        .create_topic(
+            &Name::parse("/symtrack/acceleration").unwrap(),
+            ros_type::<AccelerationBlock>(),
+            &best_effort,
+        )
+        .unwrap();
+    let t_dev = client
+        .create_topic(
+            &Name::parse("/symtrack/spectrum_deviation").unwrap(),
+            ros_type::<SpectrumDeviation>(),
+            &reliable(200),
+        )
+        .unwrap();
+    let s_acc = client
+        .create_subscription::<AccelerationBlock>(&t_acc, None)
+        .unwrap();
+    let s_dev = client
+        .create_subscription::<SpectrumDeviation>(&t_dev, None)
+        .unwrap();
+
+    struct Kill(Option<Child>);
+    impl Drop for Kill {
+        fn drop(&mut self) {
+            if let Some(c) = self.0.as_mut() {
+                let _ = c.kill();
+                let _ = c.wait();
+            }
+        }
+    }
+    let mut child = Kill(Some(
+        Command::new(env!("CARGO_BIN_EXE_symtrack"))
+            .current_dir(root)
+            .args(["replay", "bags/demo.mcap", "--params", "config/paper.yaml"])
+            .args(["--rate", &rate.to_string(), "--discovery-wait-s", "1.5"])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap(),
+    ));
+    let (acc, devs) = rt.block_on(async {
+        let mut acc: Vec<Instant> = Vec::new();
+        let mut devs: Vec<SpectrumDeviation> = Vec::new();
+        let mut a = Box::pin(s_acc.async_stream());
+        let mut d = Box::pin(s_dev.async_stream());
+        let end = tokio::time::Instant::now() + Duration::from_secs(60);
+        loop {
+            tokio::select! {
+                Some(Ok(_)) = a.next() => acc.push(Instant::now()),
+                Some(Ok((m, _))) = d.next() => devs.push(m),
+                _ = tokio::time::sleep_until(end) => break,
+                _ = tokio::time::sleep(Duration::from_secs(2)), if !acc.is_empty() => break,
+            }
+        }
+        (acc, devs)
+    });
+    let out = child.0.take().unwrap().wait_with_output().unwrap();
+    client.stop_spinner();
+    let _ = rt.block_on(async { tokio::time::timeout(Duration::from_secs(1), spin).await });
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    println!("{stdout}{}", String::from_utf8_lossy(&out.stderr));
+    assert!(out.status.success(), "replay --rate failed");
+    assert!(stdout.contains("republished"), "summary line");
+    assert_eq!(
+        devs.len(),
+        12,
+        "6 passages × 2 sensors of deviations (reliable)"
+    );
+    assert_eq!(
+        devs.iter().filter(|d| d.verdict == 2).count(),
+        4,
+        "the two faulty passages"
+    );
+    assert_eq!(
+        acc.len(),
+        blocks_in_bag.len(),
+        "every acceleration block (loopback)"
+    );
+    let got_s = (*acc.last().unwrap() - acc[0]).as_secs_f64();
+    let want_s = span_s / rate;
+    println!(
+        "blocks: {} over {got_s:.2} s, recorded span {span_s:.1} s / {rate} = {want_s:.2} s",
+        acc.len()
+    );
+    // Pacing: sleep_until on a tokio timer (1 ms resolution) ⇒ within 25 % of the recorded
+    // spacing even on a loaded 2-core machine (late wake-ups only stretch the span).
+    assert!(
+        (got_s / want_s - 1.0).abs() < 0.25,
+        "{got_s} s vs {want_s} s"
+    );
+}

@@ -36,9 +36,14 @@ pub struct ReplayArgs {
     /// Diagnostics period (s of log time; default node.pipeline.tick_s of the parameters).
     #[arg(long, value_name = "S")]
     tick_s: Option<f64>,
-    /// Republish to ROS 2 at R× recorded speed (not available yet).
+    /// After processing, republish the bag's messages and the derived topics to ROS 2 at
+    /// R × recorded speed (like `ros2 bag play --rate R`; ROS_DOMAIN_ID and
+    /// ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST are honoured).
     #[arg(long, value_name = "R")]
     rate: Option<f64>,
+    /// With --rate: wait this long for subscribers to match before the first message (s).
+    #[arg(long, value_name = "S", default_value_t = 2.0)]
+    discovery_wait_s: f64,
 }
 
 /// Totals printed at the end.
@@ -48,10 +53,12 @@ struct Counts {
 }
 
 pub fn run(a: ReplayArgs) -> CliResult<()> {
-    if a.rate.is_some() {
-        return Err(CliError::Usage(
-            "replay --rate: republishing to ROS 2 is not available yet (replay offline without --rate)".into(),
-        ));
+    if let Some(r) = a.rate
+        && !(r.is_finite() && r > 0.0)
+    {
+        return Err(CliError::Usage(format!(
+            "--rate {r}: must be > 0 (1 = recorded speed)"
+        )));
     }
     if let Some(t) = a.tick_s
         && !(t.is_finite() && t > 0.0)
@@ -117,7 +124,7 @@ pub fn run(a: ReplayArgs) -> CliResult<()> {
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     let mut written: Vec<(String, crate::ros::TypeInfo, u64, u64, Vec<u8>)> = Vec::new();
-    let keep = a.out.is_some();
+    let keep = a.out.is_some() || a.rate.is_some();
     let topics = &node.topics;
     let emit = |outs: Vec<Emitted>, written: &mut Vec<_>| {
         if keep {
@@ -179,6 +186,10 @@ pub fn run(a: ReplayArgs) -> CliResult<()> {
     let monitor = pipeline.monitor();
     bar.finish_and_clear();
 
+    let republished = match a.rate {
+        Some(rate) => Some(republish_all(&a, &written, rate)?),
+        None => None,
+    };
     if let Some(out) = &a.out {
         if out.exists() {
             std::fs::remove_file(out).map_err(super::runtime("replacing --out"))?;
@@ -206,6 +217,19 @@ pub fn run(a: ReplayArgs) -> CliResult<()> {
         }
     }
     print_summary(&monitor, &counts, &damage, read_error.as_deref());
+    if let (Some(r), Some(rate)) = (republished, a.rate) {
+        println!(
+            "republished {} messages on {} topics in {:.1} s (rate {rate}){}",
+            r.sent,
+            r.topics,
+            r.wall_s,
+            if r.skipped > 0 {
+                format!(", {} skipped (not little-endian CDR)", r.skipped)
+            } else {
+                String::new()
+            }
+        );
+    }
     Ok(())
 }
 
@@ -374,4 +398,46 @@ fn print_summary(m: &Monitor, c: &Counts, damage: &[String], read_error: Option<
             b.join(", ")
         }
     );
+}
+
+/// `--rate`: the original messages (with their recorded QoS) and the derived topics, in
+/// log-time order, to ROS 2.
+fn republish_all(
+    a: &ReplayArgs,
+    written: &[(String, crate::ros::TypeInfo, u64, u64, Vec<u8>)],
+    rate: f64,
+) -> CliResult<crate::ros::republish::RepublishReport> {
+    use crate::ros::republish::{Outgoing, republish};
+    if !(a.discovery_wait_s.is_finite() && (0.0..=600.0).contains(&a.discovery_wait_s)) {
+        return Err(CliError::Usage(format!(
+            "--discovery-wait-s {}: must be 0..=600 s",
+            a.discovery_wait_s
+        )));
+    }
+    let reader = BagReader::open(&a.inputs).map_err(super::runtime("opening the bags"))?;
+    let qos: std::collections::BTreeMap<String, crate::ros::QosProfile> = reader
+        .channels()
+        .iter()
+        .filter_map(|c| Some((c.topic.clone(), c.offered_qos().ok()?.into_iter().next()?)))
+        .collect();
+    let mut msgs: Vec<Outgoing> = written
+        .iter()
+        .map(|(topic, info, log, _, data)| Outgoing {
+            topic: topic.clone(),
+            type_name: info.type_name.clone(),
+            qos: qos.get(topic).cloned(),
+            log_time_ns: *log,
+            data: data.clone(),
+        })
+        .collect();
+    msgs.sort_by_key(|m| m.log_time_ns);
+    let (domain, localhost) = crate::ros::node::dds_environment().map_err(CliError::Usage)?;
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .map_err(super::runtime("starting the async runtime"))?;
+    let wait = std::time::Duration::from_secs_f64(a.discovery_wait_s);
+    rt.block_on(republish(msgs, rate, domain, localhost, wait))
+        .map_err(CliError::Runtime)
 }

@@ -9,7 +9,8 @@
 //! * [`schema`]: `ros2msg` schema texts with dependencies, as rosbag2 writes them;
 //! * [`qos`]: QoS profiles and the `offered_qos_profiles` channel metadata;
 //! * [`msgdef`]: a `.msg` parser;
-//! * [`node`]: the live monitoring node (ros2-client + tokio), [`params`]: its ROS parameters.
+//! * [`node`]: the live monitoring node (ros2-client + tokio), [`params`]: its ROS parameters,
+//!   [`republish`]: recorded messages back to ROS 2 topics (`replay --rate`).
 
 pub mod cdr;
 pub mod message;
@@ -18,6 +19,7 @@ pub mod msgs;
 pub mod node;
 pub mod params;
 pub mod qos;
+pub mod republish;
 pub mod schema;
 
 pub use cdr::{CdrError, from_cdr, to_cdr_le};
