@@ -752,3 +752,35 @@ fn replay_rate_republishes_to_ros_topics() {
         "{got_s} s vs {want_s} s"
     );
 }
+
+/// The ament wrapper (`ros/symtrack_ros/scripts/symtrack_node`, what `ros2 run` and the launch
+/// file start) with the `--ros-args` tail launch_ros generates: the node comes up under the
+/// remapped name in the remapped namespace with the parameter file, and stops cleanly.
+#[test]
+fn launch_wrapper_accepts_ros_args() {
+    if !netns::enter("launch_wrapper_accepts_ros_args") {
+        return;
+    }
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let out = Command::new(root.join("ros/symtrack_ros/scripts/symtrack_node"))
+        .current_dir(root)
+        .env("SYMTRACK_BIN", env!("CARGO_BIN_EXE_symtrack"))
+        .args(["--run-for", "1", "--no-record", "--ros-args"])
+        .args(["-r", "__node:=monitor_a", "-r", "__ns:=/site_7"])
+        .args([
+            "--params-file",
+            "config/site.yaml",
+            "-p",
+            "node.pipeline.tick_s:=0.5",
+        ])
+        .output()
+        .expect("run the wrapper");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    println!("{stderr}");
+    assert!(out.status.success(), "wrapper exit status");
+    assert!(
+        stderr.contains("symtrack node /site_7/monitor_a: ready"),
+        "{stderr}"
+    );
+    assert!(stderr.contains("stopped (run time elapsed)"), "{stderr}");
+}
