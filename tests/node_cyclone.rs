@@ -495,7 +495,12 @@ fn run_in_netns() {
     let cyclone_xml = manifest.join("tests/interop/cyclone_lo.xml");
     let work = unique_dir("node-cyclone");
     let rec_dir = work.join("rec");
-    let overrides = vec![format!("node.pipeline.finalize_delay_s={FINALIZE_DELAY_S}")];
+    // Reliable sensor data: the outputs are compared with the library bit for bit, so no block
+    // may be lost (best-effort delivery is exercised by tests/node_live.rs, replay --rate).
+    let overrides = vec![
+        format!("node.pipeline.finalize_delay_s={FINALIZE_DELAY_S}"),
+        "node.qos.sensor_data.reliability=reliable".to_string(),
+    ];
     let loaded = symtrack::config::load(&site, &overrides).expect("config/site.yaml");
     let nc = loaded.params.node.clone();
     assert_eq!(

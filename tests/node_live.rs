@@ -125,6 +125,9 @@ fn overrides() -> Vec<String> {
         "node.pipeline.tick_s=0.5".into(),
         "node.pipeline.finalize_delay_s=0.5".into(),
         "node.pipeline.stale_timeout_s=3.0".into(),
+        // Reliable sensor data: outputs are compared with the library bit for bit, so no block
+        // may be lost (best-effort delivery is exercised by the replay --rate test below).
+        "node.qos.sensor_data.reliability=reliable".into(),
     ]
 }
 
@@ -734,10 +737,15 @@ fn replay_rate_republishes_to_ros_topics() {
         4,
         "the two faulty passages"
     );
-    assert_eq!(
+    // The blocks were recorded best effort and are republished so: no delivery guarantee. On
+    // loopback nothing is lost on an idle machine; under CI load (parallel test binaries on two
+    // cores) 7 of 1348 were once dropped by the receiving socket. Require ≥ 97 %: republishing
+    // works and nothing systematic (a topic, a QoS mismatch, a rate error) is missing.
+    assert!(
+        acc.len() as f64 >= 0.97 * blocks_in_bag.len() as f64,
+        "{} of {} acceleration blocks received",
         acc.len(),
-        blocks_in_bag.len(),
-        "every acceleration block (loopback)"
+        blocks_in_bag.len()
     );
     let got_s = (*acc.last().unwrap() - acc[0]).as_secs_f64();
     let want_s = span_s / rate;

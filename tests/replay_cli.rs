@@ -265,8 +265,14 @@ fn replay_counts_bad_messages_and_continues() {
 }
 
 #[test]
-fn replay_rate_is_not_available_yet() {
-    let o = run(&["replay", "Cargo.toml", "--rate", "1"]);
-    assert_eq!(o.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("not available yet"));
+fn replay_rate_out_of_range_is_a_usage_error() {
+    for bad in ["0", "-2", "nan", "inf"] {
+        let o = run(&["replay", "bags/demo.mcap", &format!("--rate={bad}")]);
+        assert_eq!(o.status.code(), Some(2), "--rate {bad}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            err.contains("--rate") && err.contains("must be > 0"),
+            "{err}"
+        );
+    }
 }

@@ -126,6 +126,15 @@ pub fn run(a: ReplayArgs) -> CliResult<()> {
     let mut written: Vec<(String, crate::ros::TypeInfo, u64, u64, Vec<u8>)> = Vec::new();
     let keep = a.out.is_some() || a.rate.is_some();
     let topics = &node.topics;
+    // A bag recorded by the node already holds derived topics: --out and --rate carry the
+    // replay's own outputs instead of the recorded ones (identical up to the last input).
+    let derived_topics: BTreeSet<&str> = [
+        topics.predicted_bands.as_str(),
+        topics.measured_bands.as_str(),
+        topics.spectrum_deviation.as_str(),
+        topics.diagnostics.as_str(),
+    ]
+    .into();
     let emit = |outs: Vec<Emitted>, written: &mut Vec<_>| {
         if keep {
             for e in outs {
@@ -169,7 +178,7 @@ pub fn run(a: ReplayArgs) -> CliResult<()> {
         bar.inc(1);
         counts.messages += 1;
         let (_, outs) = pipeline.message(m.topic(), m.type_name(), &m.data, m.log_time_ns);
-        if keep {
+        if keep && !derived_topics.contains(m.topic()) {
             written.push((
                 m.topic().to_string(),
                 m.channel.type_info(),

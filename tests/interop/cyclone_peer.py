@@ -252,7 +252,9 @@ def main():
         scenario = json.load(fh)
     t_begin = time.time()
     dp = DomainParticipant(0)
-    sensor_qos = Qos(Policy.Reliability.BestEffort, Policy.History.KeepLast(100))
+    # Reliable (the node is started with node.qos.sensor_data.reliability=reliable): the test
+    # compares the node's outputs with the library bit for bit, so no block may be lost.
+    sensor_qos = Qos(Policy.Reliability.Reliable(duration(milliseconds=100)), Policy.History.KeepLast(1000))
     event_qos = Qos(Policy.Reliability.Reliable(duration(milliseconds=100)), Policy.History.KeepLast(10))
     # Keep every output sample until taken (the loop takes every few ms).
     output_qos = Qos(Policy.Reliability.Reliable(duration(milliseconds=100)), Policy.History.KeepLast(1000))
