@@ -359,10 +359,41 @@ impl NodeConfig {
                 ));
             }
         }
+        let mut input_topics: Vec<(String, &str)> = vec![
+            ("node.topics.train_passage".into(), &t.train_passage),
+            ("node.topics.track_state".into(), &t.track_state),
+        ];
+        if !self.sensors.is_empty() {
+            input_topics.push(("node.topics.acceleration".into(), &t.acceleration));
+        }
+        for (id, p) in &self.imu {
+            input_topics.push((format!("node.imu.{id}.topic"), &p.topic));
+        }
+        for (i, (key, topic)) in input_topics.iter().enumerate() {
+            if let Some((other, _)) = input_topics[..i].iter().find(|(_, t)| t == topic) {
+                return Err(invalid(
+                    key,
+                    topic,
+                    &format!("must differ from {other} (one message type per topic)"),
+                ));
+            }
+        }
         for c in self.imu_sensors() {
             check_ros_name(&format!("node.imu.{}.topic", c.sensor_id), &c.topic, false)?;
-            c.validate()
-                .map_err(|m| invalid(&format!("node.imu.{}", c.sensor_id), "(entry)", &m))?;
+            // Messages read "<prefix>.<field> = <value>: <allowed>".
+            c.validate_as(&format!("node.imu.{}", c.sensor_id))
+                .map_err(|m| {
+                    match m
+                        .split_once(" = ")
+                        .and_then(|(k, r)| Some((k, r.split_once(": ")?)))
+                    {
+                        Some((k, (v, why))) => invalid(k, v, why),
+                        None => ConfigError::Parse {
+                            path: format!("node.imu.{}", c.sensor_id),
+                            message: m.clone(),
+                        },
+                    }
+                })?;
         }
         let p = &self.pipeline;
         if crate::predict::output(&p.output).is_none() {
@@ -464,5 +495,85 @@ impl NodeConfig {
         let mut v = self.sensors.clone();
         v.extend(self.imu.keys().cloned());
         v
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::config::{ConfigError, load};
+    use std::path::Path;
+
+    fn err(overrides: &[&str]) -> String {
+        let o: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+        match load(Path::new("config/site.yaml"), &o) {
+            Err(e @ ConfigError::Invalid { .. }) => e.to_string(),
+            other => panic!("{overrides:?}: expected an Invalid error, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn site_file_is_valid_and_names_the_node() {
+        let l = load(Path::new("config/site.yaml"), &[]).unwrap();
+        let n = &l.params.node;
+        assert_eq!(n.fully_qualified_name(), "/wayside/symtrack");
+        assert_eq!(n.all_sensor_ids(), ["rail_z_1", "rail_z_2"]);
+        assert_eq!(n.qos.sensor_data.profile().depth, 100);
+        // Physics-only files get the defaults.
+        let p = load(Path::new("config/paper.yaml"), &[]).unwrap();
+        assert_eq!(p.params.node, super::NodeConfig::default());
+    }
+
+    #[test]
+    fn bad_node_settings_name_key_value_and_range() {
+        for (o, want) in [
+            (
+                &["node.namespace=wayside"][..],
+                "node.namespace = wayside: absolute ROS name",
+            ),
+            (&["node.name=1st"], "node.name = 1st:"),
+            (
+                &["node.topics.diagnostics=/a//b"],
+                "node.topics.diagnostics = /a//b:",
+            ),
+            (
+                &["node.qos.events.depth=0"],
+                "node.qos.events.depth = 0: 1..=10000",
+            ),
+            (
+                &["node.sensors=[a, a]"],
+                "node.sensors = \"a\": non-empty, unique",
+            ),
+            (
+                &["node.topics.track_state=/symtrack/train_passage"],
+                "must differ from node.topics.train_passage",
+            ),
+            (
+                &["node.imu.imu_1={topic: /imu_1, sample_rate_hz: -5}"],
+                "node.imu.imu_1.sample_rate_hz = -5: must be > 0",
+            ),
+            (
+                &["node.imu.imu_1={topic: /symtrack/acceleration, sample_rate_hz: 1000}"],
+                "node.imu.imu_1.topic = /symtrack/acceleration: must differ",
+            ),
+            (
+                &["node.pipeline.points=3"],
+                "node.pipeline.points = 3: 16..=65536",
+            ),
+            (
+                &["node.pipeline.output=nope"],
+                "node.pipeline.output = nope:",
+            ),
+            (
+                &["node.recording.compression=gzip"],
+                "node.recording.compression = gzip: zstd, lz4 or none",
+            ),
+            (
+                &["node.recording.flush_interval_s=0"],
+                "node.recording.flush_interval_s = 0: > 0 s",
+            ),
+        ] {
+            let e = err(o);
+            assert!(e.contains(want), "{o:?}: {e}");
+        }
     }
 }

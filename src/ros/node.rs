@@ -208,7 +208,8 @@ impl Publishers {
 
 /// Runs the node until SIGINT/SIGTERM (or `run_for`), then finishes the bag and leaves the
 /// DDS graph. Errors before the node is up are returned; afterwards bad input and publish or
-/// recording failures are counted and logged, never fatal.
+/// recording failures are counted and logged, never fatal. Needs a multi-thread tokio
+/// runtime (the pipeline runs in `block_in_place`).
 pub async fn run(opts: NodeRunOptions) -> Result<NodeReport, String> {
     let loaded = opts.loaded;
     let nc = loaded.params.node.clone();
