@@ -595,6 +595,39 @@ fn live_node_end_to_end() {
     rec_bytes.sort();
     assert!(sent_bytes == rec_bytes, "recorded payloads = sent payloads");
 
+    // What the node said on /rosout is recorded too: each bad-input cause logged exactly once,
+    // the faulty passage's deviations logged as errors.
+    let logs: Vec<symtrack::ros::Log> = msgs
+        .iter()
+        .filter(|m| m.topic() == "/rosout")
+        .map(|m| m.decode::<symtrack::ros::Log>().expect("Log"))
+        .collect();
+    for cause in [
+        "non_finite_samples",
+        "bad_sample_rate",
+        "empty_block",
+        "unknown_sensor",
+        "bad_speed",
+        "end_before_start",
+    ] {
+        let n = logs
+            .iter()
+            .filter(|l| l.msg.starts_with(&format!("bad input: {cause} ")))
+            .count();
+        assert_eq!(
+            n,
+            1,
+            "{cause} logged once: {:?}",
+            logs.iter().map(|l| &l.msg).collect::<Vec<_>>()
+        );
+    }
+    let flagged = logs
+        .iter()
+        .filter(|l| l.level == symtrack::ros::Log::ERROR && l.msg.starts_with("passage demo-002"))
+        .count();
+    assert_eq!(flagged, 2, "one error log per sensor of the faulty passage");
+    assert!(logs.iter().all(|l| l.name == "symtrack"));
+
     let mut replay = pipeline(&loaded);
     let mut replayed = Vec::new();
     for m in &msgs {
@@ -619,9 +652,15 @@ fn live_node_end_to_end() {
     };
     let live_diag = diag_upto(&got);
     assert!(live_diag.len() >= 8, "{} diagnostics", live_diag.len());
+    let replay_diag = diag_upto(&replayed);
     assert_eq!(
-        live_diag,
-        diag_upto(&replayed),
+        live_diag.len(),
+        replay_diag.len(),
+        "diagnostics up to the last input"
+    );
+    let first_diff = live_diag.iter().zip(&replay_diag).position(|(a, b)| a != b);
+    assert_eq!(
+        first_diff, None,
         "diagnostics: live = replay up to the last input"
     );
     let _ = std::fs::remove_dir_all(&dir);

@@ -45,6 +45,7 @@ fn all_types() -> Vec<Described> {
         describe::<Vector3>(),
         describe::<Quaternion>(),
         describe::<Imu>(),
+        describe::<Log>(),
         describe::<AccelerationBlock>(),
         describe::<TrainPassage>(),
         describe::<TrackState>(),

@@ -9,7 +9,7 @@
 //! outputs up to the last recorded input.
 
 use super::{BadCause, Event, Monitor, Output, decode_event};
-use crate::ros::{AccelerationBlock, Imu, RosMessage, TypeInfo};
+use crate::ros::{AccelerationBlock, Imu, RosMessage, TrackState, TrainPassage, TypeInfo};
 use std::collections::BTreeMap;
 
 use super::imu::{ImuAssembler, ImuSensorConfig};
@@ -109,13 +109,26 @@ impl Pipeline {
         let t = self.log_time(log_time_ns);
         self.last_log_ns = t;
         let mut out = Vec::new();
-        let nt = self
-            .next_tick_ns
-            .get_or_insert(t.div_ceil(self.tick_ns) * self.tick_ns);
-        while *nt <= t {
-            let at = *nt;
-            *nt += self.tick_ns;
-            emit(&mut out, at, self.monitor.handle(Event::Tick, at));
+        // The tick grid starts at the first input: messages the pipeline does not consume
+        // (the node's own outputs and logs in its bag) must not start it, or a replay of the
+        // node's bag would tick where the node did not.
+        let input = match type_name {
+            t if t == Imu::TYPE_NAME => self.imu.contains_key(topic),
+            t => {
+                t == AccelerationBlock::TYPE_NAME
+                    || t == TrainPassage::TYPE_NAME
+                    || t == TrackState::TYPE_NAME
+            }
+        };
+        if input && self.next_tick_ns.is_none() {
+            self.next_tick_ns = Some(t.div_ceil(self.tick_ns) * self.tick_ns);
+        }
+        if let Some(nt) = self.next_tick_ns.as_mut() {
+            while *nt <= t {
+                let at = *nt;
+                *nt += self.tick_ns;
+                emit(&mut out, at, self.monitor.handle(Event::Tick, at));
+            }
         }
         let kind = if type_name == Imu::TYPE_NAME {
             self.imu_message(topic, data, t, &mut out)

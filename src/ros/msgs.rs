@@ -5,7 +5,7 @@
 //! * standard interfaces, reused rather than re-invented: `builtin_interfaces/Time` ([`Time`]),
 //!   `std_msgs/Header` ([`Header`]), `diagnostic_msgs/{DiagnosticArray, DiagnosticStatus,
 //!   KeyValue}`, `sensor_msgs/Imu` (one acceleration sample per message) with
-//!   `geometry_msgs/{Quaternion, Vector3}`.
+//!   `geometry_msgs/{Quaternion, Vector3}`, `rcl_interfaces/Log` (what the node logs).
 //!
 //! Field order is the wire order (CDR has no field names). Each struct is declared through
 //! `ros_message!`, which also records its `.msg` text, its fields with types derived from the
@@ -138,6 +138,40 @@ ros_message! {
         pub stamp: Time,
         /// Coordinate frame of the data.
         pub frame_id: String,
+    }
+}
+
+ros_message! {
+    "rcl_interfaces/msg/Log", include_str!("defs/rcl_interfaces_Log.msg");
+    /// `rcl_interfaces/Log`: what the node says on `/rosout` (recorded with everything else).
+    #[derive(Default, Eq, Hash)]
+    pub struct Log {
+        /// Time the record was produced.
+        pub stamp: Time,
+        /// One of the level constants.
+        pub level: u8,
+        /// Logger name (the node's base name).
+        pub name: String,
+        /// The message.
+        pub msg: String,
+        /// Source file.
+        pub file: String,
+        /// Function ("" if unknown).
+        pub function: String,
+        /// Source line.
+        pub line: u32,
+    }
+    consts {
+        /// Pedantic information.
+        DEBUG: u8 = 10;
+        /// Expected information.
+        INFO: u8 = 20;
+        /// May cause issues.
+        WARN: u8 = 30;
+        /// The node cannot resolve it.
+        ERROR: u8 = 40;
+        /// Impending shutdown.
+        FATAL: u8 = 50;
     }
 }
 

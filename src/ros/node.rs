@@ -13,8 +13,8 @@ use crate::monitor::{
     Emitted, Monitor, MonitorConfig, MonitorSummary, Output, Pipeline, output_cdr,
 };
 use crate::ros::{
-    AccelerationBlock, DiagnosticArray, Imu, PsdBands, RosMessage, SpectrumDeviation, TrackState,
-    TrainPassage, TypeInfo,
+    AccelerationBlock, DiagnosticArray, Imu, Log, PsdBands, RosMessage, SpectrumDeviation,
+    TrackState, TrainPassage, TypeInfo,
 };
 use futures::StreamExt;
 use ros2_client::log::LogLevel;
@@ -26,6 +26,30 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::net::Ipv4Addr;
 use std::time::{Duration, Instant};
 use tokio::sync::mpsc;
+
+/// Logs on `/rosout` and records the same `rcl_interfaces/Log` (the node records what it says).
+macro_rules! say {
+    ($node:expr, $rec:expr, $lvl:expr, $($arg:tt)+) => {{
+        let text = format!($($arg)+);
+        rosout!($node, $lvl, "{}", text);
+        if let Some(r) = $rec.as_mut() {
+            let t = now_ns();
+            let log = Log {
+                stamp: crate::ros::Time::from_nanos(t as i64),
+                level: $lvl as u8,
+                name: ros2_client::dds::RosoutRaw::base_name(&$node).to_string(),
+                msg: text,
+                file: file!().into(),
+                function: String::new(),
+                line: line!(),
+            };
+            r.write(ROSOUT, Log::type_info(), t, t, log.to_cdr());
+        }
+    }};
+}
+
+/// Topic of the node's log records.
+const ROSOUT: &str = "/rosout";
 
 /// How to run the node.
 pub struct NodeRunOptions {
@@ -348,10 +372,15 @@ pub async fn run(opts: NodeRunOptions) -> Result<NodeReport, String> {
         ] {
             r.add_topic(topic, info, &[q.outputs.profile()]);
         }
+        // rclcpp's rosout QoS: reliable, transient local, keep last 1000.
+        let mut rosout_qos = crate::ros::QosProfile::latched();
+        rosout_qos.depth = 1000;
+        r.add_topic(ROSOUT, Log::type_info(), &[rosout_qos]);
     }
     let fqn = nc.fully_qualified_name();
-    rosout!(
+    say!(
         node,
+        recorder,
         LogLevel::Info,
         "{fqn} up: {} sensors, {} parameters, recording {}",
         sensors.len(),
@@ -428,7 +457,7 @@ pub async fn run(opts: NodeRunOptions) -> Result<NodeReport, String> {
                     Err(e) => {
                         pipeline.count_undecodable();
                         if logged_causes.insert(format!("undecodable:{}", inc.topic)) {
-                            rosout!(node, LogLevel::Warn, "undecodable message on {}: {e} (logged once per topic)", inc.topic);
+                            say!(node, recorder, LogLevel::Warn, "undecodable message on {}: {e} (logged once per topic)", inc.topic);
                         }
                     }
                 }
@@ -451,8 +480,9 @@ pub async fn run(opts: NodeRunOptions) -> Result<NodeReport, String> {
             if let Output::Deviation(d) = &e.output
                 && d.verdict > 0
             {
-                rosout!(
+                say!(
                     node,
+                    recorder,
                     if d.verdict >= 2 {
                         LogLevel::Error
                     } else {
@@ -470,7 +500,12 @@ pub async fn run(opts: NodeRunOptions) -> Result<NodeReport, String> {
                 Err(err) => {
                     report.publish_errors += 1;
                     if logged_causes.insert("publish".into()) {
-                        rosout!(node, LogLevel::Warn, "publish failed: {err} (logged once)");
+                        say!(
+                            node,
+                            recorder,
+                            LogLevel::Warn,
+                            "publish failed: {err} (logged once)"
+                        );
                     }
                 }
             }
@@ -480,8 +515,9 @@ pub async fn run(opts: NodeRunOptions) -> Result<NodeReport, String> {
         }
         for (cause, n) in pipeline.monitor().summary().bad {
             if logged_causes.insert(cause.clone()) {
-                rosout!(
+                say!(
                     node,
+                    recorder,
                     LogLevel::Warn,
                     "bad input: {cause} ({n} so far; counted in /diagnostics, logged once per cause)"
                 );
@@ -489,8 +525,9 @@ pub async fn run(opts: NodeRunOptions) -> Result<NodeReport, String> {
         }
         if !logged_record_error && let Some(err) = recorder.as_ref().and_then(|r| r.error()) {
             logged_record_error = true;
-            rosout!(
+            say!(
                 node,
+                recorder,
                 LogLevel::Error,
                 "recording failed: {err}; the node keeps monitoring"
             );

@@ -90,6 +90,7 @@ pub fn known_definitions() -> &'static [(&'static str, &'static str)] {
         Vector3,
         Quaternion,
         Imu,
+        Log,
         AccelerationBlock,
         TrainPassage,
         TrackState,
