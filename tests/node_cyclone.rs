@@ -15,6 +15,8 @@
 //! namespace can be made or `SYMTRACK_PYTHON` (set by scripts/test) is missing. Every process
 //! it starts is stopped on every path ([`Proc`] kills on drop).
 
+mod netns;
+
 use serde_json::{Value, json};
 use std::collections::HashMap;
 use std::io::{BufRead, BufReader, Read};
@@ -33,59 +35,16 @@ use symtrack::ros::{
 const TEST_NAME: &str = "node_exchanges_with_cyclone_dds_peer";
 /// Run inside the new namespace: loopback up, multicast on it (RustDDS needs a multicast
 /// route to receive its own discovery), then the test binary.
-const NETNS_SETUP: &str = r#"ip link set lo up && ip link set lo multicast on && ip route add 224.0.0.0/4 dev lo && exec "$0" "$@""#;
 const FINALIZE_DELAY_S: f64 = 0.5;
 
 #[test]
 fn node_exchanges_with_cyclone_dds_peer() {
     if std::env::var_os("SYMTRACK_IN_NETNS").is_none() {
-        reexec_in_netns();
-    } else {
+        python(); // fail here, before making a namespace, if the peer cannot run
+    }
+    if netns::enter(TEST_NAME) {
         run_in_netns();
     }
-}
-
-fn reexec_in_netns() {
-    python(); // fail here, before making a namespace, if the peer cannot run
-    let works = |flag: &str| {
-        Command::new("unshare")
-            .args([flag, "true"])
-            .stdin(Stdio::null())
-            .output()
-            .is_ok_and(|o| o.status.success())
-    };
-    let flag = ["-n", "-rn"].into_iter().find(|f| works(f)).unwrap_or_else(|| {
-        panic!(
-            "this test needs a private network namespace (DDS must not reach any real network), \
-             but neither `unshare -n true` nor `unshare -rn true` works here: run it as root or \
-             enable unprivileged user namespaces (kernel.unprivileged_userns_clone=1)"
-        )
-    });
-    let exe = std::env::current_exe().expect("path of the test binary");
-    let t = Instant::now();
-    let out = Command::new("unshare")
-        .args([flag, "sh", "-c", NETNS_SETUP])
-        .arg(&exe)
-        .args(["--exact", TEST_NAME, "--nocapture", "--test-threads=1"])
-        .env("SYMTRACK_IN_NETNS", "1")
-        .stdin(Stdio::null())
-        .output()
-        .expect("running unshare");
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    println!(
-        "--- test in `unshare {flag}` ({:.1} s): stdout\n{stdout}--- stderr\n{stderr}---",
-        t.elapsed().as_secs_f64()
-    );
-    assert!(
-        out.status.success(),
-        "the test inside the network namespace failed ({})",
-        out.status
-    );
-    assert!(
-        stdout.contains("1 passed"),
-        "the re-executed test binary did not run {TEST_NAME}"
-    );
 }
 
 // ---------------------------------------------------------------- processes
