@@ -264,3 +264,45 @@ fn modes_config_and_compare_run() {
     assert!(o.status.success(), "{}", stderr(&o));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `symtrack node` refuses bad configurations before touching the network: exit 2 and one
+/// line naming the key (no DDS participant is created, so this runs outside a namespace).
+#[test]
+fn node_configuration_errors_exit_2_before_any_network_use() {
+    for (args, want) in [
+        (
+            &["node", "--params-file", "config/paper.yaml"][..],
+            "node.sensors = []",
+        ),
+        (
+            &[
+                "node",
+                "--params-file",
+                "config/site.yaml",
+                "--set",
+                "node.namespace=wayside",
+            ],
+            "node.namespace = wayside",
+        ),
+        (
+            &[
+                "node",
+                "--params-file",
+                "config/site.yaml",
+                "--set",
+                "node.qos.outputs.depth=0",
+            ],
+            "node.qos.outputs.depth = 0",
+        ),
+        (
+            &["node", "--params-file", "config/site.yaml", "--run-for=0"],
+            "--run-for 0",
+        ),
+    ] {
+        let o = run(args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(want), "{args:?}: {err}");
+        assert!(!err.contains("ready"), "{args:?} started a node: {err}");
+    }
+}

@@ -91,6 +91,12 @@ pub fn run(a: NodeArgs) -> CliResult<()> {
         return Err(CliError::Usage(format!("--run-for {s}: must be > 0 s")));
     }
     let loaded = super::load(&a.params, &[])?;
+    if loaded.params.node.all_sensor_ids().is_empty() {
+        return Err(CliError::Usage(format!(
+            "node.sensors = [] in {}: the node needs at least one sensor (node.sensors, or node.imu.<id>; see config/site.yaml)",
+            a.params.params.display()
+        )));
+    }
     let rc = &loaded.params.node.recording;
     let recording = if a.no_record || (!rc.enabled && a.record_dir.is_none()) {
         None
