@@ -9,7 +9,8 @@
 //!   integer, a string and a bool checked by name, then all of them), `use_sim_time` false,
 //!   and `NotSet` for an unknown name;
 //! * `set_parameters` of `track.pad.k0_n_per_m` to another value is rejected (read-only) and
-//!   the value stays; the node then exits 0 on SIGINT.
+//!   the value stays; the node then exits 0 on SIGTERM (what `ros2 launch` sends after SIGINT;
+//!   tests/node_live.rs covers SIGINT).
 
 mod netns;
 
@@ -95,10 +96,10 @@ impl NodeProcess {
         false
     }
 
-    /// SIGINT, then the exit status and the whole stderr.
+    /// SIGTERM, then the exit status and the whole stderr.
     fn interrupt(&mut self) -> (Option<i32>, Vec<String>) {
         let _ = Command::new("kill")
-            .args(["-INT", &self.child.id().to_string()])
+            .args(["-TERM", &self.child.id().to_string()])
             .status();
         let end = Instant::now() + Duration::from_secs(20);
         let status = loop {
@@ -376,7 +377,12 @@ fn parameter_services_list_get_and_reject_set() {
     assert_eq!(
         status,
         Some(0),
-        "node exit status after SIGINT; stderr:\n{}",
+        "node exit status after SIGTERM; stderr:\n{}",
+        log.join("\n")
+    );
+    assert!(
+        log.iter().any(|l| l.contains("stopped (SIGTERM)")),
+        "clean SIGTERM shutdown; stderr:\n{}",
         log.join("\n")
     );
     println!("total {:.2} s", t_start.elapsed().as_secs_f64());

@@ -252,6 +252,12 @@ pub async fn run(opts: NodeRunOptions) -> Result<NodeReport, String> {
     // Track receptances for the configured track state before the first passage arrives.
     pipeline.prepare();
 
+    // Signal streams made once, before anything is announced, keep a signal that arrives while
+    // a message is being processed (a fresh `ctrl_c()` future per iteration could miss it).
+    use tokio::signal::unix::{SignalKind, signal};
+    let mut sigint = signal(SignalKind::interrupt()).map_err(|e| format!("SIGINT handler: {e}"))?;
+    let mut sigterm =
+        signal(SignalKind::terminate()).map_err(|e| format!("SIGTERM handler: {e}"))?;
     // Recording first: a node that cannot record must not pretend to run.
     let mut recorder = match opts.recording {
         Some(cfg) => Some(BackgroundRecorder::start(cfg).map_err(|e| format!("recording: {e}"))?),
@@ -414,8 +420,6 @@ pub async fn run(opts: NodeRunOptions) -> Result<NodeReport, String> {
     tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
     let flush_every = Duration::from_secs_f64(nc.recording.flush_interval_s);
     let mut last_flush = Instant::now();
-    let mut sigterm = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate())
-        .map_err(|e| format!("SIGTERM handler: {e}"))?;
     let deadline = opts.run_for.map(|d| tokio::time::Instant::now() + d);
     let sleep_until = async move {
         match deadline {
@@ -429,7 +433,7 @@ pub async fn run(opts: NodeRunOptions) -> Result<NodeReport, String> {
         let mut emitted: Vec<Emitted> = Vec::new();
         let mut received_at: Option<Instant> = None;
         tokio::select! {
-            _ = tokio::signal::ctrl_c() => { report.stop_reason = "SIGINT".into(); break; }
+            _ = sigint.recv() => { report.stop_reason = "SIGINT".into(); break; }
             _ = sigterm.recv() => { report.stop_reason = "SIGTERM".into(); break; }
             _ = &mut sleep_until => { report.stop_reason = "run time elapsed".into(); break; }
             _ = tick.tick() => {
