@@ -14,6 +14,11 @@ use std::collections::BTreeMap;
 
 use super::imu::{ImuAssembler, ImuSensorConfig};
 
+/// Most diagnostics ticks emitted for one message or timer call (see `ticks_until`). The live
+/// node's timer never gets there; a replay of a node bag with more than this many periods of
+/// input silence has fewer diagnostics inside that silence than the node published.
+pub const MAX_TICKS_AT_ONCE: u64 = 3600;
+
 /// An output with the log time at which the pipeline produced it (ns since the epoch).
 #[derive(Clone, Debug)]
 pub struct Emitted {
@@ -123,13 +128,7 @@ impl Pipeline {
         if input && self.next_tick_ns.is_none() {
             self.next_tick_ns = Some(t.div_ceil(self.tick_ns) * self.tick_ns);
         }
-        if let Some(nt) = self.next_tick_ns.as_mut() {
-            while *nt <= t {
-                let at = *nt;
-                *nt += self.tick_ns;
-                emit(&mut out, at, self.monitor.handle(Event::Tick, at));
-            }
-        }
+        self.ticks_until(t, &mut out);
         let kind = if type_name == Imu::TYPE_NAME {
             self.imu_message(topic, data, t, &mut out)
         } else {
@@ -181,15 +180,30 @@ impl Pipeline {
     /// Emits the ticks due up to `now_ns` (live timer). Does nothing before the first message.
     pub fn advance(&mut self, now_ns: u64) -> Vec<Emitted> {
         let mut out = Vec::new();
-        if let Some(nt) = self.next_tick_ns.as_mut() {
-            while *nt <= now_ns {
-                let at = *nt;
-                *nt += self.tick_ns;
-                self.last_log_ns = self.last_log_ns.max(at);
-                emit(&mut out, at, self.monitor.handle(Event::Tick, at));
-            }
+        self.ticks_until(now_ns, &mut out);
+        if let Some(nt) = self.next_tick_ns {
+            self.last_log_ns = self
+                .last_log_ns
+                .max(nt.saturating_sub(self.tick_ns).min(now_ns));
         }
         out
+    }
+
+    /// The ticks due up to `t`. A jump of more than [`MAX_TICKS_AT_ONCE`] periods (a bag with
+    /// a bogus log time, hours of silence) skips to the last due grid point instead of
+    /// emitting every tick, identically live and in replay.
+    fn ticks_until(&mut self, t: u64, out: &mut Vec<Emitted>) {
+        let Some(nt) = self.next_tick_ns.as_mut() else {
+            return;
+        };
+        if *nt <= t && (t - *nt) / self.tick_ns >= MAX_TICKS_AT_ONCE {
+            *nt += (t - *nt) / self.tick_ns * self.tick_ns;
+        }
+        while *nt <= t {
+            let at = *nt;
+            *nt += self.tick_ns;
+            emit(out, at, self.monitor.handle(Event::Tick, at));
+        }
     }
 
     /// End of input at `now_ns` (the live node passes the wall clock; a replay passes 0 to
@@ -227,5 +241,85 @@ pub fn output_cdr(o: &Output) -> (TypeInfo, Vec<u8>) {
         Output::Predicted(m) | Output::Measured(m) => of(m),
         Output::Deviation(m) => of(m),
         Output::Diagnostics(m) => of(m),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::monitor::MonitorConfig;
+    use crate::ros::{Header, Time};
+
+    fn pipeline() -> Pipeline {
+        let loaded = crate::config::load(std::path::Path::new("config/paper.yaml"), &[]).unwrap();
+        let mut cfg = MonitorConfig::from_params(&loaded, vec!["s".into()]);
+        cfg.grid.points = 64;
+        let m = Monitor::new(loaded.clone(), loaded.params.monitoring.clone(), cfg).unwrap();
+        Pipeline::new(m, 1.0, &[]).unwrap()
+    }
+
+    fn track(t_ns: i64) -> Vec<u8> {
+        TrackState {
+            header: Header {
+                stamp: Time::from_nanos(t_ns),
+                frame_id: String::new(),
+            },
+            ..Default::default()
+        }
+        .to_cdr()
+    }
+
+    #[test]
+    fn ticks_start_at_the_first_input_and_follow_the_grid() {
+        let mut p = pipeline();
+        let t0 = 1_780_000_000_300_000_000u64;
+        // A message the pipeline does not consume does not start the grid.
+        let (k, out) = p.message(
+            "/rosout",
+            "rcl_interfaces/msg/Log",
+            &[0, 1, 0, 0],
+            t0 - 5_000_000_000,
+        );
+        assert_eq!((k, out.len()), (MessageKind::Other, 0));
+        assert!(p.advance(t0).is_empty());
+        let (k, out) = p.message("/t", TrackState::TYPE_NAME, &track(t0 as i64), t0);
+        assert_eq!((k, out.len()), (MessageKind::Input, 0));
+        // Ticks at whole seconds after t0, up to the timer's time.
+        let ticks: Vec<u64> = p
+            .advance(t0 + 2_800_000_000)
+            .iter()
+            .map(|e| e.log_time_ns)
+            .collect();
+        assert_eq!(
+            ticks,
+            [t0 + 700_000_000, t0 + 1_700_000_000, t0 + 2_700_000_000]
+        );
+        // Undecodable input is counted, not fatal.
+        let (k, _) = p.message(
+            "/t",
+            TrackState::TYPE_NAME,
+            &[0, 1, 0, 0, 1],
+            t0 + 2_900_000_000,
+        );
+        assert_eq!(k, MessageKind::Undecodable);
+        assert_eq!(p.monitor().summary().bad.get("undecodable"), Some(&1));
+    }
+
+    #[test]
+    fn a_bogus_jump_in_log_time_does_not_emit_every_tick() {
+        let mut p = pipeline();
+        let t0 = 1_780_000_000_000_000_000u64;
+        p.message("/t", TrackState::TYPE_NAME, &track(t0 as i64), t0);
+        let ten_years = 10 * 365 * 86_400 * 1_000_000_000u64;
+        let (_, out) = p.message("/t", TrackState::TYPE_NAME, &track(0), t0 + ten_years);
+        assert_eq!(out.len(), 1, "one tick at the last due grid point");
+        assert_eq!(out[0].log_time_ns, t0 + ten_years);
+        let (_, out) = p.message(
+            "/t",
+            TrackState::TYPE_NAME,
+            &track(0),
+            t0 + ten_years + 3_000_000_000,
+        );
+        assert_eq!(out.len(), 3, "back on the 1 s grid");
     }
 }
