@@ -16,11 +16,13 @@
 //!   messages are counted per cause in /diagnostics, the node exits 0 on SIGINT.
 
 mod netns;
+mod node_process;
+
+use node_process::NodeProcess;
 
 use futures::StreamExt;
 use ros2_client::{Context, MessageTypeName, Name, NodeName, NodeOptions, Publisher};
 use std::collections::BTreeMap;
-use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
@@ -34,90 +36,6 @@ use symtrack::ros::{
 };
 
 const NAMESPACE: &str = "/e2e";
-
-/// Kills the node on every path out of the test.
-struct NodeProcess {
-    child: Child,
-    stderr: std::sync::mpsc::Receiver<String>,
-    log: Vec<String>,
-}
-
-impl NodeProcess {
-    fn start(record_dir: &Path) -> NodeProcess {
-        let mut child = Command::new(env!("CARGO_BIN_EXE_symtrack"))
-            .current_dir(env!("CARGO_MANIFEST_DIR"))
-            .args(["node", "--params-file", "config/site.yaml"])
-            .args(overrides().iter().flat_map(|o| ["--set", o.as_str()]))
-            .arg("--record-dir")
-            .arg(record_dir)
-            .args(["--run-for", "120"])
-            .stdout(Stdio::null())
-            .stderr(Stdio::piped())
-            .spawn()
-            .expect("start symtrack node");
-        let err = child.stderr.take().expect("stderr");
-        let (tx, rx) = std::sync::mpsc::channel();
-        std::thread::spawn(move || {
-            for line in BufReader::new(err).lines().map_while(Result::ok) {
-                if tx.send(line).is_err() {
-                    break;
-                }
-            }
-        });
-        NodeProcess {
-            child,
-            stderr: rx,
-            log: Vec::new(),
-        }
-    }
-
-    fn wait_for_line(&mut self, needle: &str, timeout: Duration) -> bool {
-        let end = Instant::now() + timeout;
-        while Instant::now() < end {
-            match self.stderr.recv_timeout(Duration::from_millis(100)) {
-                Ok(l) => {
-                    let hit = l.contains(needle);
-                    self.log.push(l);
-                    if hit {
-                        return true;
-                    }
-                }
-                Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {}
-                Err(_) => return false,
-            }
-        }
-        false
-    }
-
-    /// SIGINT, then the exit status and the rest of stderr.
-    fn interrupt(&mut self) -> (Option<i32>, Vec<String>) {
-        let _ = Command::new("kill")
-            .args(["-INT", &self.child.id().to_string()])
-            .status();
-        let end = Instant::now() + Duration::from_secs(20);
-        let status = loop {
-            if let Ok(Some(s)) = self.child.try_wait() {
-                break s.code();
-            }
-            if Instant::now() > end {
-                let _ = self.child.kill();
-                break None;
-            }
-            std::thread::sleep(Duration::from_millis(50));
-        };
-        while let Ok(l) = self.stderr.recv_timeout(Duration::from_millis(300)) {
-            self.log.push(l);
-        }
-        (status, self.log.clone())
-    }
-}
-
-impl Drop for NodeProcess {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
 
 fn overrides() -> Vec<String> {
     vec![
@@ -349,7 +267,15 @@ fn live_node_end_to_end() {
     }
     let loaded = loaded();
     let dir = record_dir();
-    let mut node = NodeProcess::start(&dir);
+    let mut args: Vec<String> = ["--params-file", "config/site.yaml"]
+        .map(String::from)
+        .to_vec();
+    for o in overrides() {
+        args.extend(["--set".to_string(), o]);
+    }
+    args.extend(["--record-dir".to_string(), dir.display().to_string()]);
+    args.extend(["--run-for", "120"].map(String::from));
+    let mut node = NodeProcess::start(&args);
     assert!(
         node.wait_for_line(": ready", Duration::from_secs(60)),
         "node did not become ready: {:?}",
@@ -498,7 +424,7 @@ fn live_node_end_to_end() {
         let _ = rt.block_on(async { tokio::time::timeout(Duration::from_secs(1), spin).await });
     }
 
-    let (status, log) = node.interrupt();
+    let (status, log) = node.stop("INT");
     println!("node stderr:\n  {}", log.join("\n  "));
     assert_eq!(status, Some(0), "node exit status");
     assert!(log.iter().any(|l| l.contains("stopped (SIGINT)")));

@@ -13,6 +13,9 @@
 //!   tests/node_live.rs covers SIGINT).
 
 mod netns;
+mod node_process;
+
+use node_process::NodeProcess;
 
 use ros2_client::rcl_interfaces::{
     GetParametersRequest, GetParametersResponse, ListParametersRequest, ListParametersResponse,
@@ -24,9 +27,8 @@ use ros2_client::{
     ServiceMapping, ServiceTypeName, qos::History,
 };
 use std::collections::BTreeSet;
-use std::io::{BufRead, BufReader};
 use std::path::Path;
-use std::process::{Child, Command, Stdio};
+
 use std::time::{Duration, Instant};
 use symtrack::config::LoadedParams;
 use symtrack::ros::params::ros_parameters;
@@ -42,88 +44,6 @@ fn overrides() -> Vec<String> {
 fn loaded() -> LoadedParams {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     symtrack::config::load(&root.join("config/site.yaml"), &overrides()).expect("site.yaml")
-}
-
-/// Kills the node on every path out of the test.
-struct NodeProcess {
-    child: Child,
-    stderr: std::sync::mpsc::Receiver<String>,
-    log: Vec<String>,
-}
-
-impl NodeProcess {
-    fn start() -> NodeProcess {
-        let mut child = Command::new(env!("CARGO_BIN_EXE_symtrack"))
-            .current_dir(env!("CARGO_MANIFEST_DIR"))
-            .args(["node", "--params-file", "config/site.yaml"])
-            .args(overrides().iter().flat_map(|o| ["--set", o.as_str()]))
-            .args(["--no-record", "--run-for", "60"])
-            .stdout(Stdio::null())
-            .stderr(Stdio::piped())
-            .spawn()
-            .expect("start symtrack node");
-        let err = child.stderr.take().expect("stderr");
-        let (tx, rx) = std::sync::mpsc::channel();
-        std::thread::spawn(move || {
-            for line in BufReader::new(err).lines().map_while(Result::ok) {
-                if tx.send(line).is_err() {
-                    break;
-                }
-            }
-        });
-        NodeProcess {
-            child,
-            stderr: rx,
-            log: Vec::new(),
-        }
-    }
-
-    fn wait_for_line(&mut self, needle: &str, timeout: Duration) -> bool {
-        let end = Instant::now() + timeout;
-        while Instant::now() < end {
-            match self.stderr.recv_timeout(Duration::from_millis(100)) {
-                Ok(l) => {
-                    let hit = l.contains(needle);
-                    self.log.push(l);
-                    if hit {
-                        return true;
-                    }
-                }
-                Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {}
-                Err(_) => return false,
-            }
-        }
-        false
-    }
-
-    /// SIGTERM, then the exit status and the whole stderr.
-    fn interrupt(&mut self) -> (Option<i32>, Vec<String>) {
-        let _ = Command::new("kill")
-            .args(["-TERM", &self.child.id().to_string()])
-            .status();
-        let end = Instant::now() + Duration::from_secs(20);
-        let status = loop {
-            if let Ok(Some(s)) = self.child.try_wait() {
-                break s.code();
-            }
-            if Instant::now() > end {
-                let _ = self.child.kill();
-                break None;
-            }
-            std::thread::sleep(Duration::from_millis(50));
-        };
-        while let Ok(l) = self.stderr.recv_timeout(Duration::from_millis(300)) {
-            self.log.push(l);
-        }
-        (status, self.log.clone())
-    }
-}
-
-impl Drop for NodeProcess {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
 }
 
 fn client<Req: Message + Clone + 'static, Resp: Message + 'static>(
@@ -199,7 +119,14 @@ fn parameter_services_list_get_and_reject_set() {
     expected_names.insert("use_sim_time".into());
 
     let t_start = Instant::now();
-    let mut proc = NodeProcess::start();
+    let mut args: Vec<String> = ["--params-file", "config/site.yaml"]
+        .map(String::from)
+        .to_vec();
+    for o in overrides() {
+        args.extend(["--set".to_string(), o]);
+    }
+    args.extend(["--no-record", "--run-for", "60"].map(String::from));
+    let mut proc = NodeProcess::start(&args);
     assert!(
         proc.wait_for_line(": ready", Duration::from_secs(60)),
         "node never became ready; stderr:\n{}",
@@ -373,7 +300,7 @@ fn parameter_services_list_get_and_reject_set() {
         let _ = rt.block_on(async { tokio::time::timeout(Duration::from_secs(1), spin).await });
     }
 
-    let (status, log) = proc.interrupt();
+    let (status, log) = proc.stop("TERM");
     assert_eq!(
         status,
         Some(0),

@@ -140,7 +140,28 @@ fn qos_profile(q: &QosSetting) -> ros2_client::QosProfile {
         })
 }
 
-fn subscribe<M>(
+/// The subscriptions: one forwarding task per input topic, and what the bag declares for it.
+struct Inputs {
+    tx: mpsc::UnboundedSender<Incoming>,
+    tasks: Vec<tokio::task::JoinHandle<()>>,
+    topics: Vec<(String, &'static TypeInfo, crate::ros::QosProfile)>,
+}
+
+impl Inputs {
+    fn subscribe<M>(&mut self, node: &mut Node, topic: &str, qos: &QosSetting) -> Result<(), String>
+    where
+        M: RosMessage + ros2_client::Message + DeserializeOwned + Send + 'static,
+    {
+        let task = forward::<M>(node, topic, qos, self.tx.clone())?;
+        self.tasks.push(task);
+        self.topics
+            .push((topic.to_string(), M::type_info(), qos.profile()));
+        Ok(())
+    }
+}
+
+/// Subscribes `topic` and forwards each message, re-encoded once to CDR, to `tx`.
+fn forward<M>(
     node: &mut Node,
     topic: &str,
     qos: &QosSetting,
@@ -298,67 +319,26 @@ pub async fn run(opts: NodeRunOptions) -> Result<NodeReport, String> {
     let spin = tokio::spawn(spinner.spin());
 
     let (tx, mut rx) = mpsc::unbounded_channel::<Incoming>();
-    let mut tasks = Vec::new();
     let q = &nc.qos;
     let t = &nc.topics;
-    let mut in_topics: Vec<(
-        String,
-        &'static TypeInfo,
-        ros2_client::QosProfile,
-        QosSetting,
-    )> = Vec::new();
+    let mut inputs = Inputs {
+        tx,
+        tasks: Vec::new(),
+        topics: Vec::new(),
+    };
     if !nc.sensors.is_empty() {
-        tasks.push(subscribe::<AccelerationBlock>(
-            &mut node,
-            &t.acceleration,
-            &q.sensor_data,
-            tx.clone(),
-        )?);
-        in_topics.push((
-            t.acceleration.clone(),
-            AccelerationBlock::type_info(),
-            qos_profile(&q.sensor_data),
-            q.sensor_data.clone(),
-        ));
+        inputs.subscribe::<AccelerationBlock>(&mut node, &t.acceleration, &q.sensor_data)?;
     }
     for c in nc.imu_sensors() {
-        tasks.push(subscribe::<Imu>(
-            &mut node,
-            &c.topic,
-            &q.sensor_data,
-            tx.clone(),
-        )?);
-        in_topics.push((
-            c.topic.clone(),
-            Imu::type_info(),
-            qos_profile(&q.sensor_data),
-            q.sensor_data.clone(),
-        ));
+        inputs.subscribe::<Imu>(&mut node, &c.topic, &q.sensor_data)?;
     }
-    tasks.push(subscribe::<TrainPassage>(
-        &mut node,
-        &t.train_passage,
-        &q.events,
-        tx.clone(),
-    )?);
-    in_topics.push((
-        t.train_passage.clone(),
-        TrainPassage::type_info(),
-        qos_profile(&q.events),
-        q.events.clone(),
-    ));
-    tasks.push(subscribe::<TrackState>(
-        &mut node,
-        &t.track_state,
-        &q.events,
-        tx.clone(),
-    )?);
-    in_topics.push((
-        t.track_state.clone(),
-        TrackState::type_info(),
-        qos_profile(&q.events),
-        q.events.clone(),
-    ));
+    inputs.subscribe::<TrainPassage>(&mut node, &t.train_passage, &q.events)?;
+    inputs.subscribe::<TrackState>(&mut node, &t.track_state, &q.events)?;
+    let Inputs {
+        tx,
+        tasks,
+        topics: in_topics,
+    } = inputs;
     drop(tx);
     let pubs = Publishers {
         predicted: publisher(&mut node, &t.predicted_bands, &q.outputs)?,
@@ -367,8 +347,8 @@ pub async fn run(opts: NodeRunOptions) -> Result<NodeReport, String> {
         diagnostics: publisher(&mut node, &t.diagnostics, &q.outputs)?,
     };
     if let Some(r) = recorder.as_mut() {
-        for (topic, info, _, setting) in &in_topics {
-            r.add_topic(topic, info, &[setting.profile()]);
+        for (topic, info, qos) in &in_topics {
+            r.add_topic(topic, info, std::slice::from_ref(qos));
         }
         for (topic, info) in [
             (&t.predicted_bands, PsdBands::type_info()),
