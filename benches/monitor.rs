@@ -4,11 +4,11 @@
 //!   a separate loop of timed passages (printed); the cold cases (track-state change, first
 //!   passage of a fresh monitor); and, in the same run, `predict()` on the same grid — what
 //!   `on_passage` ran per passage before the prepared track;
-//! - replay throughput of `bags/demo.mcap` through BagReader + decode_event + Monitor::handle
-//!   with 1 s diagnostics ticks (the loop of `symtrack replay` minus output writing), in
-//!   multiples of real time, target ≥ 100×;
+//! - replay throughput of `bags/demo.mcap` through BagReader + `monitor::Pipeline` (the loop
+//!   of `symtrack replay` minus output writing), in multiples of real time, target ≥ 100×;
 //! - recording throughput of `bag::Recorder` writing AccelerationBlock messages (256 samples,
-//!   4 sensors) with zstd (default), lz4 and no compression, in MB/s of message payload.
+//!   4 sensors) with zstd (default), lz4 and no compression, in MB/s of message payload (each
+//!   run into a fresh directory prepared outside the timed part).
 
 use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
 use rand::{Rng, SeedableRng};
@@ -18,7 +18,7 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 use symtrack::bag::{BagCompression, BagReader, Recorder, RecorderConfig};
 use symtrack::config::{self, LoadedParams};
-use symtrack::monitor::{Event, Monitor, MonitorConfig, decode_event};
+use symtrack::monitor::{Event, Monitor, MonitorConfig, Pipeline};
 use symtrack::msgs::{AccelerationBlock, Header, RosMessage, Time, TrackState, TrainPassage};
 use symtrack::predict::{PreparedTrack, predict, predict_prepared};
 
@@ -35,13 +35,13 @@ fn loaded() -> LoadedParams {
 
 /// MonitorConfig defaults (1–2500 Hz log grid) with 4096 points, the product target.
 fn config_4096(l: &LoadedParams) -> MonitorConfig {
-    let mut cfg = MonitorConfig::from_params(l, SENSORS.iter().map(|s| s.to_string()).collect());
+    let mut cfg = l.monitor_config(SENSORS.iter().map(|s| s.to_string()).collect());
     cfg.grid.points = 4096;
     cfg
 }
 
 fn monitor(l: &LoadedParams, cfg: &MonitorConfig) -> Monitor {
-    Monitor::new(l.clone(), l.params.monitoring.clone(), cfg.clone()).unwrap()
+    Monitor::new(l.track_model(), l.params.monitoring.clone(), cfg.clone()).unwrap()
 }
 
 fn time(ns: u64) -> Time {
@@ -212,29 +212,24 @@ fn demo_bag() -> PathBuf {
     Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/bags/demo.mcap")).to_path_buf()
 }
 
-/// The loop of `symtrack replay` without output writing: monitor built as replay builds it
-/// (sensors found in the bag, MonitorConfig::from_params), ticks every 1 s of log time.
+/// What `symtrack replay` runs per bag, without output writing: the monitor built as replay
+/// builds it (sensors found in the bag, `LoadedParams::monitor_config`, the parameter file's
+/// Imu sensors and tick period) inside the same [`Pipeline`] (decode, Imu assembly,
+/// diagnostics ticks), fed every message of the bag with its log time.
 fn replay_once(l: &LoadedParams, sensors: &[String], bag: &Path) -> usize {
-    let cfg = MonitorConfig::from_params(l, sensors.to_vec());
-    let mut monitor = Monitor::new(l.clone(), l.params.monitoring.clone(), cfg).unwrap();
-    let tick_ns = 1_000_000_000u64;
-    let mut next_tick: Option<u64> = None;
+    let cfg = l.monitor_config(sensors.to_vec());
+    let monitor = Monitor::new(l.track_model(), l.params.monitoring.clone(), cfg).unwrap();
+    let node = &l.params.node;
+    let mut p = Pipeline::new(monitor, node.pipeline.tick_s, &node.imu_sensors()).unwrap();
     let mut outputs = 0;
     for m in BagReader::open([bag]).unwrap() {
         let Ok(m) = m else { break };
-        let t = m.log_time_ns;
-        let nt = next_tick.get_or_insert(t.div_ceil(tick_ns) * tick_ns);
-        while *nt <= t {
-            outputs += monitor.handle(Event::Tick, *nt).len();
-            *nt += tick_ns;
-        }
-        match decode_event(m.type_name(), &m.data) {
-            Ok(Some(ev)) => outputs += monitor.handle(ev, t).len(),
-            Ok(None) => {}
-            Err(_) => monitor.count_bad(symtrack::monitor::BadCause::Undecodable, None),
-        }
+        outputs += p
+            .message(m.topic(), m.type_name(), &m.data, m.log_time_ns)
+            .1
+            .len();
     }
-    outputs + monitor.finish().len()
+    outputs + p.finish(0).len()
 }
 
 fn bench_replay(c: &mut Criterion) {
@@ -322,8 +317,13 @@ fn bench_record(c: &mut Criterion) {
         BagCompression::Lz4,
         BagCompression::None,
     ] {
-        let run = || {
+        // A fresh, empty directory per run, made outside the timed part.
+        let fresh = || {
             let _ = std::fs::remove_dir_all(&dir);
+            std::fs::create_dir_all(&dir).unwrap();
+            dir.clone()
+        };
+        let run = |dir: PathBuf| {
             let mut cfg = RecorderConfig::new(&dir, "bench");
             cfg.compression = comp;
             let mut r = Recorder::new(cfg).unwrap();
@@ -334,8 +334,9 @@ fn bench_record(c: &mut Criterion) {
             let s = r.finish().unwrap();
             s.files.iter().map(|f| f.bytes).sum::<u64>()
         };
+        let d = fresh();
         let s = Instant::now();
-        let file_bytes = run();
+        let file_bytes = run(d);
         let once = s.elapsed();
         eprintln!(
             "record {comp}: {bytes} payload bytes ({} messages) -> {file_bytes} file bytes (ratio {:.2}); one run {:.1} MB/s",
@@ -343,7 +344,9 @@ fn bench_record(c: &mut Criterion) {
             bytes as f64 / file_bytes as f64,
             bytes as f64 / once.as_secs_f64() / 1e6
         );
-        g.bench_function(format!("{comp}"), |b| b.iter(|| black_box(run())));
+        g.bench_function(format!("{comp}"), |b| {
+            b.iter_batched(fresh, |d| black_box(run(d)), BatchSize::PerIteration)
+        });
     }
     g.finish();
     let _ = std::fs::remove_dir_all(&dir);

@@ -1,3 +1,7 @@
+//! The `symtrack` command line (see README): a thin layer over the library.
+
+mod cli;
+
 fn main() -> std::process::ExitCode {
-    symtrack::cli::main()
+    cli::main()
 }

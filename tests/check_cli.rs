@@ -5,7 +5,7 @@
 
 use std::path::PathBuf;
 use std::process::{Command, Output};
-use symtrack::synthetic::{Fault, PassageSpec, synthesize};
+use symtrack::simulation::{Fault, PassageSpec, synthesize};
 
 fn run(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_symtrack"))
@@ -241,7 +241,7 @@ fn a_csv_record_is_judged_like_the_synthetic_passage_it_came_from() {
     assert_eq!(o.status.code(), Some(2));
     assert!(
         text(&o.stderr)
-            .contains("bad.csv:4: expected two finite numbers time_s,accel_mps2, got 'foo,3'"),
+            .contains("bad.csv:4 = 'foo,3': expected two finite numbers time_s,accel_mps2"),
         "{}",
         text(&o.stderr)
     );

@@ -65,6 +65,18 @@ fn finite_rail_fixed_point_reproduces_table_2() {
         (diff[0] - 17.7).abs() < 0.3 && (diff[19] - 54.4).abs() < 1.0,
         "{diff:?}"
     );
+    // It grows: never falls from one mode to the next by more than the two frequencies'
+    // combined fixed-point tolerance (2 × 0.1 Hz; the computed sequence is monotone), and
+    // triples over the 20 modes (17.7 → 54.4 Hz).
+    for (i, w) in diff.windows(2).enumerate() {
+        assert!(
+            w[1] >= w[0] - 0.2,
+            "difference falls from mode {} to {}: {diff:?}",
+            i + 1,
+            i + 2
+        );
+    }
+    assert!(diff[19] > 3.0 * diff[0], "{diff:?}");
     // Prototype regression values for modes 10, 15, 20 (0.5 % — their rounding plus the
     // 0.1 Hz iteration tolerance).
     for (i, f) in [(9, 205.3), (14, 362.5), (19, 628.9)] {

@@ -3,11 +3,11 @@
 
 use symtrack::bag::BagReader;
 use symtrack::config::{self, LoadedParams};
-use symtrack::monitor::demo::{BandFault, DemoPassage, DemoSpec, write_demo_bag};
-use symtrack::monitor::{BadCause, Event, Monitor, MonitorConfig, Output, decode_event};
+use symtrack::monitor::{BadCause, Event, Monitor, Output, decode_event};
 use symtrack::msgs::{
     AccelerationBlock, DiagnosticStatus, Header, RosMessage, Time, TrackState, TrainPassage,
 };
+use symtrack::simulation::demo::{BandFault, DemoPassage, DemoSpec, write_demo_bag};
 use symtrack::spectra::{DeviationFlag, Severity};
 
 const T0: i64 = 1_780_000_000_000_000_000;
@@ -29,8 +29,8 @@ fn tmp(name: &str) -> std::path::PathBuf {
 }
 
 fn monitor(loaded: &LoadedParams, sensors: &[&str]) -> Monitor {
-    let cfg = MonitorConfig::from_params(loaded, sensors.iter().map(|s| s.to_string()).collect());
-    Monitor::new(loaded.clone(), loaded.params.monitoring.clone(), cfg).unwrap()
+    let cfg = loaded.monitor_config(sensors.iter().map(|s| s.to_string()).collect());
+    Monitor::new(loaded.track_model(), loaded.params.monitoring.clone(), cfg).unwrap()
 }
 
 /// Feeds a bag through a monitor exactly like `symtrack replay` (without ticks).
@@ -52,7 +52,7 @@ fn replay(path: &std::path::Path, m: &mut Monitor) -> Vec<(u64, Output)> {
 
 fn small_spec(loaded: &LoadedParams) -> DemoSpec {
     let g = loaded.params.track.generator.enabled;
-    let mut spec = DemoSpec::demo(loaded, 7);
+    let mut spec = DemoSpec::demo(&loaded.track_model(), 7);
     spec.passages = vec![
         DemoPassage {
             speed_mps: 18.0,
@@ -89,7 +89,7 @@ fn recorded_passages_give_expected_verdicts() {
     let dir = tmp("verdicts");
     let bag = dir.join("two.mcap");
     let spec = small_spec(&loaded);
-    write_demo_bag(&loaded, &spec, &bag).unwrap();
+    write_demo_bag(&loaded.track_model(), &spec, &bag).unwrap();
     let mut m = monitor(&loaded, &["rail_z_1", "rail_z_2"]);
     let out = replay(&bag, &mut m);
     let r = m.results();
@@ -335,8 +335,10 @@ fn silent_sensor_goes_stale() {
     );
 }
 
-/// TrackState switches generator and AAR grade of the next prediction; predicted bands
-/// change accordingly (grade 3 is rougher than the configured one: higher PSD).
+/// TrackState switches generator and AAR grade of the next prediction: after each state
+/// message the predicted bands equal, bit for bit, those of a fresh monitor whose parameter
+/// file is configured in that state (generator switched; AAR grade 1), and the rougher grade
+/// raises every band.
 #[test]
 fn track_state_changes_the_prediction() {
     let loaded = paper();
@@ -352,6 +354,16 @@ fn track_state_changes_the_prediction() {
         [Output::Predicted(p)] => p.predicted_psd.clone(),
         o => panic!("{o:?}"),
     };
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    let configured = |overrides: &[&str], id: &str| {
+        let o: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+        let l = config::load(
+            concat!(env!("CARGO_MANIFEST_DIR"), "/config/paper.yaml").as_ref(),
+            &o,
+        )
+        .unwrap();
+        pred(&mut monitor(&l, &["s1"]), id)
+    };
     let base = pred(&mut m, "a");
     let g = loaded.params.track.generator.enabled;
     m.handle(
@@ -363,7 +375,8 @@ fn track_state_changes_the_prediction() {
         t as u64,
     );
     let switched = pred(&mut m, "b");
-    assert_ne!(base, switched);
+    let generator = format!("track.generator.enabled={}", !g);
+    assert_eq!(bits(&switched), bits(&configured(&[&generator], "b")));
     m.handle(
         Event::Track(TrackState {
             generator_installed: g,
@@ -373,6 +386,10 @@ fn track_state_changes_the_prediction() {
         t as u64,
     );
     let rough = pred(&mut m, "c");
+    assert_eq!(
+        bits(&rough),
+        bits(&configured(&["irregularity.grade=1"], "c"))
+    );
     let finite: Vec<(f64, f64)> = base
         .iter()
         .zip(&rough)
@@ -383,4 +400,69 @@ fn track_state_changes_the_prediction() {
     // Grade 1 is the roughest AAR class: every band's prediction is higher than grade 5's.
     assert!(finite.iter().all(|(a, b)| b > a), "{finite:?}");
     assert_eq!(bad_count(&m, BadCause::UnknownIrregularityClass), 0);
+}
+
+/// Persistence reaches the published outputs: a moderate fault (+7 dB in 200–500 Hz: above
+/// the 3 dB margin plus the chi-square bound, < 1 dB at these EDOFs, but less than the 6 dB
+/// error step beyond it, so WARN on its own) in three consecutive passages is WARN, WARN, then
+/// ERROR (3 of the last 5 flagged, the default rule) in `SpectrumDeviation.verdict` and in the
+/// sensor's `/diagnostics` status; the healthy passage that follows is OK in both (judged on
+/// its own, docs/model.md "Severity and persistence").
+#[test]
+fn persistent_deviation_escalates_in_deviation_and_diagnostics() {
+    let loaded = paper();
+    let dir = tmp("persistence");
+    let bag = dir.join("four.mcap");
+    let g = loaded.params.track.generator.enabled;
+    let moderate = BandFault {
+        lower_hz: 200.0,
+        upper_hz: 500.0,
+        gain: 10f64.powf(0.7),
+    };
+    let mut spec = DemoSpec::demo(&loaded.track_model(), 11);
+    spec.sensors = vec!["rail_z_1".into()];
+    spec.passages = [Some(moderate), Some(moderate), Some(moderate), None]
+        .into_iter()
+        .map(|fault| DemoPassage {
+            speed_mps: 18.0,
+            generator: g,
+            fault,
+        })
+        .collect();
+    write_demo_bag(&loaded.track_model(), &spec, &bag).unwrap();
+    let mut m = monitor(&loaded, &["rail_z_1"]);
+    let out = replay(&bag, &mut m);
+    let verdicts: Vec<u8> = out
+        .iter()
+        .filter_map(|(_, o)| match o {
+            Output::Deviation(d) => Some(d.verdict),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(verdicts, [1, 1, 2, 0], "WARN, WARN, ERROR (persistent), OK");
+    // The diagnostics emitted with each evaluation (right after its deviation message).
+    let mut levels = Vec::new();
+    let mut after_deviation = false;
+    for (_, o) in &out {
+        match o {
+            Output::Deviation(_) => after_deviation = true,
+            Output::Diagnostics(d) if after_deviation => {
+                levels.push(d.status[0].level);
+                after_deviation = false;
+            }
+            _ => {}
+        }
+    }
+    assert_eq!(
+        levels,
+        [
+            DiagnosticStatus::WARN,
+            DiagnosticStatus::WARN,
+            DiagnosticStatus::ERROR,
+            DiagnosticStatus::OK
+        ]
+    );
+    let r = m.results();
+    assert!(r[2].report.persistent.iter().all(|p| p.flagged_in == 3));
+    assert!(!r[2].report.persistent.is_empty() && r[3].report.persistent.is_empty());
 }

@@ -26,12 +26,12 @@ use std::process::{Child, Command, ExitStatus, Stdio};
 use std::sync::{Arc, Mutex, mpsc};
 use std::time::{Duration, Instant};
 use symtrack::bag::{BagReader, now_ns};
-use symtrack::monitor::demo::{BandFault, DemoMessage, DemoPassage, DemoSpec, demo_messages};
-use symtrack::monitor::{Monitor, MonitorConfig, Output, Pipeline, decode_event, topics};
+use symtrack::monitor::{Monitor, Output, Pipeline, decode_event, topics};
 use symtrack::msgs::{
     DiagnosticArray, DiagnosticStatus, Header, KeyValue, PsdBands, RosMessage, SpectrumDeviation,
     Time, TrainPassage,
 };
+use symtrack::simulation::demo::{BandFault, DemoMessage, DemoPassage, DemoSpec, demo_messages};
 
 const TEST_NAME: &str = "node_exchanges_with_cyclone_dds_peer";
 /// Run inside the new namespace: loopback up, multicast on it (RustDDS needs a multicast
@@ -527,7 +527,7 @@ fn run_in_netns() {
         t0_ns: (now_ns() + 2_000_000_000) as i64,
     };
     assert_eq!(spec.sensors, ["rail_z_1", "rail_z_2"]);
-    let msgs = demo_messages(&loaded, &spec).expect("scenario");
+    let msgs = demo_messages(&loaded.track_model(), &spec).expect("scenario");
     let t0 = spec.t0_ns as u64;
     let n_sensors = spec.sensors.len();
     let n_passages = spec.passages.len();
@@ -620,9 +620,9 @@ fn run_in_netns() {
 
     // What the library computes from the same messages at their log times.
     let monitor = Monitor::new(
-        loaded.clone(),
+        loaded.track_model(),
         loaded.params.monitoring.clone(),
-        MonitorConfig::from_params(&loaded, nc.all_sensor_ids()),
+        loaded.monitor_config(nc.all_sensor_ids()),
     )
     .unwrap();
     let mut pipeline = Pipeline::new(monitor, nc.pipeline.tick_s, &nc.imu_sensors()).unwrap();

@@ -29,12 +29,12 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 use symtrack::bag::{BagReader, now_ns};
 use symtrack::config::LoadedParams;
-use symtrack::monitor::demo::{BandFault, DemoPassage, DemoSpec, demo_messages};
-use symtrack::monitor::{Monitor, MonitorConfig, Output, Pipeline, decode_event};
+use symtrack::monitor::{Monitor, Output, Pipeline, decode_event};
 use symtrack::msgs::{
     AccelerationBlock, DiagnosticArray, Header, PsdBands, RosMessage, SpectrumDeviation, Time,
     TrackState, TrainPassage,
 };
+use symtrack::simulation::demo::{BandFault, DemoPassage, DemoSpec, demo_messages};
 
 const NAMESPACE: &str = "/e2e";
 
@@ -57,8 +57,9 @@ fn loaded() -> LoadedParams {
 
 fn pipeline(loaded: &LoadedParams) -> Pipeline {
     let node = &loaded.params.node;
-    let cfg = MonitorConfig::from_params(loaded, node.all_sensor_ids());
-    let monitor = Monitor::new(loaded.clone(), loaded.params.monitoring.clone(), cfg).unwrap();
+    let cfg = loaded.monitor_config(node.all_sensor_ids());
+    let monitor =
+        Monitor::new(loaded.track_model(), loaded.params.monitoring.clone(), cfg).unwrap();
     Pipeline::new(monitor, node.pipeline.tick_s, &node.imu_sensors()).unwrap()
 }
 
@@ -98,7 +99,7 @@ fn scenario(loaded: &LoadedParams, t0_ns: i64) -> (u64, Vec<ToSend>) {
         t0_ns,
     };
     let topics = &loaded.params.node.topics;
-    let demo = demo_messages(loaded, &spec).unwrap();
+    let demo = demo_messages(&loaded.track_model(), &spec).unwrap();
     let base = demo
         .iter()
         .map(|m| m.log_time_ns)

@@ -3,12 +3,12 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use symtrack::bag::BagReader;
-use symtrack::monitor::demo::write_bag;
 use symtrack::monitor::topics;
 use symtrack::msgs::{
     AccelerationBlock, DiagnosticArray, Header, PsdBands, RosMessage, SpectrumDeviation, Time,
     TrainPassage,
 };
+use symtrack::simulation::demo::write_bag;
 
 fn run(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_symtrack"))

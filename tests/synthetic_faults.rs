@@ -27,8 +27,8 @@ use std::path::Path;
 use symtrack::config::{self, LoadedParams};
 use symtrack::predict::EngineInputs;
 use symtrack::predict::{FrequencyGrid, predict};
+use symtrack::simulation::*;
 use symtrack::spectra::{Band, DeviationFlag, SpectraConfig, band_mean_square_from_grid};
-use symtrack::synthetic::*;
 
 fn load(overrides: &[&str]) -> LoadedParams {
     let o: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
@@ -109,16 +109,16 @@ fn run_case(
         .track
         .generator;
     let fault = case.preset.fault(generator);
-    let cmp_cfg = ComparisonConfig {
-        model_fmax_hz: hl.params.analysis.fmax_hz,
+    let cmp_cfg = CheckConfig {
+        comparison: hl.comparison_config(),
         ..Default::default()
     };
     let pred = ModelSpectrum::predict_fine(
         &healthy,
         SENSOR_CHANNEL,
         SPEED,
-        cmp_cfg.model_fmin_hz,
-        cmp_cfg.model_fmax_hz,
+        cmp_cfg.comparison.model_fmin_hz,
+        cmp_cfg.comparison.model_fmax_hz,
         f64::INFINITY,
     )
     .unwrap();
@@ -357,9 +357,10 @@ fn fault_presets_are_flagged_where_the_physics_says() {
                     );
                 }
                 FaultPreset::RoughTrack => {
-                    // Linear system: every PSD scales by the A_v ratio of grades 3 and 5.
+                    // Linear system: every PSD scales by the ratio of the published AAR
+                    // roughness constants A_v of grades 3 and 5 (0.6816 and 0.2095 cm²·rad/m,
+                    // FRA/AAR six-grade table), +5.12 dB.
                     let db = 10.0 * (0.6816f64 / 0.2095).log10();
-                    assert!((db - 5.12).abs() < 0.01);
                     for b in zero {
                         // Noise is ≤ 0.05 % of the predicted bands here: ≤ 0.002 dB.
                         assert!(
@@ -483,7 +484,7 @@ fn presets_change_exactly_what_the_parameter_file_would() {
     );
 
     // Not applicable: clear messages naming the preset and the way out.
-    let msg = |r: Result<FaultedModel, SyntheticError>| r.unwrap_err().to_string();
+    let msg = |r: Result<FaultedModel, SimulationError>| r.unwrap_err().to_string();
     let m = msg(FaultPreset::GeneratorMissing.fault(None).apply(&paper));
     assert!(
         m.starts_with("generator-missing: ") && m.contains("track.generator.enabled=true"),

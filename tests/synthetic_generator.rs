@@ -12,8 +12,8 @@ use std::path::Path;
 use symtrack::config;
 use symtrack::predict::EngineInputs;
 use symtrack::predict::{FrequencyGrid, predict};
+use symtrack::simulation::*;
 use symtrack::spectra::{QualityConfig, WelchConfig, welch};
-use symtrack::synthetic::*;
 
 fn paper() -> EngineInputs {
     config::load(

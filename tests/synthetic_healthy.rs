@@ -15,8 +15,8 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 use symtrack::config;
+use symtrack::simulation::*;
 use symtrack::spectra::{DeviationFlag, Severity, SpectraConfig, evaluate_channel};
-use symtrack::synthetic::*;
 
 #[derive(Default, Debug)]
 struct Count {
@@ -41,8 +41,8 @@ fn healthy_passages_raise_no_error_and_the_false_alarm_rate_matches_the_confiden
     let confidence = default_cfg.deviation.confidence;
     let mut zero_margin = default_cfg.clone();
     zero_margin.deviation.model_margin_db = 0.0;
-    let cmp_cfg = ComparisonConfig {
-        model_fmax_hz: loaded.params.analysis.fmax_hz,
+    let cmp_cfg = CheckConfig {
+        comparison: loaded.comparison_config(),
         ..Default::default()
     };
     let seeds = 200u64;
@@ -62,8 +62,8 @@ fn healthy_passages_raise_no_error_and_the_false_alarm_rate_matches_the_confiden
             &healthy,
             SENSOR_CHANNEL,
             speed,
-            cmp_cfg.model_fmin_hz,
-            cmp_cfg.model_fmax_hz,
+            cmp_cfg.comparison.model_fmin_hz,
+            cmp_cfg.comparison.model_fmax_hz,
             f64::INFINITY,
         )
         .unwrap();

@@ -3,7 +3,7 @@
 use std::io;
 use std::path::PathBuf;
 
-use crate::msgs::CdrError;
+use crate::msgs::MsgError;
 
 /// What went wrong while recording, reading or recovering a bag.
 #[derive(Debug, thiserror::Error)]
@@ -75,7 +75,7 @@ pub enum BagError {
         topic: String,
         /// Cause.
         #[source]
-        source: CdrError,
+        source: MsgError,
     },
     /// Recovery would overwrite its input or an existing file.
     #[error("refusing to write {0}: {1}")]

@@ -14,7 +14,8 @@ use mcap::sans_io::{
 };
 
 use super::error::BagError;
-use crate::msgs::qos::{OFFERED_QOS_PROFILES, QosParseError, QosProfile, parse_offered_qos_yaml};
+use crate::msgs::MsgError;
+use crate::msgs::qos::{OFFERED_QOS_PROFILES, QosProfile, parse_offered_qos_yaml};
 use crate::msgs::schema::MESSAGE_ENCODING_CDR;
 use crate::msgs::{RosMessage, TypeInfo};
 
@@ -56,7 +57,7 @@ impl ChannelInfo {
     }
 
     /// The offered QoS profiles of the channel's publishers (empty if not recorded).
-    pub fn offered_qos(&self) -> Result<Vec<QosProfile>, QosParseError> {
+    pub fn offered_qos(&self) -> Result<Vec<QosProfile>, MsgError> {
         self.metadata
             .get(OFFERED_QOS_PROFILES)
             .map_or(Ok(Vec::new()), |y| parse_offered_qos_yaml(y))

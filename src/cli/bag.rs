@@ -32,7 +32,7 @@ pub fn run(a: BagArgs) -> CliResult<()> {
                 )));
             }
             let report =
-                crate::bag::recover(&input, &output).map_err(super::runtime("bag recover"))?;
+                symtrack::bag::recover(&input, &output).map_err(super::runtime("bag recover"))?;
             println!("{report}");
             Ok(())
         }

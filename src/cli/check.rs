@@ -1,24 +1,23 @@
 //! `symtrack check`: compare a measured (or synthetic) wayside passage with the prediction.
 //!
 //! The prediction is always the *healthy configured* model (parameter file + `--set`); the
-//! record is either synthesised for a fault preset ([`crate::synthetic`]) or read from a CSV
+//! record is either synthesised for a fault preset ([`symtrack::simulation`]) or read from a CSV
 //! file. The Welch settings, band family and deviation rule are the parameter file's
 //! `monitoring` section (change them with `--set monitoring.…`). Deviations are a result,
 //! not an error: the exit status is 0 whatever the verdict, 2 for bad input.
 
 use super::plot::{Highlight, Panel, Series, plot_panels};
 use super::{CliError, CliResult, ParamArgs};
-use crate::spectra::{DeviationFlag, ExclusionReason, Severity, SpectraError};
-use crate::synthetic::{
-    self, Comparison, ComparisonConfig, DEFAULT_DURATION_S, DEFAULT_NOISE_FLOOR_PSD,
-    DEFAULT_SAMPLE_RATE_HZ, Fault, FaultPreset, MainsHum, PassageInterval, PassageRecord,
-    PassageSpec, SensorMount, SyntheticError,
-};
 use clap::Args;
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
+use symtrack::simulation::{
+    self, CheckConfig, Comparison, DEFAULT_DURATION_S, DEFAULT_SAMPLE_RATE_HZ, Fault, FaultPreset,
+    MainsHum, PassageInterval, PassageRecord, PassageSpec, SensorMount, SimulationError,
+};
+use symtrack::spectra::{DeviationFlag, ExclusionReason, Severity, SpectraError};
 
 /// Schema tag of `check --json`.
 pub const CHECK_SCHEMA: &str = "symtrack.check/1";
@@ -71,7 +70,7 @@ pub struct CheckArgs {
         conflicts_with = "record"
     )]
     sample_rate_hz: Option<String>,
-    /// Sensor noise floor, (m/s²)²/Hz: added to the synthetic record and to the prediction [default: 1e-6].
+    /// Sensor noise floor, (m/s²)²/Hz: added to the synthetic record and to the prediction [default: node.pipeline.noise_floor_psd, 1e-6].
     #[arg(long, value_name = "PSD", allow_hyphen_values = true)]
     noise_floor: Option<String>,
     /// Mains hum frequency of the synthetic record, Hz (with --hum-amplitude).
@@ -179,18 +178,20 @@ fn flag_of(field: &str) -> &str {
     }
 }
 
-fn lib_error(e: SyntheticError) -> CliError {
+fn lib_error(e: SimulationError) -> CliError {
     match e {
-        SyntheticError::Invalid {
+        SimulationError::Invalid {
             field,
             value,
             allowed,
         } => usage(format!("{} {value}: {allowed}", flag_of(field))),
-        SyntheticError::NotApplicable { preset, reason } => {
+        SimulationError::NotApplicable { preset, reason } => {
             usage(format!("--synthetic {preset}: {reason}"))
         }
-        SyntheticError::Spectra(s) => spectra_error(s),
-        e @ SyntheticError::Solve(_) => CliError::Runtime(e.to_string()),
+        SimulationError::Spectra(s) => spectra_error(s),
+        e @ (SimulationError::Solve(_) | SimulationError::Bag { .. }) => {
+            CliError::Runtime(e.to_string())
+        }
     }
 }
 
@@ -236,11 +237,13 @@ pub fn run(a: CheckArgs) -> CliResult<()> {
         })?),
         None => None,
     };
-    let noise = match &a.noise_floor {
-        Some(v) => number("--noise-floor", v)?,
-        None => DEFAULT_NOISE_FLOOR_PSD,
+    let noise_flag = match &a.noise_floor {
+        Some(v) => Some(number("--noise-floor", v)?),
+        None => None,
     };
-    if !(noise.is_finite() && noise >= 0.0) {
+    if let Some(noise) = noise_flag
+        && !(noise.is_finite() && noise >= 0.0)
+    {
         return Err(usage(format!(
             "--noise-floor {noise}: must be finite and ≥ 0 ((m/s²)²/Hz)"
         )));
@@ -252,11 +255,16 @@ pub fn run(a: CheckArgs) -> CliResult<()> {
     let loaded = super::load(&a.params, &overrides)?;
     let healthy = loaded.build(None);
     let spectra = &loaded.params.monitoring;
-    let cmp_cfg = ComparisonConfig {
-        model_fmin_hz: loaded.params.analysis.fmin_hz,
-        model_fmax_hz: loaded.params.analysis.fmax_hz,
-        noise_floor_psd: noise,
+    // The comparison the monitor runs (model band, noise floor of node.pipeline), with the
+    // noise floor of --noise-floor when given.
+    let mut comparison = loaded.comparison_config();
+    if let Some(noise) = noise_flag {
+        comparison.noise_floor_psd = noise;
+    }
+    let noise = comparison.noise_floor_psd;
+    let cmp_cfg = CheckConfig {
         pad_valid_max_hz: loaded.params.track.pad.valid_max_hz,
+        comparison,
         ..Default::default()
     };
 
@@ -275,7 +283,7 @@ pub fn run(a: CheckArgs) -> CliResult<()> {
                 )));
             }
             let fault = preset_fault(&a, preset, &loaded)?;
-            let rec = synthetic::synthesize(&healthy, &fault, &spec).map_err(lib_error)?;
+            let rec = simulation::synthesize(&healthy, &fault, &spec).map_err(lib_error)?;
             let source = Source::Synthetic {
                 preset,
                 fault,
@@ -310,7 +318,7 @@ pub fn run(a: CheckArgs) -> CliResult<()> {
         speed_mps: healthy.speed_mps,
     };
     let cmp =
-        synthetic::compare_passage(&healthy, spectra, &record, &cmp_cfg).map_err(lib_error)?;
+        simulation::compare_passage(&healthy, spectra, &record, &cmp_cfg).map_err(lib_error)?;
 
     if let Some(path) = &a.plot {
         plot_check(path, &cmp, &source)?;
@@ -372,7 +380,7 @@ fn synthetic_spec(a: &CheckArgs, speed_mps: f64, noise: f64) -> CliResult<Passag
 fn preset_fault(
     a: &CheckArgs,
     preset: FaultPreset,
-    loaded: &crate::config::LoadedParams,
+    loaded: &symtrack::config::LoadedParams,
 ) -> CliResult<Fault> {
     let configured_generator = loaded.build(Some(true)).track.generator;
     let mut fault = preset.fault(configured_generator);
@@ -436,33 +444,13 @@ fn read_record(path: &Path) -> CliResult<(f64, f64, Vec<f64>)> {
     let name = path.display();
     let text = std::fs::read_to_string(path)
         .map_err(|e| usage(format!("--record {name}: cannot be read: {e}")))?;
-    let mut t = Vec::new();
-    let mut x = Vec::new();
-    for (i, line) in text.lines().enumerate() {
-        let line = line.trim();
-        if line.is_empty() || line.starts_with('#') {
-            continue;
-        }
-        let cells: Vec<&str> = line.split([',', ';', '\t']).map(str::trim).collect();
-        let nums: Option<Vec<f64>> = cells
-            .iter()
-            .take(2)
-            .map(|c| c.parse::<f64>().ok())
-            .collect();
-        match nums {
-            Some(v) if v.len() == 2 && v[0].is_finite() && v[1].is_finite() => {
-                t.push(v[0]);
-                x.push(v[1]);
-            }
-            _ if t.is_empty() && x.is_empty() && i < 5 && nums.is_none() => continue, // header
-            _ => {
-                return Err(usage(format!(
-                    "--record {name}:{}: expected two finite numbers time_s,accel_mps2, got '{line}'",
-                    i + 1
-                )));
-            }
-        }
-    }
+    let rows = symtrack::config::csv::two_columns(
+        &text,
+        &format!("--record {name}"),
+        "two finite numbers time_s,accel_mps2",
+    )
+    .map_err(|e| usage(e.to_string()))?;
+    let (t, x): (Vec<f64>, Vec<f64>) = rows.iter().map(|r| (r.values[0], r.values[1])).unzip();
     if t.len() < 2 {
         return Err(usage(format!(
             "--record {name}: needs at least 2 samples, found {}",
@@ -511,7 +499,7 @@ fn table(
     cmp: &Comparison,
     source: &Source,
     generator: bool,
-    spectra: &crate::spectra::SpectraConfig,
+    spectra: &symtrack::spectra::SpectraConfig,
 ) -> String {
     let mut s = String::new();
     let ch = &cmp.report.channels[0];

@@ -2,11 +2,11 @@
 //! of the seed paper beside ours, generator off and on, printed as Markdown.
 
 use super::{CliError, CliResult, runtime};
-use crate::config;
-use crate::model::modes::natural_frequencies;
-use crate::predict::{FrequencyGrid, Prediction, predict};
 use std::fmt::Write;
 use std::path::Path;
+use symtrack::config;
+use symtrack::model::modes::natural_frequencies;
+use symtrack::predict::{FrequencyGrid, Prediction, predict};
 
 struct Row {
     id: &'static str,
@@ -66,8 +66,8 @@ pub fn run(params: &Path, set: &[String], json: bool) -> CliResult<()> {
 }
 
 fn rows(
-    m_off: &crate::model::modes::ModesResult,
-    m_on: &crate::model::modes::ModesResult,
+    m_off: &symtrack::model::modes::ModesResult,
+    m_on: &symtrack::model::modes::ModesResult,
     p_off: &Prediction,
     p_on: &Prediction,
 ) -> Vec<Row> {
@@ -83,7 +83,7 @@ fn rows(
     };
     let rail = "rail_contact1_accel";
     let wheel = "wheelset1_accel";
-    let nan = crate::predict::Peak {
+    let nan = symtrack::predict::Peak {
         frequency_hz: f64::NAN,
         psd: f64::NAN,
     };

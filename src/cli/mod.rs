@@ -1,5 +1,5 @@
-//! Command-line front end: thin layer over [`crate::config`], [`crate::predict`] and
-//! [`crate::model::modes`]. Exit status: 0 success, 2 bad input (configuration or usage),
+//! Command-line front end: thin layer over [`symtrack::config`], [`symtrack::predict`] and
+//! [`symtrack::model::modes`]. Exit status: 0 success, 2 bad input (configuration or usage),
 //! 1 any other failure.
 
 mod bag;
@@ -13,13 +13,13 @@ mod ros_args;
 mod simulate;
 mod tables;
 
-use crate::config::{self, ConfigError, LoadedParams};
-use crate::model::modes::natural_frequencies;
-use crate::predict::{FrequencyGrid, Prediction, RESPONSES, predict};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use symtrack::config::{self, ConfigError, LoadedParams};
+use symtrack::model::modes::natural_frequencies;
+use symtrack::predict::{FrequencyGrid, Prediction, RESPONSES, predict};
 
 #[derive(Parser, Debug)]
 #[command(
@@ -192,6 +192,17 @@ impl std::fmt::Display for CliError {
 }
 
 pub(crate) type CliResult<T> = Result<T, CliError>;
+
+/// A node start-up failure: bad settings exit 2, the rest 1.
+#[cfg(feature = "node")]
+pub(crate) fn node_error(e: symtrack::node::NodeError) -> CliError {
+    match e {
+        symtrack::node::NodeError::Invalid { .. } | symtrack::node::NodeError::Monitor(_) => {
+            CliError::Usage(e.to_string())
+        }
+        other => CliError::Runtime(other.to_string()),
+    }
+}
 
 pub(crate) fn runtime<E: std::fmt::Display>(what: &str) -> impl FnOnce(E) -> CliError + '_ {
     move |e| CliError::Runtime(format!("{what}: {e}"))

@@ -1,11 +1,11 @@
-//! `symtrack node`: the live monitoring node ([`crate::node`]).
+//! `symtrack node`: the live monitoring node ([`symtrack::node`]).
 
 use super::{CliError, CliResult, ParamArgs};
-use crate::bag::{BagCompression, RecorderConfig};
-use crate::node::{NodeRunOptions, dds_environment, run as run_node};
 use clap::Args;
 use std::path::PathBuf;
 use std::time::Duration;
+use symtrack::bag::{BagCompression, RecorderConfig};
+use symtrack::node::{NodeRunOptions, dds_environment, run as run_node};
 
 #[derive(Args, Debug)]
 pub struct NodeArgs {
@@ -56,7 +56,7 @@ pub fn run(a: NodeArgs) -> CliResult<()> {
         cfg.flush_interval = Some(Duration::from_secs_f64(rc.flush_interval_s));
         Some(cfg)
     };
-    let (domain_id, localhost_only) = dds_environment().map_err(CliError::Usage)?;
+    let (domain_id, localhost_only) = dds_environment().map_err(super::node_error)?;
     let opts = NodeRunOptions {
         loaded,
         recording,
@@ -69,7 +69,7 @@ pub fn run(a: NodeArgs) -> CliResult<()> {
         .enable_all()
         .build()
         .map_err(super::runtime("starting the async runtime"))?;
-    let report = rt.block_on(run_node(opts)).map_err(CliError::Runtime)?;
+    let report = rt.block_on(run_node(opts)).map_err(super::node_error)?;
     let s = &report.summary;
     eprintln!(
         "symtrack node {} stopped ({}): {} messages received, {} published ({} publish errors), \

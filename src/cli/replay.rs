@@ -1,18 +1,16 @@
-//! `symtrack replay`: recorded bags through the monitoring pipeline ([`crate::monitor`]).
+//! `symtrack replay`: recorded bags through the monitoring pipeline ([`symtrack::monitor`]).
 
 use super::plot::{Highlight, Panel, Series, plot_panels};
 use super::{CliError, CliResult, ParamArgs};
-use crate::bag::BagReader;
-use crate::monitor::demo::write_bag;
-use crate::monitor::{
-    Emitted, Monitor, MonitorConfig, PassageResult, Pipeline, output_cdr, severity_name,
-};
-use crate::msgs::{AccelerationBlock, RosMessage};
-use crate::spectra::{DeviationFlag, Severity};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
+use symtrack::bag::BagReader;
+use symtrack::monitor::{Emitted, Monitor, PassageResult, Pipeline, output_cdr};
+use symtrack::msgs::{AccelerationBlock, RosMessage};
+use symtrack::simulation::demo::write_bag;
+use symtrack::spectra::{DeviationFlag, Severity};
 
 #[derive(Args, Debug)]
 pub struct ReplayArgs {
@@ -112,18 +110,18 @@ pub fn run(a: ReplayArgs) -> CliResult<()> {
     }
     let spectra = loaded.params.monitoring.clone();
     let node = loaded.params.node.clone();
-    let cfg = MonitorConfig::from_params(&loaded, sensors);
-    let monitor = Monitor::new(loaded, spectra, cfg).map_err(CliError::Runtime)?;
+    let cfg = loaded.monitor_config(sensors);
+    let monitor = Monitor::new(loaded.track_model(), spectra, cfg).map_err(monitor_error)?;
     let tick_s = a.tick_s.unwrap_or(node.pipeline.tick_s);
     let mut pipeline =
-        Pipeline::new(monitor, tick_s, &node.imu_sensors()).map_err(CliError::Runtime)?;
+        Pipeline::new(monitor, tick_s, &node.imu_sensors()).map_err(monitor_error)?;
 
     let bar = ProgressBar::new(total);
     bar.set_style(
         ProgressStyle::with_template("{bar:40} {pos}/{len} messages {elapsed_precise} ETA {eta}")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
-    let mut written: Vec<(String, crate::msgs::TypeInfo, u64, u64, Vec<u8>)> = Vec::new();
+    let mut written: Vec<(String, symtrack::msgs::TypeInfo, u64, u64, Vec<u8>)> = Vec::new();
     let keep = a.out.is_some() || a.rate.is_some();
     let topics = &node.topics;
     // A bag recorded by the node already holds derived topics: --out and --rate carry the
@@ -280,7 +278,7 @@ fn plot_passage(dir: &Path, r: &PassageResult) -> Result<(), String> {
                 r.passage_id,
                 s.sensor_id,
                 r.speed_mps,
-                severity_name(s.verdict),
+                s.verdict.name(),
                 s.n_flagged,
                 s.n_tested
             ),
@@ -365,7 +363,7 @@ fn print_summary(m: &Monitor, c: &Counts, damage: &[String], read_error: Option<
             r.passage_id,
             r.speed_mps,
             if r.track.generator { "on" } else { "off" },
-            severity_name(r.verdict),
+            r.verdict.name(),
             if top.is_empty() {
                 "-".to_string()
             } else {
@@ -404,10 +402,10 @@ fn print_summary(m: &Monitor, c: &Counts, damage: &[String], read_error: Option<
 #[cfg(feature = "node")]
 fn republish_all(
     a: &ReplayArgs,
-    written: &[(String, crate::msgs::TypeInfo, u64, u64, Vec<u8>)],
+    written: &[(String, symtrack::msgs::TypeInfo, u64, u64, Vec<u8>)],
     rate: f64,
 ) -> CliResult<String> {
-    use crate::node::republish::{Outgoing, republish};
+    use symtrack::node::republish::{Outgoing, republish};
     if !(a.discovery_wait_s.is_finite() && (0.0..=600.0).contains(&a.discovery_wait_s)) {
         return Err(CliError::Usage(format!(
             "--discovery-wait-s {}: must be 0..=600 s",
@@ -415,7 +413,7 @@ fn republish_all(
         )));
     }
     let reader = BagReader::open(&a.inputs).map_err(super::runtime("opening the bags"))?;
-    let qos: std::collections::BTreeMap<String, crate::msgs::QosProfile> = reader
+    let qos: std::collections::BTreeMap<String, symtrack::msgs::QosProfile> = reader
         .channels()
         .iter()
         .filter_map(|c| Some((c.topic.clone(), c.offered_qos().ok()?.into_iter().next()?)))
@@ -431,7 +429,7 @@ fn republish_all(
         })
         .collect();
     msgs.sort_by_key(|m| m.log_time_ns);
-    let (domain, localhost) = crate::node::dds_environment().map_err(CliError::Usage)?;
+    let (domain, localhost) = symtrack::node::dds_environment().map_err(super::node_error)?;
     let rt = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
         .enable_all()
@@ -440,7 +438,7 @@ fn republish_all(
     let wait = std::time::Duration::from_secs_f64(a.discovery_wait_s);
     let r = rt
         .block_on(republish(msgs, rate, domain, localhost, wait))
-        .map_err(CliError::Runtime)?;
+        .map_err(super::node_error)?;
     Ok(format!(
         "republished {} messages on {} topics in {:.1} s (rate {rate}){}",
         r.sent,
@@ -458,10 +456,15 @@ fn republish_all(
 #[cfg(not(feature = "node"))]
 fn republish_all(
     _a: &ReplayArgs,
-    _written: &[(String, crate::msgs::TypeInfo, u64, u64, Vec<u8>)],
+    _written: &[(String, symtrack::msgs::TypeInfo, u64, u64, Vec<u8>)],
     _rate: f64,
 ) -> CliResult<String> {
     Err(CliError::Usage(
         "replay --rate: this symtrack was built without the `node` feature (no DDS)".into(),
     ))
+}
+
+/// A monitor that cannot be built from the parameter file is a usage error (exit 2).
+fn monitor_error(e: symtrack::monitor::MonitorError) -> CliError {
+    CliError::Usage(format!("replay: {e}"))
 }

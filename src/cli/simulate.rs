@@ -1,9 +1,9 @@
 //! `symtrack simulate` (see README).
 
 use super::{CliResult, ParamArgs};
-use crate::monitor::demo::{DemoSpec, write_demo_bag};
 use clap::Args;
 use std::path::PathBuf;
+use symtrack::simulation::demo::{DemoSpec, write_demo_bag};
 
 #[derive(Args, Debug)]
 pub struct SimulateArgs {
@@ -19,14 +19,15 @@ pub struct SimulateArgs {
 
 pub fn run(a: SimulateArgs) -> CliResult<()> {
     let loaded = super::load(&a.params, &[])?;
-    let spec = DemoSpec::demo(&loaded, a.seed);
+    let spec = DemoSpec::demo(&loaded.track_model(), a.seed);
     if let Some(d) = a.out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(d).map_err(super::runtime("creating the output directory"))?;
     }
     if a.out.exists() {
         std::fs::remove_file(&a.out).map_err(super::runtime("replacing the output bag"))?;
     }
-    let summary = write_demo_bag(&loaded, &spec, &a.out).map_err(super::CliError::Runtime)?;
+    let summary =
+        write_demo_bag(&loaded.track_model(), &spec, &a.out).map_err(super::runtime("simulate"))?;
     let bytes = std::fs::metadata(&a.out).map(|m| m.len()).unwrap_or(0);
     println!(
         "wrote {}: {} messages, {} passages ({} with a fault), sensors {}, {:.0} Hz, {:.1} MB",

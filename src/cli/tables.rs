@@ -1,12 +1,12 @@
 //! Plain-text tables printed by the subcommands.
 
-use crate::model::modes::ModesResult;
-use crate::predict::EngineInputs;
-use crate::predict::{Prediction, RESPONSES};
 use std::fmt::Write;
 use std::path::PathBuf;
+use symtrack::model::modes::ModesResult;
+use symtrack::predict::EngineInputs;
+use symtrack::predict::{Prediction, RESPONSES};
 
-fn peak_cell(p: Option<&crate::predict::Peak>) -> String {
+fn peak_cell(p: Option<&symtrack::predict::Peak>) -> String {
     match p {
         Some(p) => format!("{:>8.2} Hz {:>9.3e}", p.frequency_hz, p.psd),
         None => format!("{:>21}", "—"),

@@ -6,8 +6,9 @@
 //! by sensor id (`node.imu.<sensor_id>.topic`), never lists of maps.
 
 use super::ConfigError;
-use crate::monitor::imu::{ImuAxis, ImuSensorConfig};
-use crate::monitor::topics;
+use crate::monitor::imu::ImuSensorConfig;
+use crate::monitor::{MonitorError, PipelineConfig, TopicsConfig};
+use crate::msgs::names::{fully_qualified_node_name, validate_namespace, validate_node_name};
 use crate::msgs::qos::{Durability, History, QosProfile, Reliability};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -24,7 +25,7 @@ pub struct NodeConfig {
     /// `topics.acceleration` (default: none).
     pub sensors: Vec<String>,
     /// Sensors that publish `sensor_msgs/Imu`, one sample per message, keyed by sensor id.
-    pub imu: BTreeMap<String, ImuParams>,
+    pub imu: BTreeMap<String, ImuSensorConfig>,
     pub topics: TopicsConfig,
     pub qos: QosConfig,
     pub pipeline: PipelineConfig,
@@ -42,75 +43,6 @@ impl Default for NodeConfig {
             qos: QosConfig::default(),
             pipeline: PipelineConfig::default(),
             recording: RecordingConfig::default(),
-        }
-    }
-}
-
-/// `node.imu.<sensor_id>`: one Imu-publishing sensor.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ImuParams {
-    /// Absolute topic of its `sensor_msgs/Imu` messages.
-    pub topic: String,
-    /// Measuring axis: `x`, `y` or `z` of `linear_acceleration` (default z).
-    #[serde(default = "default_axis")]
-    pub axis: ImuAxis,
-    /// Nominal sample rate (Hz); the rate estimated from the header stamps must agree.
-    pub sample_rate_hz: f64,
-    /// Allowed relative deviation of the estimated rate (default 0.02).
-    #[serde(default = "default_rate_tolerance")]
-    pub rate_tolerance: f64,
-    /// Samples per assembled block (default 256).
-    #[serde(default = "default_block_samples")]
-    pub block_samples: usize,
-}
-
-fn default_axis() -> ImuAxis {
-    ImuAxis::Z
-}
-fn default_rate_tolerance() -> f64 {
-    0.02
-}
-fn default_block_samples() -> usize {
-    256
-}
-
-/// `node.topics`: absolute topic names (defaults in [`crate::monitor::topics`]).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct TopicsConfig {
-    pub acceleration: String,
-    pub train_passage: String,
-    pub track_state: String,
-    pub predicted_bands: String,
-    pub measured_bands: String,
-    pub spectrum_deviation: String,
-    pub diagnostics: String,
-}
-
-impl Default for TopicsConfig {
-    fn default() -> Self {
-        TopicsConfig {
-            acceleration: topics::ACCELERATION.into(),
-            train_passage: topics::PASSAGE.into(),
-            track_state: topics::TRACK_STATE.into(),
-            predicted_bands: topics::PREDICTED.into(),
-            measured_bands: topics::MEASURED.into(),
-            spectrum_deviation: topics::DEVIATION.into(),
-            diagnostics: topics::DIAGNOSTICS.into(),
-        }
-    }
-}
-
-impl TopicsConfig {
-    /// Topic of a pipeline output.
-    pub fn of(&self, o: &crate::monitor::Output) -> &str {
-        use crate::monitor::Output;
-        match o {
-            Output::Predicted(_) => &self.predicted_bands,
-            Output::Measured(_) => &self.measured_bands,
-            Output::Deviation(_) => &self.spectrum_deviation,
-            Output::Diagnostics(_) => &self.diagnostics,
         }
     }
 }
@@ -192,43 +124,6 @@ impl Default for QosConfig {
     }
 }
 
-/// `node.pipeline`: the monitoring pipeline ([`crate::monitor::MonitorConfig`]).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct PipelineConfig {
-    /// Prediction output compared with every sensor (default `rail_sensor_accel`).
-    pub output: String,
-    /// Prediction grid, log-spaced: lowest frequency (Hz, default 1).
-    pub fmin_hz: f64,
-    /// Highest frequency (Hz, default 2500).
-    pub fmax_hz: f64,
-    /// Frequencies (default 2048).
-    pub points: usize,
-    /// Diagnostics period (s, default 1).
-    pub tick_s: f64,
-    /// A sensor silent for longer than this is STALE (s, default 5).
-    pub stale_timeout_s: f64,
-    /// Evaluate a passage this long after its end (s, default 1).
-    pub finalize_delay_s: f64,
-    /// Keep unused blocks this long (s, default 60).
-    pub retention_s: f64,
-}
-
-impl Default for PipelineConfig {
-    fn default() -> Self {
-        PipelineConfig {
-            output: "rail_sensor_accel".into(),
-            fmin_hz: 1.0,
-            fmax_hz: 2500.0,
-            points: 2048,
-            tick_s: 1.0,
-            stale_timeout_s: 5.0,
-            finalize_delay_s: 1.0,
-            retention_s: 60.0,
-        }
-    }
-}
-
 /// `node.recording`: MCAP bags of everything received and published.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -274,59 +169,33 @@ fn invalid(path: &str, value: impl std::fmt::Display, allowed: &str) -> ConfigEr
     }
 }
 
-/// `/a/b`: absolute ROS name of `[A-Za-z_][A-Za-z0-9_]*` tokens, no `//`, `__` or trailing `/`.
-fn check_ros_name(path: &str, name: &str, allow_root: bool) -> Result<(), ConfigError> {
-    let rule = "absolute ROS name: '/' then tokens of letters, digits and '_' separated by '/', \
-                not starting with a digit, no '__', no trailing '/'";
-    if allow_root && name == "/" {
-        return Ok(());
-    }
-    let Some(rest) = name.strip_prefix('/') else {
-        return Err(invalid(path, name, rule));
-    };
-    let ok = !rest.contains("__")
-        && rest.split('/').all(|t| {
-            !t.is_empty()
-                && !t.starts_with(|c: char| c.is_ascii_digit())
-                && t.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
-        });
-    if ok {
-        Ok(())
-    } else {
-        Err(invalid(path, name, rule))
+/// A monitor-layer problem as a configuration error under `prefix` (e.g. `node.pipeline`).
+fn under(prefix: &str, e: MonitorError) -> ConfigError {
+    match e.within(prefix) {
+        MonitorError::Invalid {
+            field,
+            value,
+            allowed,
+        } => ConfigError::Invalid {
+            path: field,
+            value,
+            allowed,
+        },
+        other => ConfigError::Parse {
+            path: prefix.to_string(),
+            message: other.to_string(),
+        },
     }
 }
 
 impl NodeConfig {
     /// Checks names, topics, QoS and ranges; the first problem names the key.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        let base_ok = !self.name.is_empty()
-            && !self.name.starts_with(|c: char| c.is_ascii_digit())
-            && !self.name.contains("__")
-            && self
-                .name
-                .chars()
-                .all(|c| c.is_ascii_alphanumeric() || c == '_');
-        if !base_ok {
-            return Err(invalid(
-                "node.name",
-                &self.name,
-                "letters, digits and '_', not starting with a digit",
-            ));
-        }
-        check_ros_name("node.namespace", &self.namespace, true)?;
+        validate_node_name(&self.name).map_err(|e| invalid("node.name", &self.name, &e.rule()))?;
+        validate_namespace(&self.namespace)
+            .map_err(|e| invalid("node.namespace", &self.namespace, &e.rule()))?;
         let t = &self.topics;
-        for (k, v) in [
-            ("acceleration", &t.acceleration),
-            ("train_passage", &t.train_passage),
-            ("track_state", &t.track_state),
-            ("predicted_bands", &t.predicted_bands),
-            ("measured_bands", &t.measured_bands),
-            ("spectrum_deviation", &t.spectrum_deviation),
-            ("diagnostics", &t.diagnostics),
-        ] {
-            check_ros_name(&format!("node.topics.{k}"), v, false)?;
-        }
+        t.validate().map_err(|e| under("node.topics", e))?;
         for (k, q) in [
             ("sensor_data", &self.qos.sensor_data),
             ("events", &self.qos.events),
@@ -379,58 +248,12 @@ impl NodeConfig {
             }
         }
         for c in self.imu_sensors() {
-            check_ros_name(&format!("node.imu.{}.topic", c.sensor_id), &c.topic, false)?;
-            // Messages read "<prefix>.<field> = <value>: <allowed>".
-            c.validate_as(&format!("node.imu.{}", c.sensor_id))
-                .map_err(|m| {
-                    match m
-                        .split_once(" = ")
-                        .and_then(|(k, r)| Some((k, r.split_once(": ")?)))
-                    {
-                        Some((k, (v, why))) => invalid(k, v, why),
-                        None => ConfigError::Parse {
-                            path: format!("node.imu.{}", c.sensor_id),
-                            message: m.clone(),
-                        },
-                    }
-                })?;
+            c.validate()
+                .map_err(|e| under(&format!("node.imu.{}", c.sensor_id), e))?;
         }
-        let p = &self.pipeline;
-        if crate::predict::response(&p.output).is_none() {
-            return Err(invalid(
-                "node.pipeline.output",
-                &p.output,
-                "a prediction output (see `symtrack predict --help`)",
-            ));
-        }
-        let pos = |k: &str, v: f64| {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err(invalid(&format!("node.pipeline.{k}"), v, "> 0"))
-            }
-        };
-        pos("fmin_hz", p.fmin_hz)?;
-        pos("tick_s", p.tick_s)?;
-        pos("stale_timeout_s", p.stale_timeout_s)?;
-        pos("retention_s", p.retention_s)?;
-        if !(p.fmax_hz.is_finite() && p.fmax_hz > p.fmin_hz) {
-            return Err(invalid(
-                "node.pipeline.fmax_hz",
-                p.fmax_hz,
-                "> node.pipeline.fmin_hz",
-            ));
-        }
-        if !(16..=65_536).contains(&p.points) {
-            return Err(invalid("node.pipeline.points", p.points, "16..=65536"));
-        }
-        if !(p.finalize_delay_s.is_finite() && p.finalize_delay_s >= 0.0) {
-            return Err(invalid(
-                "node.pipeline.finalize_delay_s",
-                p.finalize_delay_s,
-                "≥ 0 s",
-            ));
-        }
+        self.pipeline
+            .validate()
+            .map_err(|e| under("node.pipeline", e))?;
         let r = &self.recording;
         if !["zstd", "lz4", "none"].contains(&r.compression.as_str()) {
             return Err(invalid(
@@ -468,24 +291,16 @@ impl NodeConfig {
 
     /// Fully qualified node name, e.g. `/wayside/symtrack`.
     pub fn fully_qualified_name(&self) -> String {
-        if self.namespace == "/" {
-            format!("/{}", self.name)
-        } else {
-            format!("{}/{}", self.namespace, self.name)
-        }
+        fully_qualified_node_name(&self.namespace, &self.name)
     }
 
     /// The Imu sensors as pipeline settings.
     pub fn imu_sensors(&self) -> Vec<ImuSensorConfig> {
         self.imu
             .iter()
-            .map(|(id, p)| ImuSensorConfig {
-                topic: p.topic.clone(),
+            .map(|(id, c)| ImuSensorConfig {
                 sensor_id: id.clone(),
-                axis: p.axis,
-                sample_rate_hz: p.sample_rate_hz,
-                rate_tolerance: p.rate_tolerance,
-                block_samples: p.block_samples,
+                ..c.clone()
             })
             .collect()
     }

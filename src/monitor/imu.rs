@@ -23,7 +23,9 @@
 //!
 //! Deterministic (depends only on the message sequence) and never panics.
 
-use super::BadCause;
+use super::error::MonitorError;
+use super::events::BadCause;
+use crate::msgs::names::validate_topic;
 use crate::msgs::{AccelerationBlock, Header, Imu, Vector3};
 use serde::{Deserialize, Serialize};
 
@@ -86,13 +88,15 @@ fn default_block_samples() -> usize {
     256
 }
 
-/// One `Imu`-publishing sensor (an entry of the parameter file's `imu` list).
+/// One `Imu`-publishing sensor. In a parameter file it is the entry `node.imu.<sensor_id>`
+/// (the id is the key, so it is not a field there).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ImuSensorConfig {
     /// Absolute ROS topic of the `Imu` messages, e.g. `"/wayside/imu_03"`.
     pub topic: String,
     /// Sensor id the blocks carry; must be one of the monitor's configured sensors.
+    #[serde(skip)]
     pub sensor_id: String,
     /// Measuring axis (default `z`).
     #[serde(default = "default_axis")]
@@ -108,29 +112,6 @@ pub struct ImuSensorConfig {
     pub block_samples: usize,
 }
 
-/// Checks a ROS 2 topic name: absolute, tokens of `[A-Za-z0-9_]` not starting with a digit,
-/// separated by single `/`, no trailing `/`.
-fn topic_problem(topic: &str) -> Option<&'static str> {
-    let Some(rest) = topic.strip_prefix('/') else {
-        return Some("must be an absolute topic name starting with '/'");
-    };
-    if rest.is_empty() {
-        return Some("must name a topic, not only '/'");
-    }
-    for token in rest.split('/') {
-        if token.is_empty() {
-            return Some("must not contain '//' or end with '/'");
-        }
-        if !token.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') {
-            return Some("may only contain letters, digits, '_' and '/'");
-        }
-        if token.starts_with(|c: char| c.is_ascii_digit()) {
-            return Some("name tokens must not start with a digit");
-        }
-    }
-    None
-}
-
 impl ImuSensorConfig {
     /// A configuration with the defaults (axis z, ±2 %, 256 samples per block).
     pub fn new(topic: &str, sensor_id: &str, sample_rate_hz: f64) -> ImuSensorConfig {
@@ -144,77 +125,92 @@ impl ImuSensorConfig {
         }
     }
 
-    /// Checks every field; the message names the field, its value and the allowed range,
-    /// e.g. `imu[].sample_rate_hz = -5: must be > 0 (Hz)`.
-    pub fn validate(&self) -> Result<(), String> {
-        self.validate_as("imu[]")
-    }
-
-    /// As [`ImuSensorConfig::validate`] with `prefix` (e.g. `imu[2]`) naming the entry.
-    pub fn validate_as(&self, prefix: &str) -> Result<(), String> {
-        if let Some(why) = topic_problem(&self.topic) {
-            return Err(format!("{prefix}.topic = {:?}: {why}", self.topic));
-        }
+    /// Checks every field; the error names the field (relative to the entry), its value and
+    /// the allowed range, e.g. `sample_rate_hz = -5: must be > 0 (Hz)`.
+    pub fn validate(&self) -> Result<(), MonitorError> {
+        validate_topic(&self.topic)
+            .map_err(|e| MonitorError::invalid("topic", &self.topic, e.rule()))?;
         if self.sensor_id.trim().is_empty() {
-            return Err(format!(
-                "{prefix}.sensor_id = {:?}: must not be empty",
-                self.sensor_id
+            return Err(MonitorError::invalid(
+                "sensor_id",
+                format!("{:?}", self.sensor_id),
+                "must not be empty",
             ));
         }
         let r = self.sample_rate_hz;
         if !r.is_finite() {
-            return Err(format!(
-                "{prefix}.sample_rate_hz = {r}: must be a finite number"
+            return Err(MonitorError::invalid(
+                "sample_rate_hz",
+                r,
+                "must be a finite number",
             ));
         }
         if r <= 0.0 {
-            return Err(format!("{prefix}.sample_rate_hz = {r}: must be > 0 (Hz)"));
+            return Err(MonitorError::invalid(
+                "sample_rate_hz",
+                r,
+                "must be > 0 (Hz)",
+            ));
         }
         if r > MAX_SAMPLE_RATE_HZ {
-            return Err(format!(
-                "{prefix}.sample_rate_hz = {r}: must be ≤ {MAX_SAMPLE_RATE_HZ} (Hz; stamps have 1 ns resolution)"
+            return Err(MonitorError::invalid(
+                "sample_rate_hz",
+                r,
+                format!("must be ≤ {MAX_SAMPLE_RATE_HZ} (Hz; stamps have 1 ns resolution)"),
             ));
         }
         let tol = self.rate_tolerance;
         if !(tol.is_finite() && (0.0..=MAX_RATE_TOLERANCE).contains(&tol)) {
-            return Err(format!(
-                "{prefix}.rate_tolerance = {tol}: must be in [0, {MAX_RATE_TOLERANCE}] (relative)"
+            return Err(MonitorError::invalid(
+                "rate_tolerance",
+                tol,
+                format!("must be in [0, {MAX_RATE_TOLERANCE}] (relative)"),
             ));
         }
         let n = self.block_samples;
         if !(MIN_BLOCK_SAMPLES..=MAX_BLOCK_SAMPLES).contains(&n) {
-            return Err(format!(
-                "{prefix}.block_samples = {n}: must be an integer in [{MIN_BLOCK_SAMPLES}, {MAX_BLOCK_SAMPLES}]"
+            return Err(MonitorError::invalid(
+                "block_samples",
+                n,
+                format!("must be an integer in [{MIN_BLOCK_SAMPLES}, {MAX_BLOCK_SAMPLES}]"),
             ));
         }
         Ok(())
     }
 }
 
-/// Checks a whole `imu` list against the monitor's sensor ids: every entry valid
-/// ([`ImuSensorConfig::validate_as`] with `imu[i]`), its `sensor_id` configured, and topics
-/// and sensor ids unique (two streams under one id would interleave their sequences).
-pub fn validate_imu_sensors(cfgs: &[ImuSensorConfig], sensors: &[String]) -> Result<(), String> {
+/// Checks a whole Imu sensor list against the monitor's sensor ids: every entry valid
+/// (errors prefixed `imu[i]`), its `sensor_id` configured, and topics and sensor ids unique
+/// (two streams under one id would interleave their sequences).
+pub fn validate_imu_sensors(
+    cfgs: &[ImuSensorConfig],
+    sensors: &[String],
+) -> Result<(), MonitorError> {
     for (i, c) in cfgs.iter().enumerate() {
         let prefix = format!("imu[{i}]");
-        c.validate_as(&prefix)?;
+        c.validate().map_err(|e| e.within(&prefix))?;
         if !sensors.contains(&c.sensor_id) {
-            return Err(format!(
-                "{prefix}.sensor_id = {:?}: must be one of the configured sensors ({})",
-                c.sensor_id,
-                sensors.join(", ")
+            return Err(MonitorError::invalid(
+                format!("{prefix}.sensor_id"),
+                format!("{:?}", c.sensor_id),
+                format!(
+                    "must be one of the configured sensors ({})",
+                    sensors.join(", ")
+                ),
             ));
         }
         if let Some(j) = cfgs[..i].iter().position(|o| o.topic == c.topic) {
-            return Err(format!(
-                "{prefix}.topic = {:?}: must be unique (also imu[{j}].topic)",
-                c.topic
+            return Err(MonitorError::invalid(
+                format!("{prefix}.topic"),
+                format!("{:?}", c.topic),
+                format!("must be unique (also imu[{j}].topic)"),
             ));
         }
         if let Some(j) = cfgs[..i].iter().position(|o| o.sensor_id == c.sensor_id) {
-            return Err(format!(
-                "{prefix}.sensor_id = {:?}: must be unique (also imu[{j}].sensor_id)",
-                c.sensor_id
+            return Err(MonitorError::invalid(
+                format!("{prefix}.sensor_id"),
+                format!("{:?}", c.sensor_id),
+                format!("must be unique (also imu[{j}].sensor_id)"),
             ));
         }
     }
@@ -286,7 +282,7 @@ pub struct ImuAssembler {
 
 impl ImuAssembler {
     /// An assembler for `cfg` (validated).
-    pub fn new(cfg: ImuSensorConfig) -> Result<ImuAssembler, String> {
+    pub fn new(cfg: ImuSensorConfig) -> Result<ImuAssembler, MonitorError> {
         cfg.validate()?;
         Ok(ImuAssembler {
             max_step_ns: GAP_PERIODS * 1e9 / cfg.sample_rate_hz,
@@ -416,7 +412,7 @@ impl ImuAssembler {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::monitor::{Event, Monitor, MonitorConfig, Output};
+    use crate::monitor::{Event, Monitor, Output};
     use crate::msgs::{Time, TrainPassage};
     use rand::SeedableRng;
     use rand::rngs::StdRng;
@@ -696,35 +692,34 @@ mod tests {
 
     #[test]
     fn config_serde_defaults_and_validation() {
-        let c: ImuSensorConfig = serde_norway::from_str(
-            "topic: /wayside/imu_03\nsensor_id: rail_z_1\nsample_rate_hz: 1000\n",
-        )
-        .unwrap();
-        assert_eq!(
-            c,
-            ImuSensorConfig::new("/wayside/imu_03", "rail_z_1", 1000.0)
+        // A parameter-file entry: the sensor id is its key, not a field.
+        let c: ImuSensorConfig =
+            serde_norway::from_str("topic: /wayside/imu_03\nsample_rate_hz: 1000\n").unwrap();
+        assert_eq!(c, ImuSensorConfig::new("/wayside/imu_03", "", 1000.0));
+        assert!(
+            serde_norway::from_str::<ImuSensorConfig>(
+                "{topic: /a, sensor_id: s, sample_rate_hz: 500}"
+            )
+            .is_err(),
+            "sensor_id is the entry's key"
         );
         assert_eq!(
             (c.axis, c.rate_tolerance, c.block_samples),
             (ImuAxis::Z, 0.02, 256)
         );
         let c: ImuSensorConfig = serde_norway::from_str(
-            "{topic: /a, sensor_id: s, axis: y, sample_rate_hz: 500, rate_tolerance: 0.05, block_samples: 64}",
+            "{topic: /a, axis: y, sample_rate_hz: 500, rate_tolerance: 0.05, block_samples: 64}",
         )
         .unwrap();
         assert_eq!(c.axis, ImuAxis::Y);
         assert!(
-            serde_norway::from_str::<ImuSensorConfig>(
-                "{topic: /a, sensor_id: s, sample_rate_hz: 500, rate: 3}"
-            )
-            .is_err(),
+            serde_norway::from_str::<ImuSensorConfig>("{topic: /a, sample_rate_hz: 500, rate: 3}")
+                .is_err(),
             "unknown fields are refused"
         );
         assert!(
-            serde_norway::from_str::<ImuSensorConfig>(
-                "{topic: /a, sensor_id: s, sample_rate_hz: 500, axis: Z}"
-            )
-            .is_err()
+            serde_norway::from_str::<ImuSensorConfig>("{topic: /a, sample_rate_hz: 500, axis: Z}")
+                .is_err()
         );
         let ok = ImuSensorConfig::new("/wayside/imu_03", "rail_z_1", 1000.0);
         assert_eq!(ok.validate(), Ok(()));
@@ -734,75 +729,75 @@ mod tests {
                     sample_rate_hz: -5.0,
                     ..ok.clone()
                 },
-                "imu[].sample_rate_hz = -5: must be > 0",
+                "sample_rate_hz = -5: must be > 0",
             ),
             (
                 ImuSensorConfig {
                     sample_rate_hz: f64::NAN,
                     ..ok.clone()
                 },
-                "imu[].sample_rate_hz = NaN: must be a finite number",
+                "sample_rate_hz = NaN: must be a finite number",
             ),
             (
                 ImuSensorConfig {
                     sample_rate_hz: 2e6,
                     ..ok.clone()
                 },
-                "imu[].sample_rate_hz = 2000000: must be ≤ 1000000",
+                "sample_rate_hz = 2000000: must be ≤ 1000000",
             ),
             (
                 ImuSensorConfig {
                     rate_tolerance: 0.5,
                     ..ok.clone()
                 },
-                "imu[].rate_tolerance = 0.5: must be in [0, 0.25]",
+                "rate_tolerance = 0.5: must be in [0, 0.25]",
             ),
             (
                 ImuSensorConfig {
                     rate_tolerance: -0.01,
                     ..ok.clone()
                 },
-                "imu[].rate_tolerance = -0.01: must be in [0, 0.25]",
+                "rate_tolerance = -0.01: must be in [0, 0.25]",
             ),
             (
                 ImuSensorConfig {
                     block_samples: 7,
                     ..ok.clone()
                 },
-                "imu[].block_samples = 7: must be an integer in [8, 1048576]",
+                "block_samples = 7: must be an integer in [8, 1048576]",
             ),
             (
                 ImuSensorConfig {
                     topic: "wayside/imu".into(),
                     ..ok.clone()
                 },
-                "imu[].topic = \"wayside/imu\": must be an absolute topic name",
+                "topic = wayside/imu: absolute ROS name: '/' then tokens",
             ),
             (
                 ImuSensorConfig {
                     topic: "/wayside//imu".into(),
                     ..ok.clone()
                 },
-                "imu[].topic = \"/wayside//imu\": must not contain '//'",
+                "topic = /wayside//imu: absolute ROS name: '/' then tokens",
             ),
             (
                 ImuSensorConfig {
                     topic: "/wayside/imu-3".into(),
                     ..ok.clone()
                 },
-                "may only contain letters, digits",
+                "topic = /wayside/imu-3: absolute ROS name: '/' then tokens of letters, digits",
             ),
             (
                 ImuSensorConfig {
                     sensor_id: " ".into(),
                     ..ok.clone()
                 },
-                "imu[].sensor_id = \" \": must not be empty",
+                "sensor_id = \" \": must not be empty",
             ),
         ];
         for (c, want) in cases {
             let e = c.validate().unwrap_err();
-            assert!(e.contains(want), "{e:?} should contain {want:?}");
+            assert!(e.to_string().contains(want), "{e} should contain {want:?}");
             assert_eq!(ImuAssembler::new(c).unwrap_err(), e);
         }
         let sensors = vec!["rail_z_1".to_string(), "rail_z_2".to_string()];
@@ -815,7 +810,8 @@ mod tests {
             &[ok.clone(), ImuSensorConfig::new("/b", "rail_z_9", 1000.0)],
             &sensors,
         )
-        .unwrap_err();
+        .unwrap_err()
+        .to_string();
         assert!(
             e.starts_with("imu[1].sensor_id = \"rail_z_9\": must be one of the configured sensors"),
             "{e}"
@@ -824,10 +820,14 @@ mod tests {
             topic: ok.topic.clone(),
             ..second.clone()
         };
-        let e = validate_imu_sensors(&[ok.clone(), dup_topic], &sensors).unwrap_err();
+        let e = validate_imu_sensors(&[ok.clone(), dup_topic], &sensors)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("imu[1].topic") && e.contains("unique"), "{e}");
         let dup_id = ImuSensorConfig::new("/b", "rail_z_1", 1000.0);
-        let e = validate_imu_sensors(&[ok.clone(), dup_id], &sensors).unwrap_err();
+        let e = validate_imu_sensors(&[ok.clone(), dup_id], &sensors)
+            .unwrap_err()
+            .to_string();
         assert!(
             e.contains("imu[1].sensor_id") && e.contains("unique"),
             "{e}"
@@ -839,7 +839,8 @@ mod tests {
             }],
             &sensors,
         )
-        .unwrap_err();
+        .unwrap_err()
+        .to_string();
         assert!(e.starts_with("imu[0].block_samples = 0:"), "{e}");
     }
 
@@ -912,9 +913,9 @@ mod tests {
         .unwrap();
         let sensor = "rail_z_1";
         let monitor = || {
-            let mut mc = MonitorConfig::from_params(&loaded, vec![sensor.to_string()]);
+            let mut mc = loaded.monitor_config(vec![sensor.to_string()]);
             mc.grid.points = 256;
-            Monitor::new(loaded.clone(), loaded.params.monitoring.clone(), mc).unwrap()
+            Monitor::new(loaded.track_model(), loaded.params.monitoring.clone(), mc).unwrap()
         };
         let (fs, block, n) = (1000.0, 256usize, 20_000usize);
         let period_ns = 1_000_000i64;

@@ -5,7 +5,8 @@ use std::fmt::Debug;
 use serde::Serialize;
 use serde::de::DeserializeOwned;
 
-use super::cdr::{self, CdrError};
+use super::cdr;
+use super::error::MsgError;
 use super::schema::TypeInfo;
 
 /// ROS type of a Rust field type, as it appears in a `.msg` file (normalized: `uint8` rather
@@ -84,7 +85,7 @@ pub trait RosMessage:
 
     /// Decodes CDR_LE or CDR_BE data with its 4-byte encapsulation header (trailing padding
     /// after the body is ignored).
-    fn from_cdr(data: &[u8]) -> Result<Self, CdrError> {
+    fn from_cdr(data: &[u8]) -> Result<Self, MsgError> {
         cdr::from_cdr(data)
     }
 }

@@ -13,14 +13,17 @@
 //! * [`msgdef`]: a `.msg` parser.
 
 pub mod cdr;
+mod error;
 pub mod message;
 pub mod msgdef;
+pub mod names;
 pub mod qos;
 pub mod schema;
 pub mod types;
 
-pub use cdr::{CdrError, from_cdr, to_cdr_le};
+pub use cdr::{from_cdr, to_cdr_le};
+pub use error::MsgError;
 pub use message::{ConstInfo, FieldInfo, RosMessage, RosType};
 pub use qos::{QosProfile, offered_qos_yaml, parse_offered_qos_yaml};
-pub use schema::{SchemaError, TypeInfo, schema_text};
+pub use schema::{TypeInfo, schema_text};
 pub use types::*;

@@ -10,8 +10,8 @@
 //! or `[<=N]` and a string bound `string<=N`. A complex type without a package
 //! (`KeyValue`) belongs to the package of the file it appears in.
 
+use super::error::MsgError;
 use std::collections::BTreeSet;
-use std::fmt;
 
 /// One field line.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -43,23 +43,6 @@ pub struct MsgSpec {
     /// Constants in file order.
     pub constants: Vec<MsgConstant>,
 }
-
-/// A line that is not a field, constant, comment or blank.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub struct MsgParseError {
-    /// 1-based line number.
-    pub line: usize,
-    /// What is wrong.
-    pub message: String,
-}
-
-impl fmt::Display for MsgParseError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "line {}: {}", self.line, self.message)
-    }
-}
-
-impl std::error::Error for MsgParseError {}
 
 /// Primitive type names of ROS 2 `.msg` files (without bounds or array suffixes).
 pub const PRIMITIVE_TYPES: &[&str] = &[
@@ -110,10 +93,10 @@ pub fn normalize_type(ros_type: &str, package: &str) -> String {
 }
 
 /// Parses a `.msg` text.
-pub fn parse_msg(text: &str) -> Result<MsgSpec, MsgParseError> {
+pub fn parse_msg(text: &str) -> Result<MsgSpec, MsgError> {
     let mut spec = MsgSpec::default();
     for (i, raw) in text.lines().enumerate() {
-        let err = |message: String| MsgParseError {
+        let err = |message: String| MsgError::MsgParse {
             line: i + 1,
             message,
         };

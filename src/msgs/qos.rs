@@ -6,9 +6,9 @@
 //! [`crate::bag::Recorder`] writes bags, so [`offered_qos_yaml`] writes integers. The parser
 //! accepts both (rosbags writes strings).
 
-use std::fmt;
-
 use serde_norway::Value;
+
+use super::error::MsgError;
 
 /// Channel metadata key of the QoS list.
 pub const OFFERED_QOS_PROFILES: &str = "offered_qos_profiles";
@@ -196,36 +196,24 @@ pub fn offered_qos_yaml(profiles: &[QosProfile]) -> String {
         .join("\n")
 }
 
-/// An `offered_qos_profiles` value that could not be parsed.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub struct QosParseError(pub String);
-
-impl fmt::Display for QosParseError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "offered_qos_profiles: {}", self.0)
-    }
-}
-
-impl std::error::Error for QosParseError {}
-
 /// Parses an `offered_qos_profiles` value (integer or string form; missing keys take the
 /// values of [`QosProfile::default_reliable`]; an empty string is an empty list).
-pub fn parse_offered_qos_yaml(yaml: &str) -> Result<Vec<QosProfile>, QosParseError> {
+pub fn parse_offered_qos_yaml(yaml: &str) -> Result<Vec<QosProfile>, MsgError> {
     if yaml.trim().is_empty() {
         return Ok(Vec::new());
     }
-    let v: Value = serde_norway::from_str(yaml).map_err(|e| QosParseError(e.to_string()))?;
+    let v: Value = serde_norway::from_str(yaml).map_err(|e| MsgError::Qos(e.to_string()))?;
     let items = match v {
         Value::Sequence(s) => s,
         Value::Null => return Ok(Vec::new()),
-        other => return Err(QosParseError(format!("expected a list, got {other:?}"))),
+        other => return Err(MsgError::Qos(format!("expected a list, got {other:?}"))),
     };
     items.iter().map(parse_profile).collect()
 }
 
-fn parse_profile(v: &Value) -> Result<QosProfile, QosParseError> {
+fn parse_profile(v: &Value) -> Result<QosProfile, MsgError> {
     let Value::Mapping(m) = v else {
-        return Err(QosParseError(format!("expected a mapping, got {v:?}")));
+        return Err(MsgError::Qos(format!("expected a mapping, got {v:?}")));
     };
     let get = |k: &str| m.get(Value::String(k.to_string()));
     let mut p = QosProfile::default_reliable();
@@ -235,19 +223,19 @@ fn parse_profile(v: &Value) -> Result<QosProfile, QosParseError> {
         from_code: fn(i64) -> Option<T>,
         from_name: fn(&str) -> Option<T>,
         slot: &mut T,
-    ) -> Result<(), QosParseError> {
+    ) -> Result<(), MsgError> {
         let Some(v) = v else { return Ok(()) };
         let parsed = match v {
             Value::Number(n) => n.as_i64().and_then(from_code),
             Value::String(s) => from_name(s),
             _ => None,
         };
-        *slot = parsed.ok_or_else(|| QosParseError(format!("bad {key}: {v:?}")))?;
+        *slot = parsed.ok_or_else(|| MsgError::Qos(format!("bad {key}: {v:?}")))?;
         Ok(())
     }
-    fn duration(v: Option<&Value>, key: &str, slot: &mut QosDuration) -> Result<(), QosParseError> {
+    fn duration(v: Option<&Value>, key: &str, slot: &mut QosDuration) -> Result<(), MsgError> {
         let Some(v) = v else { return Ok(()) };
-        let bad = || QosParseError(format!("bad {key}: {v:?}"));
+        let bad = || MsgError::Qos(format!("bad {key}: {v:?}"));
         let Value::Mapping(m) = v else {
             return Err(bad());
         };
@@ -290,7 +278,7 @@ fn parse_profile(v: &Value) -> Result<QosProfile, QosParseError> {
         p.depth = d
             .as_u64()
             .and_then(|d| u32::try_from(d).ok())
-            .ok_or_else(|| QosParseError(format!("bad depth: {d:?}")))?;
+            .ok_or_else(|| MsgError::Qos(format!("bad depth: {d:?}")))?;
     }
     duration(get("deadline"), "deadline", &mut p.deadline)?;
     duration(get("lifespan"), "lifespan", &mut p.lifespan)?;
@@ -302,7 +290,7 @@ fn parse_profile(v: &Value) -> Result<QosProfile, QosParseError> {
     if let Some(b) = get("avoid_ros_namespace_conventions") {
         p.avoid_ros_namespace_conventions = b
             .as_bool()
-            .ok_or_else(|| QosParseError(format!("bad avoid_ros_namespace_conventions: {b:?}")))?;
+            .ok_or_else(|| MsgError::Qos(format!("bad avoid_ros_namespace_conventions: {b:?}")))?;
     }
     Ok(p)
 }

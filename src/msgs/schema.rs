@@ -8,10 +8,10 @@
 //! definitions this crate knows ([`known_definitions`]); [`schema_text_with`] over any lookup.
 
 use std::collections::BTreeSet;
-use std::fmt;
 
+use super::error::MsgError;
 use super::message::RosMessage;
-use super::msgdef::{MsgParseError, package_of, parse_msg, short_name};
+use super::msgdef::{package_of, parse_msg, short_name};
 use super::types::*;
 
 /// Schema encoding of `.msg`-style schemas.
@@ -49,33 +49,6 @@ impl TypeInfo {
     }
 }
 
-/// A schema could not be built.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub enum SchemaError {
-    /// No definition for this type (2-part name).
-    UnknownType(String),
-    /// A definition did not parse.
-    Parse {
-        /// Type whose definition failed.
-        type_name: String,
-        /// The parser's complaint.
-        error: MsgParseError,
-    },
-}
-
-impl fmt::Display for SchemaError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            SchemaError::UnknownType(t) => write!(f, "no .msg definition known for {t}"),
-            SchemaError::Parse { type_name, error } => {
-                write!(f, "definition of {type_name}: {error}")
-            }
-        }
-    }
-}
-
-impl std::error::Error for SchemaError {}
-
 /// `(pkg/msg/Type, .msg text)` of every type in [`crate::msgs::types`].
 pub fn known_definitions() -> &'static [(&'static str, &'static str)] {
     macro_rules! defs {
@@ -109,7 +82,7 @@ pub fn definition(type_name: &str) -> Option<&'static str> {
 }
 
 /// The rosbag2 schema text of a known type.
-pub fn schema_text(type_name: &str) -> Result<String, SchemaError> {
+pub fn schema_text(type_name: &str) -> Result<String, MsgError> {
     schema_text_with(type_name, |t| definition(t).map(str::to_string))
 }
 
@@ -118,17 +91,20 @@ pub fn schema_text(type_name: &str) -> Result<String, SchemaError> {
 pub fn schema_text_with(
     type_name: &str,
     lookup: impl Fn(&str) -> Option<String>,
-) -> Result<String, SchemaError> {
+) -> Result<String, MsgError> {
     fn append(
         type_name: &str,
         lookup: &dyn Fn(&str) -> Option<String>,
         seen: &mut BTreeSet<String>,
-    ) -> Result<String, SchemaError> {
-        let text =
-            lookup(type_name).ok_or_else(|| SchemaError::UnknownType(short_name(type_name)))?;
-        let spec = parse_msg(&text).map_err(|error| SchemaError::Parse {
-            type_name: short_name(type_name),
-            error,
+    ) -> Result<String, MsgError> {
+        let text = lookup(type_name).ok_or_else(|| MsgError::UnknownType(short_name(type_name)))?;
+        let spec = parse_msg(&text).map_err(|e| match e {
+            MsgError::MsgParse { line, message } => MsgError::Definition {
+                type_name: short_name(type_name),
+                line,
+                message,
+            },
+            other => other,
         })?;
         let mut out = text;
         for dep in spec.dependencies(package_of(type_name)) {
@@ -224,6 +200,6 @@ mod tests {
     fn unknown_dependency_is_an_error() {
         let e = schema_text_with("p/msg/A", |t| (t == "p/msg/A").then(|| "B b\n".to_string()))
             .unwrap_err();
-        assert_eq!(e, SchemaError::UnknownType("p/B".into()));
+        assert_eq!(e, MsgError::UnknownType("p/B".into()));
     }
 }

@@ -9,10 +9,12 @@
 //! Nothing below this module depends on the DDS stack: with the feature off the library,
 //! `predict`, `check`, `replay` (offline), `simulate` and `bag` build without it.
 
+mod error;
 pub mod params;
 pub mod republish;
 pub mod run;
 
+pub use error::NodeError;
 pub use run::{NodeReport, NodeRunOptions, dds_environment, run};
 
 use crate::msgs::{

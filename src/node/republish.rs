@@ -3,6 +3,7 @@
 //! ros2-client's RustDDS escape hatch send each recorded CDR body unchanged, on `rt/<topic>`
 //! with the DDS type name `pkg::msg::dds_::Type_` and the QoS the bag recorded.
 
+use super::error::NodeError;
 use crate::msgs::QosProfile as BagQos;
 use crate::msgs::qos::{Durability, Reliability};
 use ros2_client::dds::rustdds::{
@@ -93,15 +94,17 @@ pub async fn republish(
     domain_id: u16,
     localhost_only: bool,
     discovery: Duration,
-) -> Result<RepublishReport, String> {
+) -> Result<RepublishReport, NodeError> {
     if !(rate.is_finite() && rate > 0.0) {
-        return Err(format!("--rate {rate}: must be > 0"));
+        return Err(NodeError::invalid("--rate", rate, "> 0"));
     }
     let mut dpb = rustdds::DomainParticipantBuilder::new(domain_id);
     if localhost_only {
         dpb = dpb.with_only_networks([Ipv4Addr::LOCALHOST]);
     }
-    let dp = dpb.build().map_err(|e| format!("DDS participant: {e:?}"))?;
+    let dp = dpb
+        .build()
+        .map_err(|e| NodeError::dds("DDS participant", e))?;
     let mut writers: BTreeMap<(String, String), no_key::DataWriter<RawLe, RawLeAdapter>> =
         BTreeMap::new();
     for m in &msgs {
@@ -117,11 +120,11 @@ pub async fn republish(
                 &q,
                 TopicKind::NoKey,
             )
-            .map_err(|e| format!("topic {}: {e:?}", m.topic))?;
+            .map_err(|e| NodeError::dds(format!("topic {}", m.topic), e))?;
         let w = dp
             .create_publisher(&q)
             .and_then(|p| p.create_datawriter_no_key::<RawLe, RawLeAdapter>(&topic, None))
-            .map_err(|e| format!("writer {}: {e:?}", m.topic))?;
+            .map_err(|e| NodeError::dds(format!("writer {}", m.topic), e))?;
         writers.insert(key, w);
     }
     tokio::time::sleep(discovery).await;

@@ -7,11 +7,10 @@
 //! parameter file's `node:` section; every parameter is declared (read-only) so the standard
 //! parameter services answer `ros2 param list/get`.
 
+use super::error::NodeError;
 use crate::bag::{BackgroundRecorder, RecorderConfig, RecordingSummary, now_ns};
 use crate::config::{DurabilityKind, LoadedParams, QosSetting, ReliabilityKind};
-use crate::monitor::{
-    Emitted, Monitor, MonitorConfig, MonitorSummary, Output, Pipeline, output_cdr,
-};
+use crate::monitor::{Emitted, Monitor, MonitorSummary, Output, Pipeline, output_cdr};
 use crate::msgs::{
     AccelerationBlock, DiagnosticArray, Imu, Log, PsdBands, RosMessage, SpectrumDeviation,
     TrackState, TrainPassage, TypeInfo,
@@ -80,15 +79,15 @@ pub struct NodeReport {
 }
 
 /// ROS_DOMAIN_ID (0..=232, default 0) and the localhost-only switches of ROS 2.
-pub fn dds_environment() -> Result<(u16, bool), String> {
+pub fn dds_environment() -> Result<(u16, bool), NodeError> {
     let domain = match std::env::var("ROS_DOMAIN_ID") {
         Ok(s) if !s.trim().is_empty() => {
             let d: u16 = s
                 .trim()
                 .parse()
-                .map_err(|_| format!("ROS_DOMAIN_ID = {s}: must be an integer 0..=232"))?;
+                .map_err(|_| NodeError::invalid("ROS_DOMAIN_ID", &s, "an integer 0..=232"))?;
             if d > 232 {
-                return Err(format!("ROS_DOMAIN_ID = {d}: must be 0..=232"));
+                return Err(NodeError::invalid("ROS_DOMAIN_ID", d, "0..=232"));
             }
             d
         }
@@ -96,10 +95,11 @@ pub fn dds_environment() -> Result<(u16, bool), String> {
     };
     let range = std::env::var("ROS_AUTOMATIC_DISCOVERY_RANGE").unwrap_or_default();
     if range == "OFF" {
-        return Err(
-            "ROS_AUTOMATIC_DISCOVERY_RANGE = OFF is not supported by RustDDS (use LOCALHOST or SUBNET)"
-                .into(),
-        );
+        return Err(NodeError::invalid(
+            "ROS_AUTOMATIC_DISCOVERY_RANGE",
+            "OFF",
+            "LOCALHOST or SUBNET (OFF is not supported by RustDDS)",
+        ));
     }
     let localhost =
         range == "LOCALHOST" || std::env::var("ROS_LOCALHOST_ONLY").as_deref() == Ok("1");
@@ -148,7 +148,12 @@ struct Inputs {
 }
 
 impl Inputs {
-    fn subscribe<M>(&mut self, node: &mut Node, topic: &str, qos: &QosSetting) -> Result<(), String>
+    fn subscribe<M>(
+        &mut self,
+        node: &mut Node,
+        topic: &str,
+        qos: &QosSetting,
+    ) -> Result<(), NodeError>
     where
         M: RosMessage + ros2_client::Message + DeserializeOwned + Send + 'static,
     {
@@ -166,17 +171,17 @@ fn forward<M>(
     topic: &str,
     qos: &QosSetting,
     tx: mpsc::UnboundedSender<Incoming>,
-) -> Result<tokio::task::JoinHandle<()>, String>
+) -> Result<tokio::task::JoinHandle<()>, NodeError>
 where
     M: RosMessage + ros2_client::Message + DeserializeOwned + Send + 'static,
 {
-    let name = Name::parse(topic).map_err(|e| format!("topic {topic}: {e:?}"))?;
+    let name = Name::parse(topic).map_err(|e| NodeError::dds(format!("topic {topic}"), e))?;
     let t = node
         .create_topic(&name, type_name_of::<M>(), &qos_profile(qos))
-        .map_err(|e| format!("topic {topic}: {e:?}"))?;
+        .map_err(|e| NodeError::dds(format!("topic {topic}"), e))?;
     let sub = node
         .create_subscription::<M>(&t, None)
-        .map_err(|e| format!("subscription {topic}: {e:?}"))?;
+        .map_err(|e| NodeError::dds(format!("subscription {topic}"), e))?;
     let topic = topic.to_string();
     Ok(tokio::spawn(async move {
         let mut stream = std::pin::pin!(sub.async_stream());
@@ -204,16 +209,16 @@ where
     }))
 }
 
-fn publisher<M>(node: &mut Node, topic: &str, qos: &QosSetting) -> Result<Publisher<M>, String>
+fn publisher<M>(node: &mut Node, topic: &str, qos: &QosSetting) -> Result<Publisher<M>, NodeError>
 where
     M: RosMessage + ros2_client::Message,
 {
-    let name = Name::parse(topic).map_err(|e| format!("topic {topic}: {e:?}"))?;
+    let name = Name::parse(topic).map_err(|e| NodeError::dds(format!("topic {topic}"), e))?;
     let t = node
         .create_topic(&name, type_name_of::<M>(), &qos_profile(qos))
-        .map_err(|e| format!("topic {topic}: {e:?}"))?;
+        .map_err(|e| NodeError::dds(format!("topic {topic}"), e))?;
     node.create_publisher::<M>(&t, None)
-        .map_err(|e| format!("publisher {topic}: {e:?}"))
+        .map_err(|e| NodeError::dds(format!("publisher {topic}"), e))
 }
 
 struct Publishers {
@@ -224,28 +229,28 @@ struct Publishers {
 }
 
 impl Publishers {
-    async fn publish(&self, o: Output) -> Result<(), String> {
+    async fn publish(&self, o: Output) -> Result<(), NodeError> {
         let r = match o {
             Output::Predicted(m) => self
                 .predicted
                 .async_publish(m)
                 .await
-                .map_err(|e| format!("{e:?}")),
+                .map_err(|e| NodeError::dds("publish", e)),
             Output::Measured(m) => self
                 .measured
                 .async_publish(m)
                 .await
-                .map_err(|e| format!("{e:?}")),
+                .map_err(|e| NodeError::dds("publish", e)),
             Output::Deviation(m) => self
                 .deviation
                 .async_publish(m)
                 .await
-                .map_err(|e| format!("{e:?}")),
+                .map_err(|e| NodeError::dds("publish", e)),
             Output::Diagnostics(m) => self
                 .diagnostics
                 .async_publish(m)
                 .await
-                .map_err(|e| format!("{e:?}")),
+                .map_err(|e| NodeError::dds("publish", e)),
         };
         r
     }
@@ -255,20 +260,21 @@ impl Publishers {
 /// DDS graph. Errors before the node is up are returned; afterwards bad input and publish or
 /// recording failures are counted and logged, never fatal. Needs a multi-thread tokio
 /// runtime (the pipeline runs in `block_in_place`).
-pub async fn run(opts: NodeRunOptions) -> Result<NodeReport, String> {
+pub async fn run(opts: NodeRunOptions) -> Result<NodeReport, NodeError> {
     let loaded = opts.loaded;
     let nc = loaded.params.node.clone();
     let sensors = nc.all_sensor_ids();
     if sensors.is_empty() {
-        return Err(
-            "node.sensors = []: configure at least one sensor (node.sensors or node.imu.<id>)"
-                .into(),
-        );
+        return Err(NodeError::invalid(
+            "node.sensors",
+            "[]",
+            "configure at least one sensor (node.sensors or node.imu.<id>)",
+        ));
     }
     let spectra = loaded.params.monitoring.clone();
-    let mcfg = MonitorConfig::from_params(&loaded, sensors.clone());
+    let mcfg = loaded.monitor_config(sensors.clone());
     let params = crate::node::params::ros_parameters(&loaded.params);
-    let monitor = Monitor::new(loaded, spectra, mcfg)?;
+    let monitor = Monitor::new(loaded.track_model(), spectra, mcfg)?;
     let mut pipeline = Pipeline::new(monitor, nc.pipeline.tick_s, &nc.imu_sensors())?;
     // Track receptances for the configured track state before the first passage arrives.
     pipeline.prepare();
@@ -276,12 +282,17 @@ pub async fn run(opts: NodeRunOptions) -> Result<NodeReport, String> {
     // Signal streams made once, before anything is announced, keep a signal that arrives while
     // a message is being processed (a fresh `ctrl_c()` future per iteration could miss it).
     use tokio::signal::unix::{SignalKind, signal};
-    let mut sigint = signal(SignalKind::interrupt()).map_err(|e| format!("SIGINT handler: {e}"))?;
-    let mut sigterm =
-        signal(SignalKind::terminate()).map_err(|e| format!("SIGTERM handler: {e}"))?;
+    let mut sigint = signal(SignalKind::interrupt()).map_err(|source| NodeError::Os {
+        what: "SIGINT handler",
+        source,
+    })?;
+    let mut sigterm = signal(SignalKind::terminate()).map_err(|source| NodeError::Os {
+        what: "SIGTERM handler",
+        source,
+    })?;
     // Recording first: a node that cannot record must not pretend to run.
     let mut recorder = match opts.recording {
-        Some(cfg) => Some(BackgroundRecorder::start(cfg).map_err(|e| format!("recording: {e}"))?),
+        Some(cfg) => Some(BackgroundRecorder::start(cfg)?),
         None => None,
     };
 
@@ -289,8 +300,10 @@ pub async fn run(opts: NodeRunOptions) -> Result<NodeReport, String> {
     if opts.localhost_only {
         dpb = dpb.with_only_networks([Ipv4Addr::LOCALHOST]);
     }
-    let dp = dpb.build().map_err(|e| format!("DDS participant: {e:?}"))?;
-    let ctx = Context::from_domain_participant(dp).map_err(|e| format!("ROS context: {e:?}"))?;
+    let dp = dpb
+        .build()
+        .map_err(|e| NodeError::dds("DDS participant", e))?;
+    let ctx = Context::from_domain_participant(dp).map_err(|e| NodeError::dds("ROS context", e))?;
 
     let declared: BTreeMap<String, ParameterValue> = params.iter().cloned().collect();
     let mut options = NodeOptions::new().enable_rosout(true);
@@ -311,11 +324,11 @@ pub async fn run(opts: NodeRunOptions) -> Result<NodeReport, String> {
         }
     }));
     let node_name = NodeName::new(&nc.namespace, &nc.name)
-        .map_err(|e| format!("node.name / node.namespace: {e:?}"))?;
+        .map_err(|e| NodeError::dds("node.name / node.namespace", e))?;
     let mut node = ctx
         .new_node(node_name, options)
-        .map_err(|e| format!("creating node {}: {e:?}", nc.fully_qualified_name()))?;
-    let spinner = node.spinner().map_err(|e| format!("spinner: {e:?}"))?;
+        .map_err(|e| NodeError::dds(format!("creating node {}", nc.fully_qualified_name()), e))?;
+    let spinner = node.spinner().map_err(|e| NodeError::dds("spinner", e))?;
     let spin = tokio::spawn(spinner.spin());
 
     let (tx, mut rx) = mpsc::unbounded_channel::<Incoming>();

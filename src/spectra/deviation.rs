@@ -21,8 +21,10 @@
 //! max_freq_hz)`, and bands without a valid prediction, are `Excluded`; bands
 //! with fewer than 2 full Welch bins are `Unresolved`. Neither is tested.
 //!
-//! [`PersistenceTracker`] escalates bands flagged in at least `min_flagged` of
-//! the last `window_passages` passages (default 3 of 5) to `Error`.
+//! [`PersistenceTracker`] escalates a band flagged in this passage and in at least
+//! `min_flagged` of the last `window_passages` passages (default 3 of 5, this one included) to
+//! `Error` — the band, its channel and the passage. A passage in which the band is not flagged
+//! is judged on its own (not escalated); the history still counts it as unflagged.
 
 use std::collections::{BTreeMap, VecDeque};
 
@@ -227,6 +229,17 @@ pub enum Severity {
     Warn,
     /// Far outside the bounds, or persistent.
     Error,
+}
+
+impl Severity {
+    /// Lower-case name, as serialised (`ok`, `warn`, `error`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Severity::Ok => "ok",
+            Severity::Warn => "warn",
+            Severity::Error => "error",
+        }
+    }
 }
 
 /// One band's verdict.
@@ -524,9 +537,10 @@ impl PersistenceTracker {
     }
 
     /// Record `report` as the newest passage. Bands of earlier passages absent
-    /// from (or not flagged in) this one count as not flagged. Fills
-    /// `report.persistent` and raises `report.severity` to `Error` if any band
-    /// persists; returns the persistent bands too.
+    /// from (or not flagged in) this one count as not flagged. A band flagged now and in at
+    /// least `min_flagged` of the remembered passages persists: it is listed in
+    /// `report.persistent`, and its severity, its channel's and the passage's are raised to
+    /// `Error`. Returns the persistent bands too.
     pub fn update(&mut self, report: &mut PassageReport) -> Vec<PersistentDeviation> {
         let m = self.cfg.window_passages;
         let mut flagged_now = BTreeMap::new();
@@ -551,7 +565,7 @@ impl PersistenceTracker {
             }
             h.push_back(f);
             let count = h.iter().filter(|&&b| b).count();
-            if count >= self.cfg.min_flagged {
+            if f && count >= self.cfg.min_flagged {
                 persistent.push(PersistentDeviation {
                     channel: key.0.clone(),
                     band_index: key.1,
@@ -563,6 +577,14 @@ impl PersistenceTracker {
             // Forget keys with no flag left in the window.
             count > 0
         });
+        for p in &persistent {
+            if let Some(c) = report.channels.iter_mut().find(|c| c.channel == p.channel) {
+                c.severity = Severity::Error;
+                if let Some(b) = c.bands.iter_mut().find(|b| b.band.index == p.band_index) {
+                    b.severity = Severity::Error;
+                }
+            }
+        }
         if !persistent.is_empty() {
             report.severity = Severity::Error;
         }
@@ -719,8 +741,27 @@ mod tests {
                 .all(|d| d.flagged_in == 3 && d.window == 4)
         );
         assert_eq!(p.severity, Severity::Error);
-        assert!(!run(&good).persistent.is_empty()); // 3 of 5 still
-        assert!(run(&good).persistent.is_empty()); // window now [good, bad, bad, good, good] → 2 of 5
+        // The escalation reaches the channel and every persistent band.
+        assert_eq!(p.channels[0].severity, Severity::Error);
+        for d in &p.persistent {
+            let b = p.channels[0]
+                .bands
+                .iter()
+                .find(|b| b.band.index == d.band_index)
+                .unwrap();
+            assert_eq!(b.severity, Severity::Error);
+        }
+        // A healthy passage is judged on its own (window [b g b b g]: 3 flagged, not now)…
+        let h = run(&good);
+        assert!(h.persistent.is_empty());
+        assert_eq!(h.severity, Severity::Ok);
+        // …and the history still counts: flagged again, [g b b g b] → 3 of 5, escalated.
+        assert!(!run(&bad).persistent.is_empty());
+        // Three healthy passages, then a flag: [b g g g b] → 2 of 5, not persistent.
+        run(&good);
+        run(&good);
+        run(&good);
+        assert!(run(&bad).persistent.is_empty());
     }
 
     #[test]

@@ -15,7 +15,7 @@ use super::spectrum::ModelSpectrum;
 use super::{
     DEFAULT_DURATION_S, DEFAULT_NOISE_FLOOR_PSD, DEFAULT_QUIET_S, DEFAULT_RAMP_S,
     DEFAULT_SAMPLE_RATE_HZ, MAX_SAMPLES, SENSOR_CHANNEL, SYNTHESIS_FMAX_HZ, SYNTHESIS_FMIN_HZ,
-    SyntheticError,
+    SimulationError,
 };
 use crate::predict::EngineInputs;
 
@@ -83,9 +83,9 @@ impl PassageSpec {
     }
 
     /// Checks every field; the messages name the field, the value and the allowed range.
-    pub fn validate(&self) -> Result<(), SyntheticError> {
+    pub fn validate(&self) -> Result<(), SimulationError> {
         if !(self.speed_mps.is_finite() && self.speed_mps > 0.0 && self.speed_mps <= 150.0) {
-            return Err(SyntheticError::invalid(
+            return Err(SimulationError::invalid(
                 "speed_mps",
                 self.speed_mps,
                 "must be > 0 and ≤ 150 (m/s)",
@@ -93,14 +93,14 @@ impl PassageSpec {
         }
         if !(self.sample_rate_hz.is_finite() && (100.0..=200_000.0).contains(&self.sample_rate_hz))
         {
-            return Err(SyntheticError::invalid(
+            return Err(SimulationError::invalid(
                 "sample_rate_hz",
                 self.sample_rate_hz,
                 "must be in [100, 200000] (Hz)",
             ));
         }
         if !(self.duration_s.is_finite() && self.duration_s > 0.0 && self.duration_s <= 3600.0) {
-            return Err(SyntheticError::invalid(
+            return Err(SimulationError::invalid(
                 "duration_s",
                 self.duration_s,
                 "must be > 0 and ≤ 3600 (s)",
@@ -108,11 +108,15 @@ impl PassageSpec {
         }
         for (field, v) in [("ramp_s", self.ramp_s), ("quiet_s", self.quiet_s)] {
             if !(v.is_finite() && (0.0..=600.0).contains(&v)) {
-                return Err(SyntheticError::invalid(field, v, "must be in [0, 600] (s)"));
+                return Err(SimulationError::invalid(
+                    field,
+                    v,
+                    "must be in [0, 600] (s)",
+                ));
             }
         }
         if !(self.noise_floor_psd.is_finite() && self.noise_floor_psd >= 0.0) {
-            return Err(SyntheticError::invalid(
+            return Err(SimulationError::invalid(
                 "noise_floor_psd",
                 self.noise_floor_psd,
                 "must be finite and ≥ 0 ((m/s²)²/Hz)",
@@ -121,14 +125,14 @@ impl PassageSpec {
         if let Some(h) = &self.mains_hum {
             let nyquist = self.sample_rate_hz / 2.0;
             if !(h.frequency_hz.is_finite() && h.frequency_hz > 0.0 && h.frequency_hz < nyquist) {
-                return Err(SyntheticError::invalid(
+                return Err(SimulationError::invalid(
                     "hum_frequency_hz",
                     h.frequency_hz,
                     format!("must be > 0 and < f_s/2 = {nyquist} (Hz)"),
                 ));
             }
             if !(h.amplitude_mps2.is_finite() && h.amplitude_mps2 >= 0.0) {
-                return Err(SyntheticError::invalid(
+                return Err(SimulationError::invalid(
                     "hum_amplitude_mps2",
                     h.amplitude_mps2,
                     "must be finite and ≥ 0 (m/s²)",
@@ -137,7 +141,7 @@ impl PassageSpec {
         }
         let n = self.envelope().total_s() * self.sample_rate_hz;
         if n > MAX_SAMPLES as f64 {
-            return Err(SyntheticError::invalid(
+            return Err(SimulationError::invalid(
                 "duration_s",
                 self.duration_s,
                 format!(
@@ -148,7 +152,7 @@ impl PassageSpec {
             ));
         }
         if self.duration_s * self.sample_rate_hz < 2.0 {
-            return Err(SyntheticError::invalid(
+            return Err(SimulationError::invalid(
                 "duration_s",
                 self.duration_s,
                 "the passage interval must hold at least 2 samples",
@@ -300,7 +304,7 @@ pub fn synthesize_gaussian<R: Rng + ?Sized>(
 pub fn synthesize_passage(
     model: &ModelSpectrum,
     spec: &PassageSpec,
-) -> Result<SyntheticRecord, SyntheticError> {
+) -> Result<SyntheticRecord, SimulationError> {
     spec.validate()?;
     let fs = spec.sample_rate_hz;
     let n = spec.n_samples();
@@ -342,7 +346,7 @@ pub fn synthesize(
     healthy: &EngineInputs,
     fault: &Fault,
     spec: &PassageSpec,
-) -> Result<SyntheticRecord, SyntheticError> {
+) -> Result<SyntheticRecord, SimulationError> {
     spec.validate()?;
     let faulted = fault.apply(healthy)?;
     let mut model = ModelSpectrum::predict_fine(
@@ -470,7 +474,7 @@ mod tests {
             ),
         ] {
             match spec.validate() {
-                Err(SyntheticError::Invalid { field: f, .. }) => assert_eq!(f, field),
+                Err(SimulationError::Invalid { field: f, .. }) => assert_eq!(f, field),
                 other => panic!("{field}: {other:?}"),
             }
         }

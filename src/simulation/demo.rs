@@ -1,19 +1,18 @@
 //! Synthetic wayside recordings for demos and tests (`symtrack simulate`): Gaussian records
-//! with a given one-sided PSD, written as a ROS 2 bag with [`TrackState`], [`TrainPassage`]
-//! and [`AccelerationBlock`] messages, like the live node would record its inputs.
+//! with the predicted one-sided PSD ([`synthesize_gaussian`]), written as a ROS 2 bag with
+//! [`TrackState`], [`TrainPassage`] and [`AccelerationBlock`] messages, like the live node
+//! would record its inputs.
 
-use super::topics;
+use super::error::SimulationError;
+use super::passage::synthesize_gaussian;
 use crate::bag::{BagError, Recorder, RecorderConfig, RecordingSummary};
-use crate::config::LoadedParams;
+use crate::monitor::{TrackModel, topics};
 use crate::msgs::{
     AccelerationBlock, Header, QosProfile, RosMessage, Time, TrackState, TrainPassage, TypeInfo,
 };
 use crate::predict::{FrequencyGrid, predict};
-use num_complex::Complex;
 use rand::SeedableRng;
 use rand::rngs::StdRng;
-use rand_distr::{Distribution, StandardNormal};
-use rustfft::FftPlanner;
 use std::path::{Path, PathBuf};
 
 /// A multiplicative PSD fault: the PSD is multiplied by `gain` in `[lower_hz, upper_hz]`.
@@ -37,11 +36,10 @@ impl BandFault {
     }
 }
 
-/// `n` samples at `fs_hz` of a zero-mean Gaussian record whose one-sided PSD is
-/// `psd` ((m/s²)²/Hz, linearly interpolated on the increasing grid `freq_hz`, 0 outside),
-/// times `fault` where given, plus white noise of PSD `floor_psd`. Circular synthesis by
-/// inverse FFT with complex Gaussian bins of variance `S fs n / 2`; deterministic in `seed`.
-pub fn gaussian_record(
+/// `n` samples at `fs_hz` of a zero-mean Gaussian record whose one-sided PSD is `psd`
+/// ((m/s²)²/Hz, linearly interpolated on the increasing grid `freq_hz`, 0 outside), times
+/// `fault` where given, plus white noise of PSD `floor_psd`; deterministic in `seed`.
+fn gaussian_record(
     freq_hz: &[f64],
     psd: &[f64],
     fault: Option<BandFault>,
@@ -50,10 +48,7 @@ pub fn gaussian_record(
     n: usize,
     seed: u64,
 ) -> Vec<f64> {
-    let mut rng = StdRng::seed_from_u64(seed);
-    let mut spec = vec![Complex::new(0.0, 0.0); n];
-    for (k, slot) in spec.iter_mut().enumerate().take(n / 2 + 1).skip(1) {
-        let f = k as f64 * fs_hz / n as f64;
+    let psd_at = |f: f64| {
         let mut s = interp(freq_hz, psd, f) + floor_psd;
         if let Some(fl) = fault
             && f >= fl.lower_hz
@@ -61,24 +56,9 @@ pub fn gaussian_record(
         {
             s *= fl.gain;
         }
-        let sd = (s * fs_hz * n as f64 / 4.0).sqrt();
-        let (a, b): (f64, f64) = (
-            StandardNormal.sample(&mut rng),
-            StandardNormal.sample(&mut rng),
-        );
-        *slot = if 2 * k == n {
-            Complex::new(a * sd * 2f64.sqrt(), 0.0)
-        } else {
-            Complex::new(a * sd, b * sd)
-        };
-    }
-    for k in 1..n.div_ceil(2) {
-        spec[n - k] = spec[k].conj();
-    }
-    FftPlanner::<f64>::new()
-        .plan_fft_inverse(n)
-        .process(&mut spec);
-    spec.iter().map(|c| c.re / n as f64).collect()
+        s
+    };
+    synthesize_gaussian(psd_at, fs_hz, n, &mut StdRng::seed_from_u64(seed))
 }
 
 fn interp(x: &[f64], y: &[f64], f: f64) -> f64 {
@@ -123,8 +103,8 @@ impl DemoSpec {
     /// The demo: sensors `rail_z_1`, `rail_z_2` at 5 kHz, blocks of 512, 8 s passages 3 s
     /// apart at 12/18/22 m/s: three healthy with the configured generator, one healthy with
     /// the generator switched (announced by a TrackState), two with [`BandFault::strong`].
-    pub fn demo(loaded: &LoadedParams, seed: u64) -> DemoSpec {
-        let g = loaded.params.track.generator.enabled;
+    pub fn demo(model: &TrackModel, seed: u64) -> DemoSpec {
+        let g = model.inputs.track.generator.is_some();
         let p = |v, generator, fault| DemoPassage {
             speed_mps: v,
             generator,
@@ -175,7 +155,10 @@ fn time(ns: f64) -> Time {
 }
 
 /// All messages of the simulation in log-time order.
-pub fn demo_messages(loaded: &LoadedParams, spec: &DemoSpec) -> Result<Vec<DemoMessage>, String> {
+pub fn demo_messages(
+    model: &TrackModel,
+    spec: &DemoSpec,
+) -> Result<Vec<DemoMessage>, SimulationError> {
     let fs = spec.sample_rate_hz;
     let t0 = spec.t0_ns as f64;
     let mut msgs = Vec::new();
@@ -204,7 +187,7 @@ pub fn demo_messages(loaded: &LoadedParams, spec: &DemoSpec) -> Result<Vec<DemoM
             )
         })
         .collect();
-    let mut generator = loaded.params.track.generator.enabled;
+    let mut generator = model.inputs.track.generator.is_some();
     let track = |g: bool, at: f64| TrackState {
         header: Header {
             stamp: time(at),
@@ -235,17 +218,13 @@ pub fn demo_messages(loaded: &LoadedParams, spec: &DemoSpec) -> Result<Vec<DemoM
                 track(generator, at).to_cdr(),
             );
         }
-        let inputs = loaded.build(Some(p.generator));
-        let pred = predict(
-            &inputs,
-            p.speed_mps,
-            &demo_grid(),
-            loaded.params.track.pad.valid_max_hz,
-        )
-        .map_err(|e| format!("prediction at {} m/s: {e}", p.speed_mps))?;
+        let mut inputs = model.inputs.clone();
+        inputs.track.generator = p.generator.then_some(model.installed_generator);
+        // The pad-law validity only words a warning, which a bag does not carry.
+        let pred = predict(&inputs, p.speed_mps, &demo_grid(), f64::INFINITY)?;
         let psd = pred
-            .psd_of("rail_sensor_accel")
-            .ok_or("no rail_sensor_accel output")?;
+            .psd_of(super::SENSOR_CHANNEL)
+            .expect("the rail sensor response is always predicted");
         let k0 = (start_s * fs).round() as usize;
         let n = (spec.passage_s * fs).round() as usize;
         for (s, rec) in records.iter_mut().enumerate() {
@@ -342,11 +321,11 @@ pub fn write_bag(
 
 /// Simulates `spec` and writes it to `path`.
 pub fn write_demo_bag(
-    loaded: &LoadedParams,
+    model: &TrackModel,
     spec: &DemoSpec,
     path: &Path,
-) -> Result<RecordingSummary, String> {
-    let msgs = demo_messages(loaded, spec)?;
+) -> Result<RecordingSummary, SimulationError> {
+    let msgs = demo_messages(model, spec)?;
     write_bag(
         path,
         msgs.into_iter().map(|m| {
@@ -359,5 +338,8 @@ pub fn write_demo_bag(
             )
         }),
     )
-    .map_err(|e| format!("writing {}: {e}", path.display()))
+    .map_err(|source| SimulationError::Bag {
+        path: path.display().to_string(),
+        source,
+    })
 }

@@ -69,48 +69,46 @@
 //!
 //! The sensor noise is additive and independent of the vibration, so the expected
 //! measured band mean square is `P_model + N_0 · (f_2 − f_1)`. The comparison therefore
-//! adds the configured noise floor `N_0` ([`ComparisonConfig::noise_floor_psd`]) to every
+//! adds the configured noise floor `N_0` ([`ComparisonConfig::noise_floor_psd`](crate::monitor::ComparisonConfig::noise_floor_psd)) to every
 //! predicted band, and additionally **does not test** bands where the noise would be more
-//! than [`ComparisonConfig::max_noise_fraction`] (default ½, i.e. noise ≥ model) of the
+//! than [`ComparisonConfig::max_noise_fraction`](crate::monitor::ComparisonConfig::max_noise_fraction) (default ½, i.e. noise ≥ model) of the
 //! predicted band: there a track fault would be masked by the sensor, and an inaccurate
 //! noise-floor setting would itself raise flags. Such bands are passed to the deviation
 //! rule without a prediction (reported `excluded`, reason `no_prediction`) and marked
-//! `noise_dominated` in [`BandComparison`]. Mains hum is *not* part of the prediction: a
+//! `noise_dominated` in [`BandComparison`](crate::monitor::BandComparison). Mains hum is *not* part of the prediction: a
 //! hum strong enough to matter is a measurement problem the check should expose.
 //!
 //! # Example
 //!
 //! ```no_run
-//! use symtrack::synthetic::*;
+//! use symtrack::simulation::*;
 //! # fn main() -> Result<(), Box<dyn std::error::Error>> {
 //! let loaded = symtrack::config::load(std::path::Path::new("config/paper.yaml"), &[])?;
 //! let healthy = loaded.build(None);
 //! let spec = PassageSpec { seed: 7, ..PassageSpec::new(healthy.speed_mps) };
 //! let record = synthesize(&healthy, &FaultPreset::PadSoftening.fault(None), &spec)?;
-//! let cfg = ComparisonConfig { model_fmax_hz: loaded.params.analysis.fmax_hz, ..Default::default() };
+//! let cfg = CheckConfig { comparison: loaded.comparison_config(), ..Default::default() };
 //! let cmp = compare_passage(&healthy, &loaded.params.monitoring, &record.as_record(), &cfg)?;
 //! println!("{:?}: {} of {} bands flagged", cmp.report.severity, cmp.report.n_flagged, cmp.report.n_tested);
 //! # Ok(()) }
 //! ```
 
 mod compare;
+pub mod demo;
+mod error;
 mod fault;
 mod passage;
 mod spectrum;
 
-pub use compare::{
-    BandComparison, Comparison, ComparisonConfig, PassageRecord, compare_passage,
-    compare_with_model,
-};
+pub use error::SimulationError;
+
+pub use compare::{CheckConfig, Comparison, PassageRecord, compare_passage, compare_with_model};
 pub use fault::{Fault, FaultPreset, FaultedModel, PAPER_GENERATOR, SensorMount};
 pub use passage::{
     MainsHum, PassageEnvelope, PassageInterval, PassageSpec, SyntheticRecord, synthesize,
     synthesize_gaussian, synthesize_passage,
 };
 pub use spectrum::{ModelSpectrum, fine_grids, log_grid_points};
-
-use crate::predict::PredictError;
-use crate::spectra::SpectraError;
 
 /// The engine output synthesised and compared: rail acceleration at the sensor position.
 pub const SENSOR_CHANNEL: &str = "rail_sensor_accel";
@@ -122,8 +120,8 @@ pub const DEFAULT_DURATION_S: f64 = 20.0;
 pub const DEFAULT_RAMP_S: f64 = 2.0;
 /// Default quiet (noise-only) time before and after the passage (s), each.
 pub const DEFAULT_QUIET_S: f64 = 1.0;
-/// Default white sensor noise floor, one-sided ((m/s²)²/Hz).
-pub const DEFAULT_NOISE_FLOOR_PSD: f64 = 1e-6;
+/// Default white sensor noise floor, one-sided ((m/s²)²/Hz): the monitor's.
+pub use crate::monitor::DEFAULT_NOISE_FLOOR_PSD;
 /// Lowest frequency synthesised (Hz); the record has no content below it except noise.
 pub const SYNTHESIS_FMIN_HZ: f64 = 0.5;
 /// Highest frequency synthesised from the model (Hz): above, the Euler–Bernoulli rail model
@@ -137,47 +135,3 @@ pub const GRID_LINEAR_STEP_HZ: f64 = 0.1;
 /// Largest record synthesised (samples): 2²⁴ ≈ 16.8 M (e.g. 655 s at 25.6 kHz); the FFT
 /// buffer then takes 256 MB.
 pub const MAX_SAMPLES: usize = 1 << 24;
-
-/// What can go wrong when synthesising or comparing. Display gives a one-line message
-/// naming the field (or preset), the value and what is allowed.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum SyntheticError {
-    /// A setting is out of range.
-    #[error("{field} = {value}: {allowed}")]
-    Invalid {
-        /// Field name (as in [`PassageSpec`], [`ComparisonConfig`] or a [`Fault`]).
-        field: &'static str,
-        /// Value given, formatted.
-        value: String,
-        /// What is allowed, in words.
-        allowed: String,
-    },
-    /// The fault preset cannot be applied to this parameter set.
-    #[error("{preset}: {reason}")]
-    NotApplicable {
-        /// Kebab-case preset name.
-        preset: &'static str,
-        /// Why, and what to do instead.
-        reason: String,
-    },
-    /// The prediction could not be computed.
-    #[error("prediction failed: {0}")]
-    Solve(#[from] PredictError),
-    /// The record could not be analysed (too short, non-finite samples, …).
-    #[error(transparent)]
-    Spectra(#[from] SpectraError),
-}
-
-impl SyntheticError {
-    pub(crate) fn invalid(
-        field: &'static str,
-        value: impl std::fmt::Display,
-        allowed: impl Into<String>,
-    ) -> Self {
-        SyntheticError::Invalid {
-            field,
-            value: value.to_string(),
-            allowed: allowed.into(),
-        }
-    }
-}

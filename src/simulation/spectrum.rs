@@ -2,7 +2,7 @@
 
 use serde::Serialize;
 
-use super::{GRID_LINEAR_STEP_HZ, GRID_REL_STEP, SyntheticError};
+use super::{GRID_LINEAR_STEP_HZ, GRID_REL_STEP, SimulationError};
 use crate::predict::EngineInputs;
 use crate::predict::{FrequencyGrid, predict};
 
@@ -76,20 +76,20 @@ impl ModelSpectrum {
         speed_mps: f64,
         grid: &FrequencyGrid,
         pad_valid_max_hz: f64,
-    ) -> Result<ModelSpectrum, SyntheticError> {
+    ) -> Result<ModelSpectrum, SimulationError> {
         if !(grid.fmin_hz.is_finite()
             && grid.fmin_hz > 0.0
             && grid.fmax_hz.is_finite()
             && grid.fmax_hz > grid.fmin_hz)
         {
-            return Err(SyntheticError::invalid(
+            return Err(SimulationError::invalid(
                 "grid",
                 format!("{}–{} Hz", grid.fmin_hz, grid.fmax_hz),
                 "need 0 < fmin_hz < fmax_hz, both finite",
             ));
         }
         if !(speed_mps.is_finite() && speed_mps > 0.0) {
-            return Err(SyntheticError::invalid(
+            return Err(SimulationError::invalid(
                 "speed_mps",
                 speed_mps,
                 "must be finite and > 0 (m/s)",
@@ -99,7 +99,7 @@ impl ModelSpectrum {
         let psd = pred
             .psd_of(channel)
             .ok_or_else(|| {
-                SyntheticError::invalid(
+                SimulationError::invalid(
                     "channel",
                     channel,
                     "must be one of the engine outputs (predict::RESPONSES)",
@@ -126,9 +126,9 @@ impl ModelSpectrum {
         fmin_hz: f64,
         fmax_hz: f64,
         pad_valid_max_hz: f64,
-    ) -> Result<ModelSpectrum, SyntheticError> {
+    ) -> Result<ModelSpectrum, SimulationError> {
         if !(fmin_hz.is_finite() && fmin_hz > 0.0 && fmax_hz.is_finite() && fmax_hz > fmin_hz) {
-            return Err(SyntheticError::invalid(
+            return Err(SimulationError::invalid(
                 "grid",
                 format!("{fmin_hz}–{fmax_hz} Hz"),
                 "need 0 < fmin_hz < fmax_hz, both finite",
@@ -153,7 +153,7 @@ impl ModelSpectrum {
             }
         }
         let mut out = out.ok_or_else(|| {
-            SyntheticError::invalid("grid", format!("{fmin_hz}–{fmax_hz} Hz"), "empty grid")
+            SimulationError::invalid("grid", format!("{fmin_hz}–{fmax_hz} Hz"), "empty grid")
         })?;
         // The kept warning quotes its own sub-grid; quote the whole grid instead.
         const SPAN: &str = "the grid spans ";

@@ -8,11 +8,14 @@
 //! so a replay of the node's own bag sees the identical event sequence and gives bit-identical
 //! outputs up to the last recorded input.
 
-use super::{BadCause, Event, Monitor, Output, decode_event};
+use super::error::MonitorError;
+use super::events::{BadCause, Event, decode_event};
+use super::machine::Monitor;
+use super::outputs::Output;
 use crate::msgs::{AccelerationBlock, Imu, RosMessage, TrackState, TrainPassage, TypeInfo};
 use std::collections::BTreeMap;
 
-use super::imu::{ImuAssembler, ImuSensorConfig};
+use super::imu::{ImuAssembler, ImuSensorConfig, validate_imu_sensors};
 
 /// Most diagnostics ticks emitted for one message or timer call (see `ticks_until`). The live
 /// node's timer never gets there; a replay of a node bag with more than this many periods of
@@ -50,22 +53,18 @@ pub struct Pipeline {
 impl Pipeline {
     /// `tick_s`: diagnostics period (s of log time, > 0). `imu`: sensors that publish
     /// `sensor_msgs/Imu`, by topic (their sensor ids must be sensors of the monitor).
-    pub fn new(monitor: Monitor, tick_s: f64, imu: &[ImuSensorConfig]) -> Result<Pipeline, String> {
+    pub fn new(
+        monitor: Monitor,
+        tick_s: f64,
+        imu: &[ImuSensorConfig],
+    ) -> Result<Pipeline, MonitorError> {
         if !(tick_s.is_finite() && tick_s > 0.0) {
-            return Err(format!("tick period {tick_s} s: must be > 0"));
+            return Err(MonitorError::invalid("tick_s", tick_s, "> 0 s"));
         }
+        validate_imu_sensors(imu, &monitor.config().sensors)?;
         let mut assemblers = BTreeMap::new();
         for c in imu {
-            if !monitor.config().sensors.contains(&c.sensor_id) {
-                return Err(format!(
-                    "imu sensor {:?} is not among the monitored sensors",
-                    c.sensor_id
-                ));
-            }
-            let a = ImuAssembler::new(c.clone())?;
-            if assemblers.insert(c.topic.clone(), a).is_some() {
-                return Err(format!("imu topic {:?} configured twice", c.topic));
-            }
+            assemblers.insert(c.topic.clone(), ImuAssembler::new(c.clone())?);
         }
         Ok(Pipeline {
             monitor,
@@ -247,14 +246,13 @@ pub fn output_cdr(o: &Output) -> (TypeInfo, Vec<u8>) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::monitor::MonitorConfig;
     use crate::msgs::{Header, Time};
 
     fn pipeline() -> Pipeline {
         let loaded = crate::config::load(std::path::Path::new("config/paper.yaml"), &[]).unwrap();
-        let mut cfg = MonitorConfig::from_params(&loaded, vec!["s".into()]);
+        let mut cfg = loaded.monitor_config(vec!["s".into()]);
         cfg.grid.points = 64;
-        let m = Monitor::new(loaded.clone(), loaded.params.monitoring.clone(), cfg).unwrap();
+        let m = Monitor::new(loaded.track_model(), loaded.params.monitoring.clone(), cfg).unwrap();
         Pipeline::new(m, 1.0, &[]).unwrap()
     }
 

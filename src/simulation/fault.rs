@@ -4,7 +4,7 @@
 
 use serde::Serialize;
 
-use super::SyntheticError;
+use super::SimulationError;
 use crate::model::irregularity::Spectrum;
 use crate::model::track::Generator;
 use crate::predict::EngineInputs;
@@ -144,9 +144,9 @@ impl SensorMount {
     }
 
     /// Checks the parameters.
-    pub fn validate(&self) -> Result<(), SyntheticError> {
+    pub fn validate(&self) -> Result<(), SimulationError> {
         if !(self.natural_hz.is_finite() && self.natural_hz > 0.0 && self.natural_hz <= 1e6) {
-            return Err(SyntheticError::invalid(
+            return Err(SimulationError::invalid(
                 "mount_natural_hz",
                 self.natural_hz,
                 "must be > 0 and ≤ 1e6 (Hz)",
@@ -156,7 +156,7 @@ impl SensorMount {
             && self.damping_ratio > 0.0
             && self.damping_ratio <= 1.0)
         {
-            return Err(SyntheticError::invalid(
+            return Err(SimulationError::invalid(
                 "mount_damping_ratio",
                 self.damping_ratio,
                 "must be in (0, 1]",
@@ -245,10 +245,10 @@ impl Fault {
     /// The faulty system for `healthy`. Errors if the parameters are out of range or the
     /// fault does not apply (generator-missing on a track without generator, rough-track
     /// with no rougher grade, a non-AAR/German spectrum, …).
-    pub fn apply(&self, healthy: &EngineInputs) -> Result<FaultedModel, SyntheticError> {
+    pub fn apply(&self, healthy: &EngineInputs) -> Result<FaultedModel, SimulationError> {
         let mut inputs = healthy.clone();
         let mut sensor_mount = None;
-        let not_applicable = |reason: String| SyntheticError::NotApplicable {
+        let not_applicable = |reason: String| SimulationError::NotApplicable {
             preset: self.preset_name(),
             reason,
         };
@@ -256,7 +256,7 @@ impl Fault {
             Fault::Healthy => {}
             Fault::PadStiffness { factor } => {
                 if !(factor.is_finite() && factor > 0.0 && factor <= 10.0) {
-                    return Err(SyntheticError::invalid(
+                    return Err(SimulationError::invalid(
                         "pad_factor",
                         factor,
                         "must be > 0 and ≤ 10",
@@ -294,7 +294,7 @@ impl Fault {
                     && g.added_second_moment_m4.is_finite()
                     && g.added_second_moment_m4 >= 0.0)
                 {
-                    return Err(SyntheticError::invalid(
+                    return Err(SimulationError::invalid(
                         "generator",
                         format!("{g:?}"),
                         "added mass and second moment must be finite and ≥ 0",
@@ -304,7 +304,7 @@ impl Fault {
             }
             Fault::Rougher { grades } => {
                 if grades == 0 {
-                    return Err(SyntheticError::invalid("grades", grades, "must be ≥ 1"));
+                    return Err(SimulationError::invalid("grades", grades, "must be ≥ 1"));
                 }
                 inputs.irregularity.spectrum = match &inputs.irregularity.spectrum {
                     Spectrum::Aar { grade } if *grade > grades => Spectrum::Aar {

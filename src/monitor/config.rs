@@ -1,0 +1,264 @@
+//! The monitor's own settings: which sensors, which predicted response they are compared
+//! with, on which grid, the timing of evaluation and staleness, topic names, and the Imu
+//! inputs ([`super::imu::ImuSensorConfig`]). The configuration layer fills them from the
+//! parameter file (`node.sensors`, `node.pipeline`, `node.topics`, `node.imu`); tests and
+//! embedders build them directly.
+
+use super::compare::{ComparisonConfig, DEFAULT_NOISE_FLOOR_PSD};
+use super::error::MonitorError;
+use super::outputs::Output;
+use crate::model::track::Generator;
+use crate::msgs::names::validate_topic;
+use crate::predict::{EngineInputs, FrequencyGrid};
+use serde::{Deserialize, Serialize};
+
+/// Default topic names of the monitoring node (inputs and derived outputs).
+pub mod topics {
+    /// Input: [`crate::msgs::AccelerationBlock`].
+    pub const ACCELERATION: &str = "/symtrack/acceleration";
+    /// Input: [`crate::msgs::TrainPassage`].
+    pub const PASSAGE: &str = "/symtrack/train_passage";
+    /// Input: [`crate::msgs::TrackState`].
+    pub const TRACK_STATE: &str = "/symtrack/track_state";
+    /// Output: predicted [`crate::msgs::PsdBands`] (at passage start).
+    pub const PREDICTED: &str = "/symtrack/predicted_bands";
+    /// Output: measured [`crate::msgs::PsdBands`] (at passage end).
+    pub const MEASURED: &str = "/symtrack/measured_bands";
+    /// Output: [`crate::msgs::SpectrumDeviation`].
+    pub const DEVIATION: &str = "/symtrack/spectrum_deviation";
+    /// Output: [`crate::msgs::DiagnosticArray`].
+    pub const DIAGNOSTICS: &str = "/diagnostics";
+}
+
+/// The physics the monitor predicts with: the configured engine inputs, and the harvester
+/// that a `TrackState` with `generator_installed = true` puts on the rail (its mass and
+/// second moment are known even while the configured state has it removed).
+#[derive(Clone, Debug, PartialEq)]
+pub struct TrackModel {
+    /// Engine inputs in the configured track state.
+    pub inputs: EngineInputs,
+    /// The generator's properties, used whenever a track state says it is installed.
+    pub installed_generator: Generator,
+}
+
+/// Settings of the monitoring state machine besides the measurement statistics
+/// ([`crate::spectra::SpectraConfig`]).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct MonitorConfig {
+    /// Accepted sensor ids; blocks from others are counted as
+    /// [`BadCause::UnknownSensor`](super::BadCause::UnknownSensor).
+    pub sensors: Vec<String>,
+    /// Predicted response compared with every sensor (a name of [`crate::predict::RESPONSES`]).
+    pub output: String,
+    /// Prediction grid (should be log-spaced and reach the usable band of the sensors).
+    pub grid: FrequencyGrid,
+    /// Upper validity of the pad stiffness law (Hz), for the prediction's warning.
+    pub pad_valid_max_hz: f64,
+    /// A sensor is STALE when no block arrived for longer than this (s, log time).
+    pub stale_timeout_s: f64,
+    /// A passage is evaluated at the first event with log time ≥ `passage_end` + this (s).
+    pub finalize_delay_s: f64,
+    /// Blocks older than this (s, log time) and not needed by a pending passage are dropped.
+    pub retention_s: f64,
+    /// How measured spectra are compared with the prediction (model band, noise floor).
+    pub comparison: ComparisonConfig,
+}
+
+impl MonitorConfig {
+    /// Defaults of [`PipelineConfig`] for `sensors`, pad law valid to 2000 Hz, model trusted
+    /// over 1–1200 Hz.
+    pub fn new(sensors: Vec<String>) -> MonitorConfig {
+        MonitorConfig::from_pipeline(sensors, &PipelineConfig::default(), 2000.0, (1.0, 1200.0))
+    }
+
+    /// The state-machine part of `pipeline` for `sensors`; `model_band_hz` is the frequency
+    /// range the model is trusted over (the parameter file's `analysis.fmin_hz`/`fmax_hz`).
+    pub fn from_pipeline(
+        sensors: Vec<String>,
+        pipeline: &PipelineConfig,
+        pad_valid_max_hz: f64,
+        model_band_hz: (f64, f64),
+    ) -> MonitorConfig {
+        MonitorConfig {
+            sensors,
+            output: pipeline.output.clone(),
+            grid: FrequencyGrid {
+                fmin_hz: pipeline.fmin_hz,
+                fmax_hz: pipeline.fmax_hz,
+                points: pipeline.points,
+                log: true,
+            },
+            pad_valid_max_hz,
+            stale_timeout_s: pipeline.stale_timeout_s,
+            finalize_delay_s: pipeline.finalize_delay_s,
+            retention_s: pipeline.retention_s,
+            comparison: ComparisonConfig {
+                model_fmin_hz: model_band_hz.0,
+                model_fmax_hz: model_band_hz.1,
+                noise_floor_psd: pipeline.noise_floor_psd,
+                max_noise_fraction: pipeline.max_noise_fraction,
+            },
+        }
+    }
+}
+
+/// The monitoring pipeline's settings as the parameter file holds them (`node.pipeline`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PipelineConfig {
+    /// Predicted response compared with every sensor (default `rail_sensor_accel`).
+    pub output: String,
+    /// Prediction grid, log-spaced: lowest frequency (Hz, default 1).
+    pub fmin_hz: f64,
+    /// Highest frequency (Hz, default 2500).
+    pub fmax_hz: f64,
+    /// Frequencies (default 2048).
+    pub points: usize,
+    /// Diagnostics period (s, default 1).
+    pub tick_s: f64,
+    /// A sensor silent for longer than this is STALE (s, default 5).
+    pub stale_timeout_s: f64,
+    /// Evaluate a passage this long after its end (s, default 1).
+    pub finalize_delay_s: f64,
+    /// Keep unused blocks this long (s, default 60).
+    pub retention_s: f64,
+    /// White noise floor of the sensors ((m/s²)²/Hz, default 1e-6), added to every predicted
+    /// band (see [`super::compare`]).
+    pub noise_floor_psd: f64,
+    /// Bands whose prediction is more than this fraction sensor noise are not tested (in
+    /// (0, 1], default 0.5).
+    pub max_noise_fraction: f64,
+}
+
+impl Default for PipelineConfig {
+    fn default() -> Self {
+        PipelineConfig {
+            output: "rail_sensor_accel".into(),
+            fmin_hz: 1.0,
+            fmax_hz: 2500.0,
+            points: 2048,
+            tick_s: 1.0,
+            stale_timeout_s: 5.0,
+            finalize_delay_s: 1.0,
+            retention_s: 60.0,
+            noise_floor_psd: DEFAULT_NOISE_FLOOR_PSD,
+            max_noise_fraction: 0.5,
+        }
+    }
+}
+
+impl PipelineConfig {
+    /// Checks every field; the error names it, its value and the allowed range.
+    pub fn validate(&self) -> Result<(), MonitorError> {
+        if crate::predict::response(&self.output).is_none() {
+            return Err(MonitorError::invalid(
+                "output",
+                &self.output,
+                "a prediction output (see `symtrack predict --help`)",
+            ));
+        }
+        let pos = |k: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(MonitorError::invalid(k, v, "> 0"))
+            }
+        };
+        pos("fmin_hz", self.fmin_hz)?;
+        pos("tick_s", self.tick_s)?;
+        pos("stale_timeout_s", self.stale_timeout_s)?;
+        pos("retention_s", self.retention_s)?;
+        if !(self.fmax_hz.is_finite() && self.fmax_hz > self.fmin_hz) {
+            return Err(MonitorError::invalid(
+                "fmax_hz",
+                self.fmax_hz,
+                "> node.pipeline.fmin_hz",
+            ));
+        }
+        if !(16..=65_536).contains(&self.points) {
+            return Err(MonitorError::invalid("points", self.points, "16..=65536"));
+        }
+        if !(self.finalize_delay_s.is_finite() && self.finalize_delay_s >= 0.0) {
+            return Err(MonitorError::invalid(
+                "finalize_delay_s",
+                self.finalize_delay_s,
+                "≥ 0 s",
+            ));
+        }
+        if !(self.noise_floor_psd.is_finite() && self.noise_floor_psd >= 0.0) {
+            return Err(MonitorError::invalid(
+                "noise_floor_psd",
+                self.noise_floor_psd,
+                "≥ 0 ((m/s²)²/Hz)",
+            ));
+        }
+        if !(self.max_noise_fraction > 0.0 && self.max_noise_fraction <= 1.0) {
+            return Err(MonitorError::invalid(
+                "max_noise_fraction",
+                self.max_noise_fraction,
+                "in (0, 1]",
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Topic names of the node's inputs and outputs (`node.topics`; defaults in [`topics`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TopicsConfig {
+    pub acceleration: String,
+    pub train_passage: String,
+    pub track_state: String,
+    pub predicted_bands: String,
+    pub measured_bands: String,
+    pub spectrum_deviation: String,
+    pub diagnostics: String,
+}
+
+impl Default for TopicsConfig {
+    fn default() -> Self {
+        TopicsConfig {
+            acceleration: topics::ACCELERATION.into(),
+            train_passage: topics::PASSAGE.into(),
+            track_state: topics::TRACK_STATE.into(),
+            predicted_bands: topics::PREDICTED.into(),
+            measured_bands: topics::MEASURED.into(),
+            spectrum_deviation: topics::DEVIATION.into(),
+            diagnostics: topics::DIAGNOSTICS.into(),
+        }
+    }
+}
+
+impl TopicsConfig {
+    /// Topic of a pipeline output.
+    pub fn of(&self, o: &Output) -> &str {
+        match o {
+            Output::Predicted(_) => &self.predicted_bands,
+            Output::Measured(_) => &self.measured_bands,
+            Output::Deviation(_) => &self.spectrum_deviation,
+            Output::Diagnostics(_) => &self.diagnostics,
+        }
+    }
+
+    /// Every topic by its field name, inputs first.
+    pub fn named(&self) -> [(&'static str, &str); 7] {
+        [
+            ("acceleration", &self.acceleration),
+            ("train_passage", &self.train_passage),
+            ("track_state", &self.track_state),
+            ("predicted_bands", &self.predicted_bands),
+            ("measured_bands", &self.measured_bands),
+            ("spectrum_deviation", &self.spectrum_deviation),
+            ("diagnostics", &self.diagnostics),
+        ]
+    }
+
+    /// Every name is a valid fully qualified ROS topic.
+    pub fn validate(&self) -> Result<(), MonitorError> {
+        for (k, v) in self.named() {
+            validate_topic(v).map_err(|e| MonitorError::invalid(k, v, e.rule()))?;
+        }
+        Ok(())
+    }
+}

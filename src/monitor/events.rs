@@ -1,0 +1,75 @@
+//! What goes into the monitor: decoded messages and timer ticks, and why an input can be
+//! rejected.
+
+use crate::msgs::{AccelerationBlock, MsgError, RosMessage, TrackState, TrainPassage};
+use serde::Serialize;
+
+/// One input of the state machine.
+#[derive(Clone, Debug)]
+pub enum Event {
+    Block(AccelerationBlock),
+    Passage(TrainPassage),
+    Track(TrackState),
+    /// Periodic timer: emits diagnostics (staleness).
+    Tick,
+}
+
+/// Why an input was rejected.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BadCause {
+    /// Block with NaN or infinite samples.
+    NonFiniteSamples,
+    /// Block with sample rate ≤ 0 or not finite.
+    BadSampleRate,
+    /// Block without samples.
+    EmptyBlock,
+    /// Block from a sensor not in the configuration.
+    UnknownSensor,
+    /// Passage speed ≤ 0, > 150 m/s or not finite.
+    BadSpeed,
+    /// Passage end before its start.
+    EndBeforeStart,
+    /// Message that could not be decoded (counted by the caller via
+    /// [`Monitor::count_bad`](super::Monitor::count_bad)).
+    Undecodable,
+    /// The prediction failed for this passage.
+    PredictionFailed,
+    /// Track state with an unknown irregularity class.
+    UnknownIrregularityClass,
+    /// A sensor without usable samples in a passage, or its evaluation failed.
+    NoUsableData,
+    /// Sample (e.g. `sensor_msgs/Imu`) whose stamp is not later than the previous one.
+    NonIncreasingStamp,
+}
+
+impl BadCause {
+    pub fn name(self) -> &'static str {
+        match self {
+            BadCause::NonFiniteSamples => "non_finite_samples",
+            BadCause::BadSampleRate => "bad_sample_rate",
+            BadCause::EmptyBlock => "empty_block",
+            BadCause::UnknownSensor => "unknown_sensor",
+            BadCause::BadSpeed => "bad_speed",
+            BadCause::EndBeforeStart => "end_before_start",
+            BadCause::Undecodable => "undecodable",
+            BadCause::PredictionFailed => "prediction_failed",
+            BadCause::UnknownIrregularityClass => "unknown_irregularity_class",
+            BadCause::NoUsableData => "no_usable_data",
+            BadCause::NonIncreasingStamp => "non_increasing_stamp",
+        }
+    }
+}
+
+/// Maximum accepted passage speed (m/s).
+pub const MAX_SPEED_MPS: f64 = 150.0;
+
+/// Decodes a bag message on a known type into an [`Event`]; `Ok(None)` for other types.
+pub fn decode_event(type_name: &str, data: &[u8]) -> Result<Option<Event>, MsgError> {
+    Ok(Some(match type_name {
+        AccelerationBlock::TYPE_NAME => Event::Block(AccelerationBlock::from_cdr(data)?),
+        TrainPassage::TYPE_NAME => Event::Passage(TrainPassage::from_cdr(data)?),
+        TrackState::TYPE_NAME => Event::Track(TrackState::from_cdr(data)?),
+        _ => return Ok(None),
+    }))
+}

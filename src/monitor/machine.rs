@@ -1,0 +1,517 @@
+//! The monitoring state machine: track state → predictions at passage start, buffered blocks →
+//! measured spectra at passage end, the deviation rule with persistence, diagnostics.
+
+use super::compare::{compare_spectrum, predict_band};
+use super::config::{MonitorConfig, TrackModel};
+use super::error::MonitorError;
+use super::events::{BadCause, Event, MAX_SPEED_MPS};
+use super::outputs::{
+    Output, SensorBands, SensorHealth, diagnostics, passage_end_messages, predicted_bands,
+};
+use super::results::{MonitorSummary, PassageResult, SensorResult};
+use super::track_state::{TrackCondition, parse_class};
+use super::window::passage_stream;
+use crate::model::track::Track;
+use crate::msgs::{AccelerationBlock, DiagnosticArray, TrackState, TrainPassage};
+use crate::predict::{
+    EngineInputs, PredictError, PreparedTrack, predict, predict_prepared, response,
+};
+use crate::spectra::{
+    ChannelReport, PersistenceTracker, Severity, SpectraConfig, bands_between, evaluate_passage,
+};
+use std::collections::{BTreeMap, VecDeque};
+
+/// A passage waiting for its end: the message, the track state at its start and the
+/// prediction made then.
+struct Pending {
+    msg: TrainPassage,
+    track: TrackCondition,
+    freq: Vec<f64>,
+    psd: Vec<f64>,
+}
+
+#[derive(Default)]
+struct SensorState {
+    blocks: VecDeque<AccelerationBlock>,
+    last_log_ns: Option<u64>,
+    last_verdict: Option<Severity>,
+    bad: BTreeMap<BadCause, u64>,
+    last_rate_hz: Option<f64>,
+}
+
+/// The monitoring state machine. Deterministic: outputs depend only on the event sequence and
+/// its log times (no wall clock, no hash-map order, no threads).
+pub struct Monitor {
+    model: TrackModel,
+    spectra: SpectraConfig,
+    cfg: MonitorConfig,
+    track: TrackCondition,
+    pending: Vec<Pending>,
+    sensors: BTreeMap<String, SensorState>,
+    tracker: PersistenceTracker,
+    bad: BTreeMap<BadCause, u64>,
+    summary: MonitorSummary,
+    results: Vec<PassageResult>,
+    now_ns: u64,
+    /// Speed-independent part of the prediction for the current track state, keyed by the
+    /// track it was built for (the only part of the engine inputs a track-state message
+    /// changes; vehicle, contact law, positions and grid come from the fixed configuration).
+    /// Built in `on_track` when the track changes, or lazily by the first passage; a failed
+    /// preparation is kept too (every passage on that track would fail the same way).
+    prepared: Option<(Track, Result<PreparedTrack, PredictError>)>,
+}
+
+impl Monitor {
+    /// A monitor predicting with `model`, judging with `spectra`.
+    pub fn new(
+        model: TrackModel,
+        spectra: SpectraConfig,
+        cfg: MonitorConfig,
+    ) -> Result<Monitor, MonitorError> {
+        spectra.validate()?;
+        if cfg.sensors.is_empty() {
+            return Err(MonitorError::invalid(
+                "sensors",
+                "[]",
+                "at least one sensor id",
+            ));
+        }
+        if response(&cfg.output).is_none() {
+            return Err(MonitorError::invalid(
+                "output",
+                &cfg.output,
+                "a prediction output (see `symtrack predict --help`)",
+            ));
+        }
+        let tracker = PersistenceTracker::new(spectra.deviation.persistence.clone())?;
+        let track = TrackCondition {
+            generator: model.inputs.track.generator.is_some(),
+            pad_temperature_c: None,
+            irregularity_class: String::new(),
+        };
+        let sensors = cfg
+            .sensors
+            .iter()
+            .map(|s| (s.clone(), SensorState::default()))
+            .collect();
+        Ok(Monitor {
+            model,
+            spectra,
+            cfg,
+            track,
+            pending: Vec::new(),
+            sensors,
+            tracker,
+            bad: BTreeMap::new(),
+            summary: MonitorSummary::default(),
+            results: Vec::new(),
+            now_ns: 0,
+            prepared: None,
+        })
+    }
+
+    /// Settings.
+    pub fn config(&self) -> &MonitorConfig {
+        &self.cfg
+    }
+
+    /// Counts a bad input the caller detected (e.g. [`BadCause::Undecodable`]).
+    pub fn count_bad(&mut self, cause: BadCause, sensor: Option<&str>) {
+        *self.bad.entry(cause).or_default() += 1;
+        if let Some(s) = sensor.and_then(|s| self.sensors.get_mut(s)) {
+            *s.bad.entry(cause).or_default() += 1;
+        }
+    }
+
+    /// Processes one event received at `log_time_ns` (ns since the Unix epoch; should not
+    /// decrease — a decreasing log time is treated as the previous one).
+    pub fn handle(&mut self, event: Event, log_time_ns: u64) -> Vec<Output> {
+        self.now_ns = self.now_ns.max(log_time_ns);
+        self.summary.events += 1;
+        let mut out = Vec::new();
+        self.finalize_due(false, &mut out);
+        match event {
+            Event::Block(b) => self.on_block(b),
+            Event::Passage(p) => self.on_passage(p, &mut out),
+            Event::Track(t) => self.on_track(t),
+            Event::Tick => out.push(Output::Diagnostics(self.diagnostics())),
+        }
+        self.prune();
+        out
+    }
+
+    /// Evaluates all pending passages (end of input) and emits final diagnostics.
+    pub fn finish(&mut self) -> Vec<Output> {
+        let mut out = Vec::new();
+        self.finalize_due(true, &mut out);
+        out.push(Output::Diagnostics(self.diagnostics()));
+        out
+    }
+
+    /// Evaluated passages so far.
+    pub fn results(&self) -> &[PassageResult] {
+        &self.results
+    }
+
+    /// Totals so far.
+    pub fn summary(&self) -> MonitorSummary {
+        let mut s = self.summary.clone();
+        s.bad = self
+            .bad
+            .iter()
+            .map(|(k, v)| (k.name().to_string(), *v))
+            .collect();
+        s
+    }
+
+    fn on_track(&mut self, t: TrackState) {
+        let class = t.irregularity_class.trim().to_ascii_lowercase();
+        if !class.is_empty() && parse_class(&class).is_none() {
+            self.count_bad(BadCause::UnknownIrregularityClass, None);
+        } else {
+            self.track.irregularity_class = class;
+        }
+        self.track.generator = t.generator_installed;
+        let has_table = self.model.inputs.track.pad.temperature.is_some();
+        self.track.pad_temperature_c =
+            (has_table && t.pad_temperature_c.is_finite()).then_some(t.pad_temperature_c);
+        // Re-prepare now (track-state messages are rare) so the next passage only pays the
+        // per-speed part.
+        self.prepare();
+    }
+
+    /// Computes the speed-independent part of the prediction (track receptances, vehicle
+    /// condensation) for the current track state unless it is already there. Passages call
+    /// it lazily; the live node calls it at start-up so that the first passage is fast too.
+    /// Outputs do not depend on when it runs.
+    pub fn prepare(&mut self) {
+        let inputs = self.inputs();
+        if self
+            .prepared
+            .as_ref()
+            .is_none_or(|(t, _)| *t != inputs.track)
+        {
+            let prepared = PreparedTrack::new(&inputs, &self.cfg.grid);
+            self.prepared = Some((inputs.track, prepared));
+        }
+    }
+
+    fn on_block(&mut self, b: AccelerationBlock) {
+        let Some(state) = self.sensors.get_mut(&b.sensor_id) else {
+            self.count_bad(BadCause::UnknownSensor, None);
+            return;
+        };
+        state.last_log_ns = Some(self.now_ns);
+        let cause = if !(b.sample_rate_hz.is_finite() && b.sample_rate_hz > 0.0) {
+            Some(BadCause::BadSampleRate)
+        } else if b.samples_mps2.is_empty() {
+            Some(BadCause::EmptyBlock)
+        } else if b.samples_mps2.iter().any(|x| !x.is_finite()) {
+            Some(BadCause::NonFiniteSamples)
+        } else {
+            None
+        };
+        if let Some(c) = cause {
+            let id = b.sensor_id.clone();
+            self.count_bad(c, Some(&id));
+            return;
+        }
+        self.summary.blocks += 1;
+        state.last_rate_hz = Some(b.sample_rate_hz);
+        state.blocks.push_back(b);
+    }
+
+    /// The engine inputs of the current track state: the configured model with the
+    /// generator as the track state says, the pad at the reported temperature (when a table
+    /// is configured) and the reported irregularity class.
+    fn inputs(&self) -> EngineInputs {
+        let mut inputs = self.model.inputs.clone();
+        inputs.track.generator = self
+            .track
+            .generator
+            .then_some(self.model.installed_generator);
+        if let (Some(t), Some(table)) = (
+            self.track.pad_temperature_c,
+            inputs.track.pad.temperature.as_mut(),
+        ) {
+            table.temperature_c = t;
+        }
+        if let Some(s) = parse_class(&self.track.irregularity_class) {
+            inputs.irregularity.spectrum = s;
+        }
+        inputs
+    }
+
+    fn on_passage(&mut self, p: TrainPassage, out: &mut Vec<Output>) {
+        self.summary.passages_received += 1;
+        if !(p.speed_mps.is_finite() && p.speed_mps > 0.0 && p.speed_mps <= MAX_SPEED_MPS) {
+            self.count_bad(BadCause::BadSpeed, None);
+            return;
+        }
+        if p.passage_end.to_nanos() < p.passage_start.to_nanos() {
+            self.count_bad(BadCause::EndBeforeStart, None);
+            return;
+        }
+        self.prepare();
+        let inputs = self.inputs();
+        // Bit-identical to `predict(&inputs, speed, grid, pad_valid_max_hz)` (and falls back
+        // to it should the preparation not match the inputs).
+        let pred = match &self.prepared {
+            Some((_, Ok(prepared))) => predict_prepared(
+                prepared,
+                &inputs,
+                p.speed_mps,
+                &self.cfg.grid,
+                self.cfg.pad_valid_max_hz,
+            ),
+            Some((_, Err(e))) => Err(e.clone()),
+            None => predict(
+                &inputs,
+                p.speed_mps,
+                &self.cfg.grid,
+                self.cfg.pad_valid_max_hz,
+            ),
+        };
+        let pred = match pred {
+            Ok(pr) => pr,
+            Err(_) => {
+                self.count_bad(BadCause::PredictionFailed, None);
+                return;
+            }
+        };
+        let Some(psd) = pred.psd_of(&self.cfg.output).map(<[f64]>::to_vec) else {
+            self.count_bad(BadCause::PredictionFailed, None);
+            return;
+        };
+        let freq = pred.frequency_hz.clone();
+        let dev = &self.spectra.deviation;
+        let cmp = &self.cfg.comparison;
+        let margin = 10f64.powf(dev.model_margin_db / 10.0);
+        for (id, st) in &self.sensors {
+            // The bands the comparison will form for this sensor (its last sample rate; the
+            // grid's upper end before any block arrived).
+            let fmax = st.last_rate_hz.map_or(self.cfg.grid.fmax_hz, |r| r / 2.0);
+            let bands = bands_between(
+                self.spectra.band_kind,
+                dev.min_freq_hz.max(cmp.model_fmin_hz),
+                fmax.min(cmp.model_fmax_hz),
+            );
+            let band_psd: Vec<f64> = bands
+                .iter()
+                .map(|b| {
+                    predict_band(&freq, &psd, b, cmp)
+                        .0
+                        .map_or(f64::NAN, |ms| ms / b.width_hz())
+                })
+                .collect();
+            out.push(Output::Predicted(predicted_bands(
+                self.now_ns,
+                &p.passage_id,
+                id,
+                &bands,
+                &band_psd,
+                margin,
+            )));
+        }
+        self.pending.push(Pending {
+            msg: p,
+            track: self.track.clone(),
+            freq,
+            psd,
+        });
+    }
+
+    fn finalize_due(&mut self, all: bool, out: &mut Vec<Output>) {
+        let delay = (self.cfg.finalize_delay_s * 1e9) as i64;
+        loop {
+            // Earliest-ending due passage first (ties: arrival order).
+            let due = self
+                .pending
+                .iter()
+                .enumerate()
+                .filter(|(_, p)| {
+                    all || p.msg.passage_end.to_nanos().saturating_add(delay) <= self.now_ns as i64
+                })
+                .min_by_key(|(i, p)| (p.msg.passage_end.to_nanos(), *i))
+                .map(|(i, _)| i);
+            let Some(i) = due else { break };
+            let p = self.pending.remove(i);
+            self.evaluate(p, out);
+        }
+    }
+
+    fn evaluate(&mut self, p: Pending, out: &mut Vec<Output>) {
+        let t0 = p.msg.passage_start.to_nanos();
+        let t1 = p.msg.passage_end.to_nanos();
+        // Outputs are stamped with the due time, not with the log time of whichever event
+        // triggered the evaluation, so a live run and its replay stamp them identically.
+        let at = t1
+            .saturating_add((self.cfg.finalize_delay_s * 1e9) as i64)
+            .max(0) as u64;
+        let dev = self.spectra.deviation.clone();
+        let mut channels = Vec::new();
+        let mut sensors = Vec::new();
+        let mut missing = Vec::new();
+        let ids: Vec<String> = self.sensors.keys().cloned().collect();
+        for id in ids {
+            match self.evaluate_sensor(&id, t0, t1, &p.freq, &p.psd) {
+                Some((ch, sr)) => {
+                    channels.push(ch);
+                    sensors.push(sr);
+                }
+                None => {
+                    self.count_bad(BadCause::NoUsableData, Some(&id));
+                    missing.push(id);
+                }
+            }
+        }
+        let mut report = evaluate_passage(channels, &dev);
+        self.tracker.update(&mut report);
+        // Persistence may escalate channel severities: copy them back.
+        for (sr, ch) in sensors.iter_mut().zip(&report.channels) {
+            sr.verdict = ch.severity;
+            sr.severity = ch.bands.iter().map(|b| b.severity).collect();
+        }
+        for sr in &sensors {
+            if let Some(st) = self.sensors.get_mut(&sr.sensor_id) {
+                st.last_verdict = Some(sr.verdict);
+            }
+            let channel = report.channels.iter().find(|c| c.channel == sr.sensor_id);
+            let bound = |pick: fn(&crate::spectra::BandDeviation) -> Option<f64>| -> Vec<f64> {
+                channel
+                    .map(|c| {
+                        c.bands
+                            .iter()
+                            .map(|b| pick(b).unwrap_or(f64::NAN))
+                            .collect()
+                    })
+                    .unwrap_or_default()
+            };
+            out.extend(passage_end_messages(
+                at,
+                &p.msg.passage_id,
+                SensorBands {
+                    sensor_id: &sr.sensor_id,
+                    centre_hz: &sr.band_centre_hz,
+                    lower_hz: &sr.band_lower_hz,
+                    upper_hz: &sr.band_upper_hz,
+                    measured_psd: &sr.measured_psd,
+                    predicted_psd: sr
+                        .predicted_psd
+                        .iter()
+                        .map(|v| v.unwrap_or(f64::NAN))
+                        .collect(),
+                    ratio_db: sr.ratio_db.iter().map(|v| v.unwrap_or(f64::NAN)).collect(),
+                    lower_db: bound(|b| b.lower_db),
+                    upper_db: bound(|b| b.upper_db),
+                    flag: &sr.flag,
+                    severity: &sr.severity,
+                    n_tested: sr.n_tested,
+                    n_flagged: sr.n_flagged,
+                    verdict: sr.verdict,
+                },
+            ));
+        }
+        let verdict = if sensors.is_empty() {
+            Severity::Warn
+        } else {
+            report.severity
+        };
+        self.summary.passages_evaluated += 1;
+        *self
+            .summary
+            .verdicts
+            .entry(verdict.name().to_string())
+            .or_default() += 1;
+        self.results.push(PassageResult {
+            passage_id: p.msg.passage_id.clone(),
+            train_id: p.msg.train_id.clone(),
+            speed_mps: p.msg.speed_mps,
+            start_ns: t0,
+            end_ns: t1,
+            evaluated_at_ns: at,
+            track: p.track,
+            verdict,
+            sensors,
+            missing_sensors: missing,
+            report,
+            predicted_freq_hz: p.freq,
+            predicted_psd: p.psd,
+        });
+        out.push(Output::Diagnostics(self.diagnostics()));
+    }
+
+    fn evaluate_sensor(
+        &self,
+        id: &str,
+        t0: i64,
+        t1: i64,
+        freq: &[f64],
+        psd: &[f64],
+    ) -> Option<(ChannelReport, SensorResult)> {
+        let (s, fs) = passage_stream(&self.sensors[id].blocks, t0, t1, &self.spectra)?;
+        let est = s.estimate().ok()?;
+        let c =
+            compare_spectrum(id, &est, fs, freq, psd, &self.spectra, &self.cfg.comparison).ok()?;
+        let (bs, ch) = (c.measured, c.channel);
+        let sr = SensorResult {
+            sensor_id: id.to_string(),
+            sample_rate_hz: fs,
+            samples: s.samples_received(),
+            segments: est.n_segments,
+            gaps: s.n_gaps(),
+            verdict: ch.severity,
+            n_tested: ch.n_tested,
+            n_flagged: ch.n_flagged,
+            band_label: bs.bands.iter().map(|b| b.band.label.clone()).collect(),
+            band_centre_hz: bs.bands.iter().map(|b| b.band.center_hz).collect(),
+            band_lower_hz: bs.bands.iter().map(|b| b.band.lower_hz).collect(),
+            band_upper_hz: bs.bands.iter().map(|b| b.band.upper_hz).collect(),
+            measured_psd: bs.bands.iter().map(|b| b.psd).collect(),
+            predicted_psd: ch.bands.iter().map(|b| b.predicted_psd).collect(),
+            ratio_db: ch.bands.iter().map(|b| b.ratio_db).collect(),
+            flag: ch.bands.iter().map(|b| b.flag).collect(),
+            severity: ch.bands.iter().map(|b| b.severity).collect(),
+            welch_freq_hz: est.freq_hz.clone(),
+            welch_psd: est.psd.clone(),
+        };
+        Some((ch, sr))
+    }
+
+    fn prune(&mut self) {
+        let keep_ns = (self.cfg.retention_s * 1e9) as i64;
+        let mut horizon = self.now_ns as i64 - keep_ns;
+        for p in &self.pending {
+            horizon = horizon.min(p.msg.passage_start.to_nanos());
+        }
+        for st in self.sensors.values_mut() {
+            while let Some(b) = st.blocks.front() {
+                let end = b.header.stamp.to_nanos() as f64
+                    + b.samples_mps2.len() as f64 * 1e9 / b.sample_rate_hz;
+                if end < horizon as f64 {
+                    st.blocks.pop_front();
+                } else {
+                    break;
+                }
+            }
+        }
+    }
+
+    /// Current diagnostics: one status per sensor, one for the input.
+    pub fn diagnostics(&self) -> DiagnosticArray {
+        let timeout = (self.cfg.stale_timeout_s * 1e9) as u64;
+        diagnostics(
+            self.now_ns,
+            self.cfg.stale_timeout_s,
+            self.sensors.iter().map(|(id, st)| SensorHealth {
+                sensor_id: id,
+                silent: st
+                    .last_log_ns
+                    .is_none_or(|t| self.now_ns.saturating_sub(t) > timeout),
+                last_verdict: st.last_verdict,
+                bad: &st.bad,
+            }),
+            &self.bad,
+        )
+    }
+}
