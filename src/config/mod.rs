@@ -773,6 +773,7 @@ impl LoadedParams {
             irregularity: Irregularity {
                 spectrum,
                 extrapolate,
+                contact_filter: None,
             },
             speed_mps: v.speed_mps,
             track_method: match a.track_method {

@@ -1,7 +1,17 @@
-//! Vertical track irregularity spectra (physics.md §10) and their conversion to the
-//! one-sided temporal PSD S_r(f) (m²/Hz) seen by a wheel running at speed v.
+//! Vertical track irregularity spectra (docs/model.md, "Irregularity spectra") and their
+//! conversion to the one-sided temporal PSD S_r(f) (m²/Hz) seen by a wheel running at speed v;
+//! optionally a long-wave geometry spectrum joined to a short-wave roughness spectrum and
+//! filtered by the contact patch (docs/model.md, "Short-wave roughness").
 
 use std::f64::consts::PI;
+
+use super::contact_filter::ContactFilter;
+use super::roughness::{RoughnessError, RoughnessSpectrum};
+
+/// Default crossover wavelength (m) of [`Spectrum::Combined`]: the shortest wavelength of the
+/// German geometry spectra's stated range, where the geometry fits stop representing the rail
+/// top, and the longest band of the CNOSSOS-EU (2015) roughness tables.
+pub const DEFAULT_CROSSOVER_WAVELENGTH_M: f64 = 1.0;
 
 /// AAR/FRA grades: A_v in m²·rad/m for grades 1…6 (grade 6 = best track).
 pub const AAR_AV_M2_RAD_PER_M: [f64; 6] = [
@@ -36,6 +46,18 @@ pub enum Spectrum {
         spatial_frequency_per_m: Vec<f64>,
         psd_m2_per_inv_m: Vec<f64>,
     },
+    /// A long-wave geometry spectrum for wavelengths above `crossover_wavelength_m` and a
+    /// short-wave roughness spectrum (one-third-octave band levels) at and below it: a sharp
+    /// join, each spectrum used only on its own side. Valid from the roughness table's shortest
+    /// band edge to the long-wave spectrum's longest wavelength; between the crossover and the
+    /// long-wave spectrum's own shortest wavelength its formula is used, between the crossover
+    /// and the roughness table's longest band edge the table's end step is continued. Build it
+    /// with [`Spectrum::combined`], which checks the crossover.
+    Combined {
+        long_wave: Box<Spectrum>,
+        short_wave: RoughnessSpectrum,
+        crossover_wavelength_m: f64,
+    },
 }
 
 /// What to do outside the spectrum's stated wavelength range.
@@ -47,14 +69,70 @@ pub enum Extrapolate {
     Formula,
 }
 
-/// An irregularity model: spectrum + extrapolation policy.
+/// An irregularity model: spectrum + extrapolation policy + optional contact filter.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Irregularity {
     pub spectrum: Spectrum,
     pub extrapolate: Extrapolate,
+    /// Averaging by the finite contact patch: the wheel is excited by the filtered
+    /// ("effective") profile |H(ka)|² S(n). `None` = point contact.
+    pub contact_filter: Option<ContactFilter>,
 }
 
 impl Spectrum {
+    /// `long_wave` (not itself combined) above `crossover_wavelength_m`, `short_wave` at and
+    /// below it. The crossover must lie inside the combined range: longer than the roughness
+    /// table's shortest band edge and shorter than the long-wave spectrum's longest wavelength.
+    pub fn combined(
+        long_wave: Spectrum,
+        short_wave: RoughnessSpectrum,
+        crossover_wavelength_m: f64,
+    ) -> Result<Spectrum, RoughnessError> {
+        let c = crossover_wavelength_m;
+        if matches!(long_wave, Spectrum::Combined { .. }) {
+            return Err(RoughnessError::Table(
+                "the long-wave part of a combined spectrum cannot itself be combined".into(),
+            ));
+        }
+        let (rough_min, _) = short_wave.valid_wavelengths_m();
+        let (_, long_max) = long_wave.valid_wavelengths_m();
+        if !(c.is_finite() && c > rough_min && c < long_max) {
+            return Err(RoughnessError::Parameter {
+                name: "crossover_wavelength_m",
+                value: c,
+                reason: format!(
+                    "must lie between the roughness table's shortest wavelength {rough_min:.4} m \
+                     and the long-wave spectrum's longest {long_max} m"
+                ),
+            });
+        }
+        Ok(Spectrum::Combined {
+            long_wave: Box::new(long_wave),
+            short_wave,
+            crossover_wavelength_m: c,
+        })
+    }
+
+    /// Step of a combined spectrum at its crossover, 10 lg(S_short/S_long) in dB (negative:
+    /// the roughness lies below the long-wave formula there); `None` for other spectra.
+    pub fn crossover_step_db(&self) -> Option<f64> {
+        match self {
+            Spectrum::Combined {
+                long_wave,
+                short_wave,
+                crossover_wavelength_m,
+            } => {
+                let n = 1.0 / crossover_wavelength_m;
+                Some(
+                    10.0 * (short_wave.spatial_psd_per_cycle(n)
+                        / long_wave.spatial_psd_per_cycle(n))
+                    .log10(),
+                )
+            }
+            _ => None,
+        }
+    }
+
     /// Valid wavelength range (λ_min, λ_max) in m.
     pub fn valid_wavelengths_m(&self) -> (f64, f64) {
         match self {
@@ -65,6 +143,14 @@ impl Spectrum {
                 spatial_frequency_per_m: n,
                 ..
             } => (1.0 / n[n.len() - 1], 1.0 / n[0]),
+            Spectrum::Combined {
+                long_wave,
+                short_wave,
+                ..
+            } => (
+                short_wave.valid_wavelengths_m().0,
+                long_wave.valid_wavelengths_m().1,
+            ),
         }
     }
 
@@ -102,6 +188,17 @@ impl Spectrum {
                 spatial_frequency_per_m: n,
                 psd_m2_per_inv_m: s,
             } => log_log(n, s, n_per_m),
+            Spectrum::Combined {
+                long_wave,
+                short_wave,
+                crossover_wavelength_m,
+            } => {
+                if n_per_m * crossover_wavelength_m < 1.0 {
+                    long_wave.spatial_psd_per_cycle(n_per_m)
+                } else {
+                    short_wave.spatial_psd_per_cycle(n_per_m)
+                }
+            }
         }
     }
 }
@@ -131,7 +228,8 @@ impl Irregularity {
         (speed_mps / lmax, speed_mps / lmin)
     }
 
-    /// One-sided temporal PSD S_r(f) = S(n = f/v)/v in m²/Hz.
+    /// One-sided temporal PSD S_r(f) = |H(2πn a)|² S(n)/v at n = f/v, in m²/Hz (|H|² = 1
+    /// without a contact filter).
     pub fn temporal_psd(&self, freq_hz: f64, speed_mps: f64) -> f64 {
         if freq_hz <= 0.0 {
             return 0.0;
@@ -139,7 +237,12 @@ impl Irregularity {
         if self.extrapolate == Extrapolate::None && !self.in_valid_band(freq_hz, speed_mps) {
             return 0.0;
         }
-        self.spectrum.spatial_psd_per_cycle(freq_hz / speed_mps) / speed_mps
+        let n_per_m = freq_hz / speed_mps;
+        let s = self.spectrum.spatial_psd_per_cycle(n_per_m) / speed_mps;
+        match &self.contact_filter {
+            None => s,
+            Some(filter) => s * filter.power_gain_at_spatial_frequency(n_per_m),
+        }
     }
 }
 
@@ -156,6 +259,7 @@ mod tests {
         let irr = Irregularity {
             spectrum: Spectrum::Aar { grade: 5 },
             extrapolate: Extrapolate::Formula,
+            contact_filter: None,
         };
         let v = 80.0 / 3.6;
         // Values printed to 5 significant figures ⇒ ±1e-4 relative.

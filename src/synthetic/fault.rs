@@ -343,6 +343,7 @@ fn spectrum_name(s: &Spectrum) -> &'static str {
         Spectrum::GermanHigh => "german_high",
         Spectrum::ChineseBallastless => "chinese_ballastless",
         Spectrum::Table { .. } => "table",
+        Spectrum::Combined { .. } => "combined",
     }
 }
 

@@ -54,6 +54,7 @@ pub fn aar5() -> Irregularity {
     Irregularity {
         spectrum: Spectrum::Aar { grade: 5 },
         extrapolate: Extrapolate::Formula,
+        contact_filter: None,
     }
 }
 
