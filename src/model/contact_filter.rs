@@ -12,8 +12,8 @@
 //! |H(ka)|² = [2 J₁(ka) / (ka)]²,     k = 2π/λ, a = semi-axis in the rolling direction,
 //! ```
 //!
-//! independent of the half-width b (Remington 1987; Thompson 2009, ch. 5, where it is the
-//! "fully correlated" limit of the analytical contact filter). Limits: 1 − (ka)²/4 for ka → 0;
+//! independent of the half-width b (Remington 1987; contact filters in rolling-noise models:
+//! Thompson 2009, ch. 5; Ford & Thompson 2006). Limits: 1 − (ka)²/4 for ka → 0;
 //! nulls at the zeros of J₁ (ka = 3.83, 7.02 …); envelope 8/(π (ka)³), mean 4/(π (ka)³) for
 //! ka ≫ 1, i.e. −30 dB per decade. Roughness only partly correlated across the width is
 //! attenuated more (and without nulls); this form is the least attenuating of the family.

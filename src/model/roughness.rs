@@ -162,7 +162,10 @@ impl RoughnessSpectrum {
         }
         for (i, l) in levels_db.iter().enumerate() {
             check_level(*l).map_err(|reason| {
-                RoughnessError::Table(format!("band {} level {l} dB: {reason}", i))
+                RoughnessError::Table(format!(
+                    "band index {} level {l} dB: {reason}",
+                    i as i64 + i64::from(first_band)
+                ))
             })?;
         }
         Ok(RoughnessSpectrum {
@@ -251,7 +254,8 @@ impl RoughnessSpectrum {
 
     /// Incoherent sum with another spectrum on their common bands: the combined wheel + rail
     /// roughness L = 10 lg(10^{L₁/10} + 10^{L₂/10}) (the usual rolling-noise assumption that
-    /// wheel and rail roughness are uncorrelated; CNOSSOS-EU, Directive (EU) 2015/996, 2.3.2).
+    /// wheel and rail roughness are uncorrelated; the rolling-noise source model of CNOSSOS-EU,
+    /// Directive (EU) 2015/996).
     pub fn combined_with(
         &self,
         other: &RoughnessSpectrum,
