@@ -276,3 +276,65 @@ fn replay_rate_out_of_range_is_a_usage_error() {
         );
     }
 }
+
+/// The bundled `bags/demo.mcap` is what `symtrack simulate --seed 1` writes (README's claim):
+/// both replay to the same verdicts and the same flag in every band of every sensor, with
+/// band ratios within 0.01 dB. Bytes are not compared: the FFT synthesis may take a
+/// different SIMD path on another CPU and change the last bits of the samples; 0.01 dB is
+/// far above such rounding and far below any fault (the demo's is +13 dB).
+#[test]
+fn bundled_demo_bag_is_what_simulate_seed_1_writes() {
+    let dir = tmp("bundled");
+    let fresh = dir.join("demo.mcap");
+    ok(&run(&["simulate", "--out", s(&fresh), "--seed", "1"]));
+    let report = |bag: &str, name: &str| -> serde_json::Value {
+        let r = dir.join(name);
+        ok(&run(&["replay", bag, "--report", s(&r)]));
+        serde_json::from_slice(&std::fs::read(&r).unwrap()).unwrap()
+    };
+    let (a, b) = (
+        report("bags/demo.mcap", "a.json"),
+        report(s(&fresh), "b.json"),
+    );
+    let (pa, pb) = (
+        a["passages"].as_array().unwrap(),
+        b["passages"].as_array().unwrap(),
+    );
+    assert_eq!(pa.len(), 6);
+    assert_eq!(pa.len(), pb.len());
+    for (x, y) in pa.iter().zip(pb) {
+        assert_eq!(x["passage_id"], y["passage_id"]);
+        assert_eq!(x["verdict"], y["verdict"], "{}", x["passage_id"]);
+        let (sx, sy) = (
+            x["sensors"].as_array().unwrap(),
+            y["sensors"].as_array().unwrap(),
+        );
+        assert_eq!(sx.len(), sy.len());
+        for (u, v) in sx.iter().zip(sy) {
+            assert_eq!(
+                u["flag"], v["flag"],
+                "{} {}",
+                x["passage_id"], u["sensor_id"]
+            );
+            for (ru, rv) in u["ratio_db"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .zip(v["ratio_db"].as_array().unwrap())
+            {
+                match (ru.as_f64(), rv.as_f64()) {
+                    (Some(ru), Some(rv)) => {
+                        assert!(
+                            (ru - rv).abs() <= 0.01,
+                            "{} {ru} vs {rv} dB",
+                            x["passage_id"]
+                        )
+                    }
+                    // A band without a ratio (not tested) must be untested in both.
+                    (None, None) => {}
+                    other => panic!("{}: {other:?}", x["passage_id"]),
+                }
+            }
+        }
+    }
+}
