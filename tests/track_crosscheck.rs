@@ -32,8 +32,9 @@ fn log_grid(f0: f64, f1: f64, n: usize) -> Vec<f64> {
         .collect()
 }
 
+/// Relative error of the complex receptance (magnitude and phase together).
 fn rel(a: C64, b: C64) -> f64 {
-    (a.norm() - b.norm()).abs() / b.norm()
+    (a - b).norm() / b.norm()
 }
 
 /// Test 1 of the engine issue. Both solvers discretise the same rail with the same mesh,
