@@ -174,9 +174,9 @@ impl LoadedParams {
             hertz_n_per_m,
             static_wheel_load_n,
             irregularity: Irregularity {
-                spectrum,
+                spectrum: self.combined_spectrum.clone().unwrap_or(spectrum),
                 extrapolate,
-                contact_filter: None,
+                contact_filter: self.contact_filter,
             },
             speed_mps: v.speed_mps,
             track_method: match a.track_method {

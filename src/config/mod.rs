@@ -15,6 +15,7 @@ pub mod csv;
 mod error;
 mod node;
 mod overrides;
+mod roughness;
 pub mod schema;
 mod validate;
 
@@ -37,6 +38,10 @@ pub struct LoadedParams {
     pub base_dir: PathBuf,
     /// Irregularity table rows (n in 1/m, S in m²/(1/m)) if the spectrum is a table.
     pub table: Option<(Vec<f64>, Vec<f64>)>,
+    /// The long-wave spectrum joined to `irregularity.roughness`, if configured.
+    pub(crate) combined_spectrum: Option<crate::model::irregularity::Spectrum>,
+    /// `irregularity.contact_filter`, if enabled.
+    pub(crate) contact_filter: Option<crate::model::contact_filter::ContactFilter>,
 }
 
 /// Reads, applies `overrides` (`key.path=value`, relative to `ros__parameters`) and validates.
@@ -81,11 +86,19 @@ pub fn load_str(
         }
         _ => None,
     };
-    Ok(LoadedParams {
+    let mut loaded = LoadedParams {
         params,
         base_dir: base_dir.to_path_buf(),
         table,
-    })
+        combined_spectrum: None,
+        contact_filter: None,
+    };
+    let long_wave = loaded.build(None);
+    loaded.combined_spectrum =
+        roughness::combined_spectrum(&loaded.params, long_wave.irregularity.spectrum, base_dir)?;
+    loaded.contact_filter =
+        roughness::contact_filter(&loaded.params, long_wave.static_wheel_load_n)?;
+    Ok(loaded)
 }
 
 fn clean_serde_message(m: &str) -> String {

@@ -290,6 +290,101 @@ pub struct IrregularityConfig {
     pub extrapolate: ExtrapolateKind,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub table: Option<TableConfig>,
+    /// Short-wave combined wheel + rail roughness used below the crossover wavelength
+    /// (docs/model.md, "Short-wave roughness"); absent: the spectrum above is used at all
+    /// wavelengths (the paper set).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub roughness: Option<RoughnessConfig>,
+    /// Attenuation of short wavelengths by the finite contact patch; absent or disabled: none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub contact_filter: Option<ContactFilterConfig>,
+}
+
+/// Rail roughness source.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RailRoughnessKind {
+    /// ISO 3095:2013 limit spectrum of the acoustic reference track (a very smooth rail).
+    Iso3095Limit,
+    /// Measured band levels from `rail_table`.
+    Table,
+}
+
+/// Wheel roughness source, combined incoherently with the rail's.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum WheelRoughnessKind {
+    /// Rail roughness alone (or a table that is already wheel + rail).
+    None,
+    /// CNOSSOS-EU (2015) wheel, cast-iron tread brakes.
+    CastIronBlocks,
+    /// CNOSSOS-EU (2015) wheel, composite tread brakes.
+    CompositeBlocks,
+    /// CNOSSOS-EU (2015) wheel, disc brakes only (metro cars).
+    DiscBraked,
+    /// Measured band levels from `wheel_table`.
+    Table,
+}
+
+/// Unit of a band-level table's first column.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BandAbscissaKind {
+    WavelengthM,
+    WavelengthCm,
+    WavelengthMm,
+    SpatialFrequencyPerM,
+}
+
+/// CSV of one-third-octave roughness levels: band centre, level in dB re 1 µm.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RoughnessTableConfig {
+    /// CSV path, relative to the parameter file.
+    pub file: PathBuf,
+    pub abscissa: BandAbscissaKind,
+}
+
+/// Short-wave roughness joined to the long-wave spectrum.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RoughnessConfig {
+    pub rail: RailRoughnessKind,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rail_table: Option<RoughnessTableConfig>,
+    #[serde(default = "wheel_none")]
+    pub wheel: WheelRoughnessKind,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wheel_table: Option<RoughnessTableConfig>,
+    /// Wavelength (m) below which the roughness replaces the long-wave spectrum (default 1).
+    #[serde(default = "default_crossover_m")]
+    pub crossover_wavelength_m: f64,
+}
+
+fn wheel_none() -> WheelRoughnessKind {
+    WheelRoughnessKind::None
+}
+
+fn default_crossover_m() -> f64 {
+    crate::model::irregularity::DEFAULT_CROSSOVER_WAVELENGTH_M
+}
+
+/// Contact filter of a Hertzian patch: 2J₁(ka)/(ka) on the roughness amplitude.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ContactFilterConfig {
+    pub enabled: bool,
+    /// Patch semi-axis a in the rolling direction (m); absent: from Hertz theory with the
+    /// static wheel load, `contact.wheel_radius_m` and `rail_crown_radius_m`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub patch_half_length_m: Option<f64>,
+    /// Transverse radius of the rail head crown (m, default 0.3: UIC60/CHN60 crown).
+    #[serde(default = "default_crown_m")]
+    pub rail_crown_radius_m: f64,
+}
+
+fn default_crown_m() -> f64 {
+    0.3
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
