@@ -695,6 +695,7 @@ impl LoadedParams {
             }),
             spacing_m: t.support_spacing_m,
             elements_per_span: t.elements_per_span,
+            span_model: crate::model::track::SpanModel::Elements,
             pad: Pad {
                 k0_n_per_m: t.pad.k0_n_per_m,
                 f0_hz: t.pad.f0_hz,

@@ -2,7 +2,7 @@
 //! offer in the shape we want: 2×2 blocks, "two-port" (4×4 condensed) stiffnesses and a
 //! banded LU with partial pivoting for the finite-element track.
 
-use nalgebra::Matrix2;
+use nalgebra::{Matrix2, Vector2};
 use num_complex::Complex64;
 
 /// Complex scalar used throughout the frequency-domain solvers.
@@ -13,26 +13,79 @@ pub type M2 = Matrix2<C64>;
 /// Inverse of a 2×2 complex block, `None` when it is numerically singular.
 #[inline]
 pub fn inv2(m: &M2) -> Option<M2> {
-    let det = m[(0, 0)] * m[(1, 1)] - m[(0, 1)] * m[(1, 0)];
+    let (a, b, c, d) = (m[(0, 0)], m[(0, 1)], m[(1, 0)], m[(1, 1)]);
+    let det = a * d - b * c;
     // L1 magnitudes: as good for a singularity test and without hypot's cost.
-    let scale = max_abs(m);
-    let d = det.l1_norm();
-    if !(d > 1e-300 && d > scale * scale * 1e-30) {
+    let scale = a
+        .l1_norm()
+        .max(b.l1_norm())
+        .max(c.l1_norm())
+        .max(d.l1_norm());
+    let dl = det.l1_norm();
+    if !(dl > 1e-300 && dl > scale * scale * 1e-30) {
         return None;
     }
     let inv = det.inv();
-    Some(M2::new(
-        m[(1, 1)] * inv,
-        -m[(0, 1)] * inv,
-        -m[(1, 0)] * inv,
-        m[(0, 0)] * inv,
-    ))
+    Some(M2::new(d * inv, -b * inv, -c * inv, a * inv))
 }
 
 /// Largest entry by L1 magnitude |re| + |im| (a cheap matrix norm for convergence tests).
 #[inline]
 pub fn max_abs(m: &M2) -> f64 {
-    m.iter().map(|v| v.l1_norm()).fold(0.0, f64::max)
+    m[(0, 0)]
+        .l1_norm()
+        .max(m[(0, 1)].l1_norm())
+        .max(m[(1, 0)].l1_norm())
+        .max(m[(1, 1)].l1_norm())
+}
+
+/// 2×2 product `a · b`, entry by entry (nalgebra's generic product is not inlined).
+#[inline(always)]
+pub fn mul2(a: &M2, b: &M2) -> M2 {
+    let (a00, a01, a10, a11) = (a[(0, 0)], a[(0, 1)], a[(1, 0)], a[(1, 1)]);
+    let (b00, b01, b10, b11) = (b[(0, 0)], b[(0, 1)], b[(1, 0)], b[(1, 1)]);
+    M2::new(
+        a00 * b00 + a01 * b10,
+        a00 * b01 + a01 * b11,
+        a10 * b00 + a11 * b10,
+        a10 * b01 + a11 * b11,
+    )
+}
+
+/// `−a⁻¹ b`, the one-step map of a node's equilibrium `a u_next + b u = 0`; `None` when
+/// `a` is singular (see [`inv2`]).
+#[inline(always)]
+pub fn neg_solve2(a: &M2, b: &M2) -> Option<M2> {
+    let g = inv2(a)?;
+    Some(-mul2(&g, b))
+}
+
+/// 2×2 matrix times 2-vector.
+#[inline(always)]
+pub fn mulv2(a: &M2, v: &Vector2<C64>) -> Vector2<C64> {
+    Vector2::new(
+        a[(0, 0)] * v[0] + a[(0, 1)] * v[1],
+        a[(1, 0)] * v[0] + a[(1, 1)] * v[1],
+    )
+}
+
+/// Principal square root by the algebraic formula (no trigonometry): the result has
+/// Re ≥ 0, and Im of the sign of Im z on the negative real axis's upper side, as
+/// `Complex::sqrt`. Accurate to a few ulps for |z|² within the f64 range (|z| < 1e150).
+#[inline]
+pub fn csqrt(z: C64) -> C64 {
+    let (a, b) = (z.re, z.im);
+    if a == 0.0 && b == 0.0 {
+        return C64::new(0.0, b);
+    }
+    let r = (a * a + b * b).sqrt();
+    if a >= 0.0 {
+        let t = (0.5 * (r + a)).sqrt();
+        C64::new(t, b / (2.0 * t))
+    } else {
+        let t = (0.5 * (r - a)).sqrt();
+        C64::new(b.abs() / (2.0 * t), t.copysign(b))
+    }
 }
 
 /// Dynamic stiffness of a beam piece condensed onto its two end nodes `a` and `b`:
@@ -246,6 +299,26 @@ mod tests {
 
     fn c(re: f64, im: f64) -> C64 {
         C64::new(re, im)
+    }
+
+    /// The algebraic square root against num-complex's polar one (independent route)
+    /// over all quadrants and 60 decades of magnitude: equal to 4 ulps.
+    #[test]
+    fn algebraic_sqrt_matches_polar_sqrt() {
+        for e in -30..30 {
+            for k in 0..16 {
+                let ang = std::f64::consts::PI * (k as f64 / 8.0 - 1.0) + 1e-3;
+                let z = C64::from_polar(10f64.powi(e) * 1.7, ang);
+                let (a, b) = (csqrt(z), z.sqrt());
+                assert!(
+                    (a - b).norm() <= 4.0 * f64::EPSILON * b.norm(),
+                    "{z}: {a} vs {b}"
+                );
+            }
+        }
+        assert_eq!(csqrt(c(4.0, 0.0)), c(2.0, 0.0));
+        assert_eq!(csqrt(c(-4.0, 0.0)), c(0.0, 2.0));
+        assert_eq!(csqrt(c(0.0, 0.0)), c(0.0, 0.0));
     }
 
     #[test]

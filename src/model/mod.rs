@@ -1,6 +1,7 @@
 //! Physics engine: everything here is pure computation in SI units, no I/O.
 
 pub mod contact;
+pub mod exact_beam;
 pub mod fem;
 pub mod irregularity;
 pub mod linalg;

@@ -23,14 +23,30 @@ pub struct Generator {
     pub added_second_moment_m4: f64,
 }
 
+/// How the infinite-track solver represents the rail between two points of a span.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum SpanModel {
+    /// Exact (spectral) Euler–Bernoulli segments: the closed-form dynamic stiffness of a
+    /// uniform beam, the limit of the element chain as its elements shrink
+    /// ([`exact_beam`](super::exact_beam)). One segment per span or partial span.
+    #[default]
+    Exact,
+    /// Chains of `elements_per_span` Hermite elements per span, nodes added at the points
+    /// (the paper's 16-DOF substructure is 7 elements).
+    Elements,
+}
+
 /// One rail on identical discrete supports at `x = n·spacing_m`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Track {
     pub rail: Rail,
     pub generator: Option<Generator>,
     pub spacing_m: f64,
-    /// Hermite elements per span (the paper's 16 DOFs per substructure = 7 elements).
+    /// Hermite elements per span (the paper's 16 DOFs per substructure = 7 elements): the
+    /// mesh of [`SpanModel::Elements`] and of the finite-element rail.
     pub elements_per_span: usize,
+    /// Rail representation of the infinite-track solver.
+    pub span_model: SpanModel,
     pub pad: Pad,
     pub sleeper: Option<SleeperLayer>,
 }
@@ -212,6 +228,7 @@ mod tests {
             }),
             spacing_m: l,
             elements_per_span: 7,
+            span_model: SpanModel::Elements,
             pad: Pad::constant(
                 1.6e7,
                 super::super::pad::PadDamping::ViscousHysteretic {

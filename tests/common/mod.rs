@@ -20,6 +20,7 @@ pub fn paper_track(spacing_m: f64, generator: bool) -> Track {
         }),
         spacing_m,
         elements_per_span: 7,
+        span_model: symtrack::model::track::SpanModel::Elements,
         pad: Pad {
             k0_n_per_m: 1.6e7,
             f0_hz: 4.0,
