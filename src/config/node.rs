@@ -8,7 +8,7 @@
 use super::ConfigError;
 use crate::monitor::imu::{ImuAxis, ImuSensorConfig};
 use crate::monitor::topics;
-use crate::ros::qos::{Durability, History, QosProfile, Reliability};
+use crate::msgs::qos::{Durability, History, QosProfile, Reliability};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -396,7 +396,7 @@ impl NodeConfig {
                 })?;
         }
         let p = &self.pipeline;
-        if crate::predict::output(&p.output).is_none() {
+        if crate::predict::response(&p.output).is_none() {
             return Err(invalid(
                 "node.pipeline.output",
                 &p.output,

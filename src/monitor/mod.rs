@@ -18,15 +18,16 @@
 //! and never panics. Outputs depend only on the event sequence and log times (no wall clock,
 //! no hash-map order, no threads), so identical input gives bit-identical output.
 
-use crate::config::{EngineInputs, LoadedParams};
+use crate::config::LoadedParams;
 use crate::model::irregularity::Spectrum;
-use crate::model::pem::SolveError;
 use crate::model::track::Track;
-use crate::predict::{FrequencyGrid, PreparedTrack, predict, predict_prepared};
-use crate::ros::{
+use crate::msgs::{
     AccelerationBlock, DiagnosticArray, DiagnosticStatus, Header, KeyValue, PsdBands,
     SpectrumDeviation, Time, TrackState, TrainPassage,
 };
+use crate::predict::EngineInputs;
+use crate::predict::PredictError;
+use crate::predict::{FrequencyGrid, PreparedTrack, predict, predict_prepared};
 use crate::spectra::{
     BlockMeta, DeviationFlag, PassageReport, PersistenceTracker, Severity, SpectraConfig,
     WelchStream, band_mean_square_from_grid, bands_between, evaluate_channel, evaluate_passage,
@@ -40,19 +41,19 @@ pub mod imu;
 
 /// Topic names of the monitoring node (inputs and derived outputs).
 pub mod topics {
-    /// Input: [`crate::ros::AccelerationBlock`].
+    /// Input: [`crate::msgs::AccelerationBlock`].
     pub const ACCELERATION: &str = "/symtrack/acceleration";
-    /// Input: [`crate::ros::TrainPassage`].
+    /// Input: [`crate::msgs::TrainPassage`].
     pub const PASSAGE: &str = "/symtrack/train_passage";
-    /// Input: [`crate::ros::TrackState`].
+    /// Input: [`crate::msgs::TrackState`].
     pub const TRACK_STATE: &str = "/symtrack/track_state";
-    /// Output: predicted [`crate::ros::PsdBands`] (at passage start).
+    /// Output: predicted [`crate::msgs::PsdBands`] (at passage start).
     pub const PREDICTED: &str = "/symtrack/predicted_bands";
-    /// Output: measured [`crate::ros::PsdBands`] (at passage end).
+    /// Output: measured [`crate::msgs::PsdBands`] (at passage end).
     pub const MEASURED: &str = "/symtrack/measured_bands";
-    /// Output: [`crate::ros::SpectrumDeviation`].
+    /// Output: [`crate::msgs::SpectrumDeviation`].
     pub const DEVIATION: &str = "/symtrack/spectrum_deviation";
-    /// Output: [`crate::ros::DiagnosticArray`].
+    /// Output: [`crate::msgs::DiagnosticArray`].
     pub const DIAGNOSTICS: &str = "/diagnostics";
 }
 
@@ -64,7 +65,7 @@ pub use driver::{Emitted, MessageKind, Pipeline, output_cdr};
 pub struct MonitorConfig {
     /// Accepted sensor ids; blocks from others are counted as [`BadCause::UnknownSensor`].
     pub sensors: Vec<String>,
-    /// Prediction output compared with every sensor (a name of [`crate::predict::OUTPUTS`]).
+    /// Prediction output compared with every sensor (a name of [`crate::predict::RESPONSES`]).
     pub output: String,
     /// Prediction grid (should be log-spaced and reach the usable band of the sensors).
     #[serde(serialize_with = "ser_grid")]
@@ -322,7 +323,7 @@ pub struct Monitor {
     /// changes; vehicle, contact law, positions and grid come from the fixed configuration).
     /// Built in `on_track` when the track changes, or lazily by the first passage; a failed
     /// preparation is kept too (every passage on that track would fail the same way).
-    prepared: Option<(Track, Result<PreparedTrack, SolveError>)>,
+    prepared: Option<(Track, Result<PreparedTrack, PredictError>)>,
 }
 
 fn stamp(ns: u64) -> Header {
@@ -372,7 +373,7 @@ impl Monitor {
         if cfg.sensors.is_empty() {
             return Err("monitor: no sensors configured".into());
         }
-        if crate::predict::output(&cfg.output).is_none() {
+        if crate::predict::response(&cfg.output).is_none() {
             return Err(format!(
                 "monitor: unknown prediction output {:?}",
                 cfg.output
@@ -967,8 +968,8 @@ pub fn parse_class(class: &str) -> Option<Spectrum> {
 }
 
 /// Decodes a bag message on a known type into an [`Event`]; `Ok(None)` for other types.
-pub fn decode_event(type_name: &str, data: &[u8]) -> Result<Option<Event>, crate::ros::CdrError> {
-    use crate::ros::RosMessage;
+pub fn decode_event(type_name: &str, data: &[u8]) -> Result<Option<Event>, crate::msgs::CdrError> {
+    use crate::msgs::RosMessage;
     Ok(Some(match type_name {
         AccelerationBlock::TYPE_NAME => Event::Block(AccelerationBlock::from_cdr(data)?),
         TrainPassage::TYPE_NAME => Event::Passage(TrainPassage::from_cdr(data)?),
