@@ -1,9 +1,11 @@
-//! Engine benchmarks (figures in BENCHMARKS.md):
-//! - full prediction, 4096 log-spaced frequencies 0.5–2000 Hz, all outputs (target ≤ 10 ms);
-//!   the same from a prepared track (per-speed part only), and the preparation itself;
-//! - receptance of the 4 contacts + sensor over the same grid, symplectic vs a finite-element
-//!   rail just long enough for ≤ 1 % agreement (target ratio ≥ 30×);
-//! - natural frequencies, 20 modes with the fixed-point iteration.
+//! Engine benchmarks (figures in BENCHMARKS.md, Engine section), paper parameter set:
+//! - full prediction, 4096 log-spaced frequencies 0.5–2000 Hz, all outputs, peaks and
+//!   bands (target ≤ 2 ms on one core); the same from a prepared track (per-speed part
+//!   only, target ≤ 0.5 ms), and the preparation itself — for exact spans (the default
+//!   span model) and for the paper's 7-element spans;
+//! - receptance of the 4 contacts + sensor over the same grid, symplectic vs a
+//!   finite-element rail just long enough for ≤ 1 % agreement (target ratio ≥ 100×);
+//! - natural frequencies, 20 modes with the fixed-point iteration (target ≤ 5 ms).
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
@@ -12,7 +14,10 @@ use symtrack::config;
 use symtrack::model::fem::FiniteTrack;
 use symtrack::model::modes::natural_frequencies;
 use symtrack::model::symplectic::InfiniteTrack;
-use symtrack::predict::{FrequencyGrid, PreparedTrack, coupled_model, predict, predict_prepared};
+use symtrack::model::track::SpanModel;
+use symtrack::predict::{
+    EngineInputs, FrequencyGrid, PreparedTrack, coupled_model, predict, predict_prepared,
+};
 
 const GRID: FrequencyGrid = FrequencyGrid {
     fmin_hz: 0.5,
@@ -21,50 +26,66 @@ const GRID: FrequencyGrid = FrequencyGrid {
     log: true,
 };
 
-fn inputs() -> symtrack::predict::EngineInputs {
+fn inputs(span_model: SpanModel) -> EngineInputs {
     let p = config::load(
         Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/config/paper.yaml")),
         &[],
     )
     .unwrap();
-    p.build(None)
+    let mut inp = p.build(None);
+    inp.track.span_model = span_model;
+    inp
+}
+
+fn label(span_model: SpanModel) -> &'static str {
+    match span_model {
+        SpanModel::Exact => "exact",
+        SpanModel::Elements => "elements7",
+    }
 }
 
 fn bench_predict(c: &mut Criterion) {
-    let inp = inputs();
     let mut g = c.benchmark_group("predict");
     g.sample_size(30);
-    g.bench_function("full_4096_log_0.5-2000Hz", |b| {
-        b.iter(|| black_box(predict(&inp, inp.speed_mps, &GRID, 1000.0).unwrap()))
-    });
-    // The per-speed part only: receptances and vehicle condensation prepared once per
-    // track state (bit-identical result, see predict::PreparedTrack).
-    let prepared = PreparedTrack::new(&inp, &GRID).unwrap();
-    g.bench_function("prepared_4096_log_0.5-2000Hz", |b| {
-        b.iter(|| {
-            black_box(predict_prepared(&prepared, &inp, inp.speed_mps, &GRID, 1000.0).unwrap())
-        })
-    });
-    g.bench_function("prepare_track_4096_log_0.5-2000Hz", |b| {
-        b.iter(|| black_box(PreparedTrack::new(&inp, &GRID).unwrap()))
-    });
+    for sm in [SpanModel::Exact, SpanModel::Elements] {
+        let inp = inputs(sm);
+        let name = label(sm);
+        g.bench_function(format!("full_4096_log_0.5-2000Hz/{name}"), |b| {
+            b.iter(|| black_box(predict(&inp, inp.speed_mps, &GRID, 1000.0).unwrap()))
+        });
+        // The per-speed part only: receptances and vehicle condensation prepared once per
+        // track state (bit-identical result, see predict::PreparedTrack).
+        let prepared = PreparedTrack::new(&inp, &GRID).unwrap();
+        g.bench_function(format!("prepared_4096_log_0.5-2000Hz/{name}"), |b| {
+            b.iter(|| {
+                black_box(predict_prepared(&prepared, &inp, inp.speed_mps, &GRID, 1000.0).unwrap())
+            })
+        });
+        g.bench_function(format!("prepare_track_4096_log_0.5-2000Hz/{name}"), |b| {
+            b.iter(|| black_box(PreparedTrack::new(&inp, &GRID).unwrap()))
+        });
+    }
     g.finish();
 }
 
 fn bench_receptance(c: &mut Criterion) {
-    let inp = inputs();
+    let inp = inputs(SpanModel::Exact);
     let model = coupled_model(&inp, inp.speed_mps).unwrap();
     let mut points = model.contact_positions_m.to_vec();
     points.push(model.sensor_position_m);
     let freq = GRID.frequencies();
-    let inf = InfiniteTrack::new(&inp.track, &points);
+    let exact = InfiniteTrack::new(&inp.track, &points);
+    let mut el_track = inp.track.clone();
+    el_track.span_model = SpanModel::Elements;
+    let elements = InfiniteTrack::new(&el_track, &points);
     let sources = [0, 1, 2, 3];
     let reference: Vec<_> = freq
         .iter()
-        .map(|f| inf.receptance(*f, &sources).unwrap())
+        .map(|f| exact.receptance(*f, &sources).unwrap())
         .collect();
     // Shortest finite rail (doubling the span count) whose receptances agree with the
-    // infinite track to ≤ 1 % in magnitude at every frequency of the grid.
+    // exact infinite track to ≤ 1 % (complex) at every frequency of the grid; its mesh is
+    // the paper's 7 elements per span (their own error is < 1e-3).
     let mut spans = 50;
     let fem = loop {
         let fem = FiniteTrack::new(&inp.track, &points, spans).unwrap();
@@ -75,11 +96,11 @@ fn bench_receptance(c: &mut Criterion) {
                 let g = fem.receptance(*f, &sources).unwrap();
                 h.iter()
                     .zip(g.iter())
-                    .map(|(a, b)| (a.norm() - b.norm()).abs() / a.norm())
+                    .map(|(a, b)| (a - b).norm() / a.norm())
                     .fold(0.0, f64::max)
             })
             .fold(0.0, f64::max);
-        eprintln!("finite-element rail of {spans} spans: worst magnitude error {worst:.2e}");
+        eprintln!("finite-element rail of {spans} spans: worst complex error {worst:.2e}");
         if worst <= 0.01 || spans >= 6400 {
             break fem;
         }
@@ -89,12 +110,22 @@ fn bench_receptance(c: &mut Criterion) {
         "matched-accuracy finite rail: {spans} spans, {} DOFs",
         fem.dof_count()
     );
+    let mut out = vec![num_complex::Complex64::new(0.0, 0.0); points.len() * sources.len()];
     let mut g = c.benchmark_group("receptance_4096");
     g.sample_size(10);
-    g.bench_function("symplectic", |b| {
+    g.bench_function("symplectic_exact", |b| {
         b.iter(|| {
             for f in &freq {
-                black_box(inf.receptance(*f, &sources).unwrap());
+                exact.receptance_into(*f, &sources, &mut out).unwrap();
+                black_box(&out);
+            }
+        })
+    });
+    g.bench_function("symplectic_elements7", |b| {
+        b.iter(|| {
+            for f in &freq {
+                elements.receptance_into(*f, &sources, &mut out).unwrap();
+                black_box(&out);
             }
         })
     });
@@ -109,7 +140,7 @@ fn bench_receptance(c: &mut Criterion) {
 }
 
 fn bench_modes(c: &mut Criterion) {
-    let inp = inputs();
+    let inp = inputs(SpanModel::Exact);
     let mut g = c.benchmark_group("modes");
     g.sample_size(20);
     g.bench_function("20_modes_fixed_point", |b| {

@@ -17,8 +17,10 @@ use super::irregularity::Irregularity;
 use super::linalg::C64;
 use super::symplectic::{InfiniteTrack, TrackError};
 use super::track::Track;
-use super::vehicle::{Mat10, Vehicle, dynamic_stiffness};
-use nalgebra::{Const, LU, SMatrix, SVector};
+use super::vehicle::{
+    Mat10, Vehicle, WheelCondensation, condense_onto_wheels, dynamic_stiffness, has_suspension_pattern,
+};
+use nalgebra::{SMatrix, SVector};
 use std::f64::consts::PI;
 
 /// How the rail receptance is obtained.
@@ -65,9 +67,10 @@ pub struct PseudoResponse {
 }
 
 /// Excitation-independent quantities of the coupled solve at one frequency
-/// ([`CoupledModel::condense`]): rail receptances, vehicle condensation and the factorised
-/// 4×4 coupled matrix. Depends on the track, the vehicle, k_h, the contact/sensor positions
-/// and the frequency — not on the speed or the irregularity spectrum.
+/// ([`CoupledModel::condense`]): rail receptances and the matrix taking the pseudo
+/// excitation at the four wheels to every response. Depends on the track, the vehicle,
+/// k_h, the contact/sensor positions and the frequency — not on the speed or the
+/// irregularity spectrum.
 #[derive(Clone, Debug)]
 pub struct CondensedFrequency {
     pub freq_hz: f64,
@@ -75,20 +78,29 @@ pub struct CondensedFrequency {
     pub h: SMatrix<C64, 4, 4>,
     /// Sensor–contact receptance row h_s (m/N).
     pub hs: [C64; 4],
-    hertz_n_per_m: f64,
-    /// D_ss⁻¹ D_sw (sprung DOFs per wheel displacement).
-    x: SMatrix<C64, 6, 4>,
-    /// Vehicle dynamic stiffness at the wheels K_w.
-    kw: SMatrix<C64, 4, 4>,
-    /// LU factors of (I + k_h H) K_w + k_h I.
-    a_lu: LU<C64, Const<4>, Const<4>>,
+    /// Response per unit irregularity at each wheel, rows in [`RESPONSE_ROWS`] order.
+    response: [[C64; 4]; RESPONSE_COUNT],
 }
+
+/// Rows of [`CondensedFrequency::response_matrix`]: the vehicle DOFs
+/// `[z_c, φ_c, z_t1, φ_t1, z_t2, φ_t2, z_w1..z_w4]` (m, rad), the rail at the four
+/// contacts and at the sensor (m), the four contact forces (N).
+pub const RESPONSE_ROWS: [&str; RESPONSE_COUNT] = [
+    "z_c", "phi_c", "z_t1", "phi_t1", "z_t2", "phi_t2", "z_w1", "z_w2", "z_w3", "z_w4", "rail_1",
+    "rail_2", "rail_3", "rail_4", "rail_sensor", "P_1", "P_2", "P_3", "P_4",
+];
+
+/// Number of rows of the response matrix.
+pub const RESPONSE_COUNT: usize = 19;
 
 /// The coupled model at one speed, ready to be evaluated frequency by frequency.
 #[derive(Clone, Debug)]
 pub struct CoupledModel {
     pub vehicle: Vehicle,
     matrices: (Mat10, Mat10, Mat10),
+    /// The matrices couple the DOFs as a suspension does ([`has_suspension_pattern`]),
+    /// so the structured wheel condensation applies.
+    suspension_pattern: bool,
     pub hertz_n_per_m: f64,
     pub solver: TrackSolver,
     pub irregularity: Irregularity,
@@ -99,28 +111,32 @@ pub struct CoupledModel {
 }
 
 impl CondensedFrequency {
-    /// Response to the irregularity amplitudes `r` at the four wheels: the per-excitation
-    /// tail of [`CoupledModel::solve_with`] (the same operations on the same operands, so
-    /// the result is bit-identical to `solve_with` with the receptances stored here).
+    /// Response to the irregularity amplitudes `r` at the four wheels (the per-excitation
+    /// tail of [`CoupledModel::solve_with`], which calls this).
     pub fn solve(&self, r: [C64; 4]) -> Result<PseudoResponse, SolveError> {
-        let kh = C64::new(self.hertz_n_per_m, 0.0);
-        let rv = SVector::<C64, 4>::from_column_slice(&r) * kh;
-        let zw = self
-            .a_lu
-            .solve(&rv)
-            .ok_or(SolveError::Singular(self.freq_hz))?;
-        let p = -(self.kw * zw);
-        let zs = -(self.x * zw);
+        let y = self.responses(&r);
         let mut vehicle = [C64::new(0.0, 0.0); 10];
-        vehicle[..6].copy_from_slice(zs.as_slice());
-        vehicle[6..].copy_from_slice(zw.as_slice());
-        Ok(CoupledModel::response(
-            self.freq_hz,
+        vehicle.copy_from_slice(&y[..10]);
+        Ok(PseudoResponse {
+            freq_hz: self.freq_hz,
             vehicle,
-            p,
-            &self.h,
-            &self.hs,
-        ))
+            rail_contact: [y[10], y[11], y[12], y[13]],
+            rail_sensor: y[14],
+            contact_force: [y[15], y[16], y[17], y[18]],
+        })
+    }
+
+    /// Every response (rows of [`RESPONSE_ROWS`]) to the amplitudes `r`.
+    #[inline]
+    pub fn responses(&self, r: &[C64; 4]) -> [C64; RESPONSE_COUNT] {
+        self.response
+            .map(|row| row[0] * r[0] + row[1] * r[1] + row[2] * r[2] + row[3] * r[3])
+    }
+
+    /// Response per unit irregularity at each wheel: `y = R r`, rows in
+    /// [`RESPONSE_ROWS`] order, one column per wheel.
+    pub fn response_matrix(&self) -> &[[C64; 4]; RESPONSE_COUNT] {
+        &self.response
     }
 }
 
@@ -169,8 +185,10 @@ impl CoupledModel {
             }
             TrackMethod::Rigid => TrackSolver::Rigid,
         };
+        let matrices = vehicle.matrices();
         Ok(CoupledModel {
-            matrices: vehicle.matrices(),
+            suspension_pattern: has_suspension_pattern(&matrices.0, &matrices.1, &matrices.2),
+            matrices,
             vehicle,
             hertz_n_per_m,
             solver,
@@ -186,14 +204,19 @@ impl CoupledModel {
         &self,
         freq_hz: f64,
     ) -> Result<(SMatrix<C64, 4, 4>, [C64; 4]), SolveError> {
-        let h = match &self.solver {
-            TrackSolver::Symplectic(t) => t.receptance(freq_hz, &[0, 1, 2, 3])?,
-            TrackSolver::Fem(t) => t.receptance(freq_hz, &[0, 1, 2, 3])?,
+        // Column-major: point p (4 contacts, sensor) for source s at 5 s + p.
+        let mut h = [C64::new(0.0, 0.0); 20];
+        match &self.solver {
+            TrackSolver::Symplectic(t) => t.receptance_into(freq_hz, &[0, 1, 2, 3], &mut h)?,
+            TrackSolver::Fem(t) => {
+                let m = t.receptance(freq_hz, &[0, 1, 2, 3])?;
+                h.copy_from_slice(m.as_slice());
+            }
             TrackSolver::Rigid => return Ok((SMatrix::zeros(), [C64::new(0.0, 0.0); 4])),
-        };
+        }
         Ok((
-            SMatrix::from_fn(|i, j| h[(i, j)]),
-            [h[(4, 0)], h[(4, 1)], h[(4, 2)], h[(4, 3)]],
+            SMatrix::from_fn(|i, j| h[5 * j + i]),
+            [h[4], h[9], h[14], h[19]],
         ))
     }
 
@@ -228,12 +251,15 @@ impl CoupledModel {
     }
 
     /// The excitation-independent part of [`solve_with`](Self::solve_with) at one frequency:
-    /// the sprung-DOF condensation D_ss⁻¹ D_sw, the wheel stiffness K_w and the LU factors of
-    /// the 4×4 coupled matrix. None of it depends on the speed or the irregularity (these
-    /// enter only through r̃), so it can be kept per frequency and reused for every passage.
+    /// the vehicle condensed onto its wheels (K_w and D_ss⁻¹ D_sw), the coupled 4×4 matrix
+    /// A = (I + k_h H) K_w + k_h I and from it the matrix taking the pseudo excitation to
+    /// every response: z_w = k_h A⁻¹ r̃, P = −K_w z_w, z_s = −D_ss⁻¹ D_sw z_w, rail
+    /// z_r = H P, sensor h_s·P. None of it depends on the speed or the irregularity
+    /// (these enter only through r̃), so it can be kept per frequency and reused for every
+    /// passage.
     ///
-    /// Fails exactly where `solve_with` would fail, for any right-hand side: nalgebra's
-    /// `LU::solve` returns `None` iff a pivot of U is zero, which is `!is_invertible()`.
+    /// Fails where the coupled matrix is singular (nalgebra's LU with partial pivoting
+    /// finds a zero pivot), for any right-hand side.
     pub fn condense(
         &self,
         freq_hz: f64,
@@ -242,13 +268,19 @@ impl CoupledModel {
     ) -> Result<CondensedFrequency, SolveError> {
         let omega = 2.0 * PI * freq_hz;
         let (k, c, m) = &self.matrices;
-        let dv = dynamic_stiffness(k, c, m, omega);
-        let dss = dv.fixed_view::<6, 6>(0, 0).into_owned();
-        let dsw = dv.fixed_view::<6, 4>(0, 6).into_owned();
-        let dww = dv.fixed_view::<4, 4>(6, 6).into_owned();
-        let lu = dss.lu();
-        let x = lu.solve(&dsw).ok_or(SolveError::Singular(freq_hz))?; // D_ss⁻¹ D_sw
-        let kw = dww - dsw.transpose() * x;
+        let WheelCondensation { kw, x } = if self.suspension_pattern {
+            condense_onto_wheels(k, c, m, omega).ok_or(SolveError::Singular(freq_hz))?
+        } else {
+            let dv = dynamic_stiffness(k, c, m, omega);
+            let dss = dv.fixed_view::<6, 6>(0, 0).into_owned();
+            let dsw = dv.fixed_view::<6, 4>(0, 6).into_owned();
+            let dww = dv.fixed_view::<4, 4>(6, 6).into_owned();
+            let x = dss.lu().solve(&dsw).ok_or(SolveError::Singular(freq_hz))?;
+            WheelCondensation {
+                kw: dww - dsw.transpose() * x,
+                x,
+            }
+        };
         let kh = C64::new(self.hertz_n_per_m, 0.0);
         let eye = SMatrix::<C64, 4, 4>::identity();
         let a = (eye + h * kh) * kw + eye * kh;
@@ -256,14 +288,29 @@ impl CoupledModel {
         if !a_lu.is_invertible() {
             return Err(SolveError::Singular(freq_hz));
         }
+        let zw = a_lu
+            .solve(&(eye * kh))
+            .ok_or(SolveError::Singular(freq_hz))?;
+        let p = -(kw * zw);
+        let zs = -(x * zw);
+        let zr = h * p;
+        let mut response = [[C64::new(0.0, 0.0); 4]; RESPONSE_COUNT];
+        for j in 0..4 {
+            for i in 0..6 {
+                response[i][j] = zs[(i, j)];
+            }
+            for i in 0..4 {
+                response[6 + i][j] = zw[(i, j)];
+                response[10 + i][j] = zr[(i, j)];
+                response[15 + i][j] = p[(i, j)];
+            }
+            response[14][j] = hs[0] * p[(0, j)] + hs[1] * p[(1, j)] + hs[2] * p[(2, j)] + hs[3] * p[(3, j)];
+        }
         Ok(CondensedFrequency {
             freq_hz,
-            hertz_n_per_m: self.hertz_n_per_m,
             h: *h,
             hs: *hs,
-            x,
-            kw,
-            a_lu,
+            response,
         })
     }
 

@@ -160,6 +160,99 @@ impl Vehicle {
 /// Standard gravity (m/s²).
 pub const STANDARD_GRAVITY: f64 = 9.80665;
 
+/// The vehicle condensed onto its wheels at one frequency (see [`condense_onto_wheels`]).
+#[derive(Clone, Copy, Debug)]
+pub struct WheelCondensation {
+    /// Dynamic stiffness at the wheels K_w = D_ww − D_ws D_ss⁻¹ D_sw (N/m).
+    pub kw: SMatrix<C64, 4, 4>,
+    /// D_ss⁻¹ D_sw: sprung DOFs per unit wheel displacement (z_s = −X z_w).
+    pub x: SMatrix<C64, 6, 4>,
+}
+
+/// Whether (K, C, M) couple the DOFs only as the suspension of [`Vehicle::matrices`] does:
+/// car body ↔ bogie bounces, bogie ↔ its own two wheels, diagonal wheel block. Then
+/// [`condense_onto_wheels`] may eliminate car body and bogies in turn.
+pub fn has_suspension_pattern(k: &Mat10, c: &Mat10, m: &Mat10) -> bool {
+    // The couplings condense_onto_wheels handles: car block; car ↔ bogie bounces; the
+    // bogie block (both bogies, any coupling); bogie 1 ↔ wheels 1, 2; bogie 2 ↔ wheels
+    // 3, 4; the wheel block.
+    let allowed = |i: usize, j: usize| {
+        let (i, j) = (i.min(j), i.max(j));
+        matches!(
+            (i, j),
+            (0..=1, 0..=1) | (0..=1, 2 | 4) | (2..=5, 2..=5) | (2..=3, 6..=7) | (4..=5, 8..=9) | (6..=9, 6..=9)
+        )
+    };
+    (0..10).all(|i| {
+        (0..10).all(|j| {
+            allowed(i, j) || (k[(i, j)] == 0.0 && c[(i, j)] == 0.0 && m[(i, j)] == 0.0)
+        })
+    })
+}
+
+/// Condenses D_v(ω) = K + iωC − ω²M onto the wheels by eliminating the car body (2 DOFs)
+/// and then the two bogies (4 DOFs), using the suspension's coupling pattern
+/// ([`has_suspension_pattern`] must hold): the car couples only to the bogie bounces and
+/// each bogie only to its own wheels. About a quarter of the work of a dense 6×6 LU with
+/// four right-hand sides. `None` if a block to be eliminated is singular (D_ss is regular
+/// at every ω for a suspension with positive stiffness, damping or mass).
+pub fn condense_onto_wheels(k: &Mat10, c: &Mat10, m: &Mat10, omega: f64) -> Option<WheelCondensation> {
+    use super::linalg::{M2, inv2, mul2};
+    let w2 = omega * omega;
+    let d = |i: usize, j: usize| C64::new(k[(i, j)] - w2 * m[(i, j)], omega * c[(i, j)]);
+    // Car body: D_cc and its coupling B_c to the bogie bounces (z_t1, z_t2).
+    let gc = inv2(&M2::new(d(0, 0), d(0, 1), d(1, 0), d(1, 1)))?;
+    let bc = M2::new(d(0, 2), d(0, 4), d(1, 2), d(1, 4));
+    let gcb = mul2(&gc, &bc); // D_cc⁻¹ B_c
+    let upd = mul2(&bc.transpose(), &gcb); // B_cᵀ D_cc⁻¹ B_c over (z_t1, z_t2)
+    // Bogie block after the car's elimination, as 2×2 blocks over (z_t, φ_t) per bogie.
+    let b1 = M2::new(d(2, 2) - upd[(0, 0)], d(2, 3), d(3, 2), d(3, 3));
+    let b2 = M2::new(d(4, 4) - upd[(1, 1)], d(4, 5), d(5, 4), d(5, 5));
+    let c12 = M2::new(d(2, 4) - upd[(0, 1)], d(2, 5), d(3, 4), d(3, 5));
+    let c21 = M2::new(d(4, 2) - upd[(1, 0)], d(4, 3), d(5, 2), d(5, 3));
+    // Block inverse of [[b1, c12], [c21, b2]].
+    let g1 = inv2(&b1)?;
+    let g1c12 = mul2(&g1, &c12);
+    let c21g1 = mul2(&c21, &g1);
+    let g22 = inv2(&(b2 - mul2(&c21, &g1c12)))?;
+    let g12 = -mul2(&g1c12, &g22);
+    let g21 = -mul2(&g22, &c21g1);
+    let g11 = g1 - mul2(&g12, &c21g1);
+    // Bogie–wheel couplings: bogie 1 ↔ wheels 1, 2; bogie 2 ↔ wheels 3, 4.
+    let wb1 = M2::new(d(2, 6), d(2, 7), d(3, 6), d(3, 7));
+    let wb2 = M2::new(d(4, 8), d(4, 9), d(5, 8), d(5, 9));
+    let y11 = mul2(&g11, &wb1);
+    let y12 = mul2(&g12, &wb2);
+    let y21 = mul2(&g21, &wb1);
+    let y22 = mul2(&g22, &wb2);
+    let k11 = mul2(&wb1.transpose(), &y11);
+    let k12 = mul2(&wb1.transpose(), &y12);
+    let k21 = mul2(&wb2.transpose(), &y21);
+    let k22 = mul2(&wb2.transpose(), &y22);
+    let mut kw = SMatrix::<C64, 4, 4>::from_fn(|i, j| d(6 + i, 6 + j));
+    let mut x = SMatrix::<C64, 6, 4>::zeros();
+    for (bi, bj, kb, yb) in [
+        (0, 0, &k11, &y11),
+        (0, 2, &k12, &y12),
+        (2, 0, &k21, &y21),
+        (2, 2, &k22, &y22),
+    ] {
+        for r in 0..2 {
+            for cc in 0..2 {
+                kw[(bi + r, bj + cc)] -= kb[(r, cc)];
+                x[(2 + bi + r, bj + cc)] = yb[(r, cc)];
+            }
+        }
+    }
+    // Car rows: D_cc x_c + B_c x_bounce = 0.
+    for j in 0..4 {
+        let (xb1, xb2) = (x[(2, j)], x[(4, j)]);
+        x[(0, j)] = -(gcb[(0, 0)] * xb1 + gcb[(0, 1)] * xb2);
+        x[(1, j)] = -(gcb[(1, 0)] * xb1 + gcb[(1, 1)] * xb2);
+    }
+    Some(WheelCondensation { kw, x })
+}
+
 /// D_v(ω) = K + iωC − ω²M from precomputed matrices.
 pub fn dynamic_stiffness(k: &Mat10, c: &Mat10, m: &Mat10, omega: f64) -> CMat10 {
     CMat10::from_fn(|i, j| C64::new(k[(i, j)] - omega * omega * m[(i, j)], omega * c[(i, j)]))
@@ -244,6 +337,42 @@ mod tests {
             f.iter().any(|x| (x - 7.5).abs() < 0.1) && f.iter().any(|x| (x - 9.6).abs() < 0.1),
             "{f:?}"
         );
+    }
+
+    /// The structured condensation (car body, then bogies) against a dense 6×6 LU of
+    /// D_ss with four right-hand sides (nalgebra, partial pivoting: independent
+    /// elimination order), for the metro car and an asymmetric variant, 0.1 Hz – 5 kHz.
+    /// Round-off of both: 1e-10 relative to the largest entry.
+    #[test]
+    fn structured_wheel_condensation_equals_dense_lu() {
+        let mut odd = Vehicle::from_full(&metro_full());
+        odd.half_wheelbase_m = 1.3;
+        odd.bogie_pitch_inertia_kg_m2 = 750.0;
+        odd.secondary_damping_n_s_per_m = 1.0;
+        for v in [Vehicle::from_full(&metro_full()), odd] {
+            let (k, c, m) = v.matrices();
+            assert!(has_suspension_pattern(&k, &c, &m));
+            let mut f = 0.1;
+            while f < 5000.0 {
+                let omega = 2.0 * std::f64::consts::PI * f;
+                let s = condense_onto_wheels(&k, &c, &m, omega).unwrap();
+                let dv = dynamic_stiffness(&k, &c, &m, omega);
+                let dss = dv.fixed_view::<6, 6>(0, 0).into_owned();
+                let dsw = dv.fixed_view::<6, 4>(0, 6).into_owned();
+                let x = dss.lu().solve(&dsw).unwrap();
+                let kw = dv.fixed_view::<4, 4>(6, 6).into_owned() - dsw.transpose() * x;
+                let kscale = kw.iter().map(|z| z.norm()).fold(0.0, f64::max);
+                let xscale = x.iter().map(|z| z.norm()).fold(0.0, f64::max);
+                assert!((s.kw - kw).iter().all(|z| z.norm() <= 1e-10 * kscale), "{f} Hz K_w");
+                assert!((s.x - x).iter().all(|z| z.norm() <= 1e-10 * xscale), "{f} Hz X");
+                f *= 1.3;
+            }
+        }
+        // A coupling the structured path does not handle is detected.
+        let (mut k, c, m) = Vehicle::from_full(&metro_full()).matrices();
+        k[(0, 6)] = 1.0;
+        k[(6, 0)] = 1.0;
+        assert!(!has_suspension_pattern(&k, &c, &m));
     }
 
     #[test]

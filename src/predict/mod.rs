@@ -25,6 +25,7 @@ pub use summary::{
 };
 
 use crate::model::pem::{CoupledModel, PseudoResponse, SolveError};
+use responses::PsdTable;
 use summary::summarise;
 
 /// Pseudo responses on a grid.
@@ -59,13 +60,17 @@ pub fn predict(
 ) -> Result<Prediction, PredictError> {
     let freq = grid.frequencies();
     let model = coupled_model(inputs, speed_mps)?;
-    let responses = pseudo_responses(&model, &freq)?;
+    let mut table = PsdTable::with_capacity(freq.len());
+    for &f in &freq {
+        let (h, hs) = model.track_receptance(f)?;
+        table.push(&model.condense(f, &h, &hs)?, inputs, speed_mps);
+    }
     Ok(summarise(
         inputs,
         speed_mps,
         grid,
         pad_valid_max_hz,
         freq,
-        &responses,
+        table.into_named(),
     ))
 }

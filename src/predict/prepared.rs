@@ -5,7 +5,8 @@ use super::grid::FrequencyGrid;
 use super::inputs::EngineInputs;
 use super::summary::{Prediction, summarise};
 use super::{coupled_model, predict};
-use crate::model::pem::{CondensedFrequency, TrackMethod, pseudo_excitation};
+use super::responses::PsdTable;
+use crate::model::pem::{CondensedFrequency, TrackMethod};
 use crate::model::track::Track;
 use crate::model::vehicle::Vehicle;
 
@@ -88,11 +89,11 @@ impl PreparedTrack {
     }
 }
 
-/// [`predict`] from a [`PreparedTrack`]: only the per-speed work (pseudo excitation, 4×4
-/// back-substitution, PSDs, peaks, bands). Bit-identical to `predict(inputs, speed_mps,
-/// grid, pad_valid_max_hz)`: the prepared quantities are the operands `predict` computes
-/// on its way (same functions, same arguments), and the per-speed tail runs the same
-/// operations in the same order. If `prepared` does not [match](PreparedTrack::matches)
+/// [`predict`] from a [`PreparedTrack`]: only the per-speed work (pseudo excitation, the
+/// response matrix applied to it, PSDs, peaks, bands). Bit-identical to `predict(inputs,
+/// speed_mps, grid, pad_valid_max_hz)`: the prepared quantities are the operands `predict`
+/// computes on its way (same functions, same arguments), and the per-speed tail runs the
+/// same operations in the same order. If `prepared` does not [match](PreparedTrack::matches)
 /// `inputs` and `grid`, falls back to [`predict`].
 pub fn predict_prepared(
     prepared: &PreparedTrack,
@@ -104,24 +105,16 @@ pub fn predict_prepared(
     if !prepared.matches(inputs, grid) {
         return predict(inputs, speed_mps, grid, pad_valid_max_hz);
     }
-    let responses = prepared
-        .condensed
-        .iter()
-        .map(|c| {
-            c.solve(pseudo_excitation(
-                &inputs.vehicle,
-                &inputs.irregularity,
-                speed_mps,
-                c.freq_hz,
-            ))
-        })
-        .collect::<Result<Vec<_>, _>>()?;
+    let mut table = PsdTable::with_capacity(prepared.freq.len());
+    for c in &prepared.condensed {
+        table.push(c, inputs, speed_mps);
+    }
     Ok(summarise(
         inputs,
         speed_mps,
         grid,
         pad_valid_max_hz,
         prepared.freq.clone(),
-        &responses,
+        table.into_named(),
     ))
 }

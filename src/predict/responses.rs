@@ -2,7 +2,8 @@
 //! contacts and at the sensor point, contact forces): JSON name, PSD unit, and where each is read
 //! from the pseudo response.
 
-use crate::model::pem::PseudoResponse;
+use super::inputs::EngineInputs;
+use crate::model::pem::{CondensedFrequency, RESPONSE_COUNT, pseudo_excitation};
 use std::f64::consts::PI;
 
 /// A response the engine reports: JSON name, unit, and how it is read from the pseudo
@@ -126,20 +127,62 @@ pub const RESPONSES: [Response; 19] = [
 ];
 
 impl Response {
-    /// PSD value of this response from one pseudo response.
-    pub(super) fn psd(&self, r: &PseudoResponse) -> f64 {
-        let w2 = (2.0 * PI * r.freq_hz).powi(2);
-        let acc = |z: num_complex::Complex64| w2 * w2 * z.norm_sqr();
+    /// Row of this response in [`CondensedFrequency::response_matrix`].
+    fn row(&self) -> usize {
         match self.source {
-            Source::Vehicle(i) => acc(r.vehicle[i]),
-            Source::RailContact(i) => acc(r.rail_contact[i]),
-            Source::RailSensor => acc(r.rail_sensor),
-            Source::Force(i) => r.contact_force[i].norm_sqr(),
+            Source::Vehicle(i) => i,
+            Source::RailContact(i) => 10 + i,
+            Source::RailSensor => 14,
+            Source::Force(i) => 15 + i,
         }
+    }
+
+    /// Whether the PSD is of the acceleration (ω⁴ × displacement PSD) rather than the
+    /// response itself (forces).
+    fn is_acceleration(&self) -> bool {
+        !matches!(self.source, Source::Force(_))
     }
 }
 
 /// Looks a response up by its JSON name.
 pub fn response(name: &str) -> Option<&'static Response> {
     RESPONSES.iter().find(|o| o.name == name)
+}
+
+/// The PSDs of every response on a grid, filled frequency by frequency (in grid order) from
+/// the condensed coupled solve. `predict` and `predict_prepared` both fill it through
+/// [`push`](Self::push), so their PSDs are the same operations on the same operands.
+pub(super) struct PsdTable {
+    psd: Vec<Vec<f64>>,
+}
+
+impl PsdTable {
+    pub fn with_capacity(n: usize) -> Self {
+        PsdTable {
+            psd: (0..RESPONSES.len()).map(|_| Vec::with_capacity(n)).collect(),
+        }
+    }
+
+    /// Appends the PSDs at `c.freq_hz` for the pseudo excitation of `inputs` at
+    /// `speed_mps`: S_y = |R r̃|² (× ω⁴ for accelerations).
+    #[inline]
+    pub fn push(&mut self, c: &CondensedFrequency, inputs: &EngineInputs, speed_mps: f64) {
+        let r = pseudo_excitation(&inputs.vehicle, &inputs.irregularity, speed_mps, c.freq_hz);
+        let y: [_; RESPONSE_COUNT] = c.responses(&r);
+        let w2 = (2.0 * PI * c.freq_hz).powi(2);
+        let w4 = w2 * w2;
+        for (o, psd) in RESPONSES.iter().zip(self.psd.iter_mut()) {
+            let s = y[o.row()].norm_sqr();
+            psd.push(if o.is_acceleration() { w4 * s } else { s });
+        }
+    }
+
+    /// The PSD arrays named after their responses, in [`RESPONSES`] order.
+    pub fn into_named(self) -> Vec<(String, Vec<f64>)> {
+        RESPONSES
+            .iter()
+            .zip(self.psd)
+            .map(|(o, p)| (o.name.to_string(), p))
+            .collect()
+    }
 }

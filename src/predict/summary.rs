@@ -5,7 +5,7 @@ use super::grid::FrequencyGrid;
 use super::inputs::EngineInputs;
 use super::responses::RESPONSES;
 use crate::model::irregularity::Extrapolate;
-use crate::model::pem::{PseudoResponse, TrackMethod};
+use crate::model::pem::TrackMethod;
 use crate::spectra::bands::band_mean_square_on_increasing_grid;
 use crate::spectra::{BandKind, bands_between};
 use serde::ser::{Serialize, SerializeMap, Serializer};
@@ -95,22 +95,15 @@ impl Prediction {
     }
 }
 
-/// PSDs, peaks, bands and warnings from the pseudo responses on `freq`.
+/// Peaks, bands, RMS and warnings from the named PSD arrays `psd` on `freq`.
 pub(super) fn summarise(
     inputs: &EngineInputs,
     speed_mps: f64,
     grid: &FrequencyGrid,
     pad_valid_max_hz: f64,
     freq: Vec<f64>,
-    responses: &[PseudoResponse],
+    psd: Vec<(String, Vec<f64>)>,
 ) -> Prediction {
-    let mut psd = Vec::with_capacity(RESPONSES.len());
-    for o in &RESPONSES {
-        psd.push((
-            o.name.to_string(),
-            responses.iter().map(|r| o.psd(r)).collect::<Vec<f64>>(),
-        ));
-    }
     let peaks = psd
         .iter()
         .map(|(n, p)| (n.clone(), find_peaks(&freq, p, PEAKS_PER_OUTPUT)))
