@@ -362,3 +362,42 @@ fn condensed_solve_equals_block_system() {
         f *= 1.19;
     }
 }
+
+/// The batched grid solve (4 frequencies side by side, SIMD where available) gives bit
+/// for bit the one-frequency solve — every lane runs the same IEEE operations — for the
+/// exact-span track, a grid whose length is not a multiple of 4, with and without the
+/// generator. Plumbing (same kernels both ways), but it pins the lane arithmetic: any
+/// fused or reordered operation would show as a one-ulp difference.
+#[test]
+fn batched_grid_equals_one_frequency_solve_bit_for_bit() {
+    for generator in [false, true] {
+        let mut t = paper_track(PAPER_SPACING_M, generator);
+        t.span_model = symtrack::model::track::SpanModel::Exact;
+        let m = CoupledModel::new(
+            metro_vehicle(),
+            HERTZ_N_PER_M,
+            &t,
+            TrackMethod::Symplectic,
+            aar5(),
+            SPEED_MPS,
+            PAPER_SPACING_M / 2.0,
+            0.3,
+        )
+        .unwrap();
+        let freq: Vec<f64> = (0..1027)
+            .map(|i| 0.5 * (4000.0_f64).powf(i as f64 / 1026.0))
+            .collect();
+        let mut batched = Vec::new();
+        m.condense_grid(&freq, |c| batched.push(c)).unwrap();
+        assert_eq!(batched.len(), freq.len());
+        let bits = |z: &C64| (z.re.to_bits(), z.im.to_bits());
+        for (f, b) in freq.iter().zip(&batched) {
+            let a = m.condense_at(*f).unwrap();
+            assert_eq!(a.freq_hz.to_bits(), b.freq_hz.to_bits());
+            for (ra, rb) in a.response_matrix().iter().zip(b.response_matrix()) {
+                assert_eq!(ra.map(|z| bits(&z)), rb.map(|z| bits(&z)), "{f} Hz");
+            }
+            assert_eq!(a.hs.map(|z| bits(&z)), b.hs.map(|z| bits(&z)), "{f} Hz");
+        }
+    }
+}

@@ -21,7 +21,8 @@
 //! functions are scaled by 2e^{−λ}, so nothing overflows for long segments or high
 //! frequencies. At t = 0 the matrix is exactly the static Hermite stiffness.
 
-use super::linalg::{C64, M2, TwoPort, csqrt};
+use super::lanes::{Cx, Mask, Mat2, Real};
+use super::linalg::{C64, TwoPort};
 
 /// |λ| below which the power series are used (both forms agree to ~1e-15 there: the
 /// series terms of t = λ⁴ ≈ 5 fall below 1e-17 after 7 terms, and the closed form's
@@ -32,59 +33,144 @@ const SERIES_MAX_LAMBDA: f64 = 1.5;
 /// reaches 1e-18 by k = 7.
 const SERIES_TERMS: usize = 9;
 
-/// Bending waves of one rail at one frequency: the wavenumber β and the complex EI.
+/// Bending waves of one rail at one frequency (per lane): the complex EI and the
+/// wavenumber β = (ω² m / EI)^{1/4}, principal root (Re β > 0).
+#[derive(Clone, Copy, Debug)]
+pub struct Waves<R: Real> {
+    /// Complex bending stiffness EI (N·m²).
+    pub ei: Cx<R>,
+    /// Bending wavenumber (1/m).
+    pub beta: Cx<R>,
+    /// 1 / l_ref, the scale of the rotation DOF θ̂ = l_ref·θ (1/m).
+    inv_l_ref: f64,
+}
+
+/// The six distinct entries of an exact segment's two-port in scaled DOFs:
+/// aa = [[k11, k12], [k12, k22]], ab = [[k13, k14], [−k14, k24]], ba = abᵀ,
+/// bb = [[k11, −k12], [−k12, k22]] (the mirror image of aa).
+#[derive(Clone, Copy, Debug)]
+pub struct Segment<R: Real> {
+    pub k11: Cx<R>,
+    pub k12: Cx<R>,
+    pub k13: Cx<R>,
+    pub k14: Cx<R>,
+    pub k22: Cx<R>,
+    pub k24: Cx<R>,
+}
+
+impl<R: Real> Segment<R> {
+    #[inline(always)]
+    pub fn aa(&self) -> Mat2<R> {
+        Mat2::new(self.k11, self.k12, self.k12, self.k22)
+    }
+    #[inline(always)]
+    pub fn ab(&self) -> Mat2<R> {
+        Mat2::new(self.k13, self.k14, -self.k14, self.k24)
+    }
+    #[inline(always)]
+    pub fn ba(&self) -> Mat2<R> {
+        Mat2::new(self.k13, -self.k14, self.k14, self.k24)
+    }
+    #[inline(always)]
+    pub fn bb(&self) -> Mat2<R> {
+        Mat2::new(self.k11, -self.k12, -self.k12, self.k22)
+    }
+    /// Lanes where an entry is not finite (an undamped clamped–clamped resonance).
+    #[inline(always)]
+    pub fn not_finite(&self) -> R::Mask {
+        self.k11
+            .is_finite()
+            .and(self.k12.is_finite())
+            .and(self.k13.is_finite())
+            .and(self.k14.is_finite())
+            .and(self.k22.is_finite())
+            .and(self.k24.is_finite())
+            .not()
+    }
+    /// Lane `i` as a two-port.
+    pub fn two_port(&self, i: usize) -> TwoPort {
+        TwoPort {
+            aa: self.aa().lane(i),
+            ab: self.ab().lane(i),
+            ba: self.ba().lane(i),
+            bb: self.bb().lane(i),
+        }
+    }
+}
+
+impl<R: Real> Waves<R> {
+    /// Waves of a beam with bending stiffness `ei`, mass `mass_kg_per_m` at `omega` (rad/s).
+    #[inline(always)]
+    pub fn new(ei: Cx<R>, mass_kg_per_m: f64, omega: R, l_ref_m: f64) -> Self {
+        let beta4 = Cx::new(omega * omega * mass_kg_per_m, R::splat(0.0)) / ei;
+        // Principal fourth root via two principal square roots (Re β > 0 for Re EI > 0).
+        let beta = super::lanes::csqrt(super::lanes::csqrt(beta4));
+        Waves {
+            ei,
+            beta,
+            inv_l_ref: 1.0 / l_ref_m,
+        }
+    }
+
+    /// The segment of length `len_m` (> 0), scaled DOFs. Entries are non-finite only at a
+    /// clamped–clamped resonance of an undamped segment (Δ = 0).
+    #[inline(always)]
+    pub fn segment(&self, len_m: f64) -> Segment<R> {
+        let l = len_m;
+        let x = self.beta.scale(R::splat(l));
+        let series = x
+            .norm_sqr()
+            .lt(R::splat(SERIES_MAX_LAMBDA * SERIES_MAX_LAMBDA));
+        // Entries per EI/L³ of: k11 (= k33), k12 (= −k34), k13, k14 (= −k23), k22 (= k44), k24.
+        let k = if series.all() {
+            series_entries(x * x * x * x)
+        } else if !series.any() {
+            closed_entries(x)
+        } else {
+            let (s, c) = (series_entries(x * x * x * x), closed_entries(x));
+            std::array::from_fn(|i| Cx::select(series, s[i], c[i]))
+        };
+        let s = self.ei * (1.0 / (l * l * l));
+        let r = l * self.inv_l_ref;
+        // Unscaled (k12, k14 ∝ L; k22, k24 ∝ L²) then θ̂ scaling: rotations divide by l_ref.
+        Segment {
+            k11: s * k[0],
+            k12: s * k[1] * r,
+            k13: s * k[2],
+            k14: s * k[3] * r,
+            k22: s * k[4] * (r * r),
+            k24: s * k[5] * (r * r),
+        }
+    }
+}
+
+/// One frequency's bending waves with num-complex values (diagnostics and tests).
 #[derive(Clone, Copy, Debug)]
 pub struct BeamWaves {
-    /// Complex bending stiffness EI (N·m²).
-    pub ei: C64,
-    /// Bending wavenumber β = (ω² m / EI)^{1/4}, principal root (1/m).
+    waves: Waves<f64>,
+    /// Bending wavenumber β (1/m).
     pub beta: C64,
-    /// Reference length of the scaled rotation θ̂ = l_ref·θ (m).
-    pub l_ref_m: f64,
 }
 
 impl BeamWaves {
     /// Waves of a beam with bending stiffness `ei`, mass `mass_kg_per_m` at `omega` (rad/s).
     pub fn new(ei: C64, mass_kg_per_m: f64, omega: f64, l_ref_m: f64) -> Self {
-        let beta4 = C64::new(omega * omega * mass_kg_per_m, 0.0) / ei;
-        // Principal fourth root via two principal square roots (Re β > 0 for Re EI > 0).
-        let beta = csqrt(csqrt(beta4));
-        BeamWaves { ei, beta, l_ref_m }
+        let waves = Waves::new(Cx::splat(ei), mass_kg_per_m, omega, l_ref_m);
+        BeamWaves {
+            beta: waves.beta.lane(0),
+            waves,
+        }
     }
 
-    /// The segment of length `len_m` (> 0) as a two-port in scaled DOFs. Entries are
-    /// non-finite only at a clamped–clamped resonance of an undamped segment (Δ = 0).
+    /// The segment of length `len_m` (> 0) as a two-port in scaled DOFs.
     pub fn segment(&self, len_m: f64) -> TwoPort {
-        let l = len_m;
-        let x = self.beta * l;
-        // Entries per EI/L³ of: k11 (= k33), k12 (= −k34), k13, k14 (= −k23), k22 (= k44), k24.
-        let [k11, k12, k13, k14, k22, k24] = if x.norm_sqr() < SERIES_MAX_LAMBDA * SERIES_MAX_LAMBDA
-        {
-            series_entries(x * x * x * x)
-        } else {
-            closed_entries(x)
-        };
-        let s = self.ei / (l * l * l);
-        let r = 1.0 / self.l_ref_m;
-        // Unscaled (k12, k14 ∝ L; k22, k24 ∝ L²) then θ̂ scaling: rotations divide by l_ref.
-        let k11 = s * k11;
-        let k12 = s * k12 * (l * r);
-        let k13 = s * k13;
-        let k14 = s * k14 * (l * r);
-        let k22 = s * k22 * (l * r) * (l * r);
-        let k24 = s * k24 * (l * r) * (l * r);
-        let ab = M2::new(k13, k14, -k14, k24);
-        TwoPort {
-            aa: M2::new(k11, k12, k12, k22),
-            ab,
-            ba: ab.transpose(),
-            bb: M2::new(k11, -k12, -k12, k22),
-        }
+        self.waves.segment(len_m).two_port(0)
     }
 }
 
 /// Dimensionless entries (per EI/L³, the L factors removed) from the closed form.
-fn closed_entries(x: C64) -> [C64; 6] {
+#[inline(always)]
+fn closed_entries<R: Real>(x: Cx<R>) -> [Cx<R>; 6] {
     // Scaled hyperbolics: cosh λ = chs/g, sinh λ = shs/g with g = 2e^{−λ}; every entry is
     // a ratio of two quantities scaled alike, so the common 1/g cancels.
     let Trig {
@@ -94,8 +180,8 @@ fn closed_entries(x: C64) -> [C64; 6] {
     } = trig(x);
     let e2 = e * e;
     let g = e * 2.0;
-    let chs = 1.0 + e2;
-    let shs = 1.0 - e2;
+    let chs = e2 + 1.0;
+    let shs = Cx::real(1.0) - e2;
     let delta = g - c * chs;
     let a = chs * s + shs * c;
     let b = shs * s;
@@ -103,7 +189,7 @@ fn closed_entries(x: C64) -> [C64; 6] {
     let q = chs - g * c;
     let r = chs * s - shs * c;
     let u = shs - g * s;
-    let inv = 1.0 / delta;
+    let inv = delta.inv();
     let x2 = x * x;
     let x3 = x2 * x;
     [
@@ -117,37 +203,46 @@ fn closed_entries(x: C64) -> [C64; 6] {
 }
 
 /// sin x, cos x and e^{−x} of a complex argument.
-struct Trig {
-    sin: C64,
-    cos: C64,
-    exp_neg: C64,
+struct Trig<R: Real> {
+    sin: Cx<R>,
+    cos: Cx<R>,
+    exp_neg: Cx<R>,
 }
 
 /// sin, cos and e^{−x} from one real sin/cos pair and one real exp of Re x, plus the
 /// hyperbolic and circular functions of Im x — by their Taylor series when |Im x| < 1e-4
 /// (the usual case: Im x ≈ −η Re x/4 for a loss factor η; the first neglected terms are
 /// y⁵/120 < 1e-22 relative), by libm otherwise.
-#[inline]
-fn trig(x: C64) -> Trig {
-    let (sr, cr) = x.re.sin_cos();
+#[inline(always)]
+fn trig<R: Real>(x: Cx<R>) -> Trig<R> {
+    let (sr, cr) = (x.re.map(f64::sin), x.re.map(f64::cos));
     let y = x.im;
-    let (shy, chy, sy, cy) = if y.abs() < 1e-4 {
-        let y2 = y * y;
-        (
-            y * (1.0 + y2 / 6.0),
-            1.0 + y2 * (0.5 + y2 / 24.0),
-            y * (1.0 - y2 / 6.0),
-            1.0 - y2 * (0.5 - y2 / 24.0),
-        )
-    } else {
-        let (sy, cy) = y.sin_cos();
-        (y.sinh(), y.cosh(), sy, cy)
-    };
-    let er = (-x.re).exp();
+    let y2 = y * y;
+    let small = y.abs().lt(R::splat(1e-4));
+    let mut shy = y * (y2 * (1.0 / 6.0) + 1.0);
+    let mut chy = y2 * (y2 * (1.0 / 24.0) + 0.5) + 1.0;
+    let mut sy = y * (-(y2 * (1.0 / 6.0)) + 1.0);
+    let mut cy = -(y2 * (-(y2 * (1.0 / 24.0)) + 0.5)) + 1.0;
+    if !small.all() {
+        let pick = |t: R, f: fn(f64) -> f64| {
+            R::from_fn(|i| {
+                if small.lane(i) {
+                    t.lane(i)
+                } else {
+                    f(y.lane(i))
+                }
+            })
+        };
+        shy = pick(shy, f64::sinh);
+        chy = pick(chy, f64::cosh);
+        sy = pick(sy, f64::sin);
+        cy = pick(cy, f64::cos);
+    }
+    let er = (-x.re).map(f64::exp);
     Trig {
-        sin: C64::new(sr * chy, cr * shy),
-        cos: C64::new(cr * chy, -sr * shy),
-        exp_neg: C64::new(er * cy, -er * sy),
+        sin: Cx::new(sr * chy, cr * shy),
+        cos: Cx::new(cr * chy, -(sr * shy)),
+        exp_neg: Cx::new(er * cy, -(er * sy)),
     }
 }
 
@@ -202,41 +297,46 @@ const fn term_bounds() -> [f64; SERIES_TERMS] {
 
 /// Dimensionless entries from the power series (|λ| < SERIES_MAX_LAMBDA). Every series
 /// has real coefficients, so with the powers tᵏ formed once each one is two real dot
-/// products; terms stop once 4ᵏ|t|ᵏ/(4k)! < 1e-18 (each series' k-th coefficient is at
-/// most this bound times its leading one's scale).
-fn series_entries(t: C64) -> [C64; 6] {
+/// products; a lane stops adding terms once 4ᵏ|t|ᵏ/(4k)! < 1e-18 (each series' k-th
+/// coefficient is at most this bound times its leading one's scale).
+#[inline(always)]
+fn series_entries<R: Real>(t: Cx<R>) -> [Cx<R>; 6] {
     let at = t.norm_sqr().sqrt();
-    let mut re = [0.0_f64; 7];
-    let mut im = [0.0_f64; 7];
-    let mut tk = C64::new(1.0, 0.0);
-    let mut atk = 1.0;
+    let zero = R::splat(0.0);
+    let mut re = [zero; 7];
+    let mut im = [zero; 7];
+    let mut tk = Cx::<R>::real(1.0);
+    let mut atk = R::splat(1.0);
+    let mut active = R::Mask::splat(true);
     for k in 0..SERIES_TERMS {
         let c = &SERIES[k];
         for f in 0..7 {
-            re[f] += c[f] * tk.re;
-            im[f] += c[f] * tk.im;
+            re[f] = R::select(active, re[f] + tk.re * c[f], re[f]);
+            im[f] = R::select(active, im[f] + tk.im * c[f], im[f]);
         }
-        if TERM_BOUND[k] * atk < 1e-18 {
+        active = active.and((atk * TERM_BOUND[k]).lt(R::splat(1e-18)).not());
+        if !active.any() {
             break;
         }
-        tk *= t;
-        atk *= at;
+        tk = tk * t;
+        atk = atk * at;
     }
-    let v = |f: usize| C64::new(re[f], im[f]);
-    let inv = 1.0 / v(0);
+    let v = |f: usize| Cx::new(re[f], im[f]);
+    let inv = v(0).inv();
     [
-        2.0 * v(1) * inv,
+        v(1) * inv * 2.0,
         v(2) * inv,
-        -(2.0 * v(3) * inv),
-        2.0 * v(4) * inv,
-        4.0 * v(5) * inv,
-        2.0 * v(6) * inv,
+        -(v(3) * inv * 2.0),
+        v(4) * inv * 2.0,
+        v(5) * inv * 4.0,
+        v(6) * inv * 2.0,
     ]
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::linalg::M2;
     use crate::model::track::Element;
     use std::f64::consts::PI;
 
@@ -277,8 +377,9 @@ mod tests {
         for lam in [0.9, 1.2, 1.5, 1.8, 2.2] {
             for eta in [0.0, 0.01, 0.3] {
                 let x = C64::new(lam, 0.0) * C64::new(1.0, eta).powf(-0.25);
-                let s = series_entries(x * x * x * x);
-                let c = closed_entries(x);
+                let xl = Cx::<f64>::splat(x);
+                let s = series_entries(xl * xl * xl * xl).map(|z| z.lane(0));
+                let c = closed_entries(xl).map(|z| z.lane(0));
                 for (a, b) in s.iter().zip(&c) {
                     assert!(
                         (a - b).norm() <= 2e-14 * b.norm().max(1.0),
@@ -332,8 +433,9 @@ mod tests {
         for re in [0.3, 1.5, 4.73, 20.0, 300.0] {
             for im in [0.0, -1e-12, -3e-5, -9.9e-5, -1.01e-4, -0.02, -1.5, 2.0] {
                 let x = C64::new(re, im);
-                let t = trig(x);
-                for (a, b) in [(t.sin, x.sin()), (t.cos, x.cos()), (t.exp_neg, (-x).exp())] {
+                let t = trig(Cx::<f64>::splat(x));
+                let (ts, tc, te) = (t.sin.lane(0), t.cos.lane(0), t.exp_neg.lane(0));
+                for (a, b) in [(ts, x.sin()), (tc, x.cos()), (te, (-x).exp())] {
                     assert!(
                         (a - b).norm() <= 4.0 * f64::EPSILON * b.norm().max(1e-300),
                         "{x}: {a} vs {b}"

@@ -4,6 +4,7 @@ pub mod contact;
 pub mod exact_beam;
 pub mod fem;
 pub mod irregularity;
+pub mod lanes;
 pub mod linalg;
 pub mod modes;
 pub mod pad;

@@ -14,11 +14,12 @@
 
 use super::fem::{FemError, FiniteTrack};
 use super::irregularity::Irregularity;
+use super::lanes::{Cx, F4, Mask, Real, WIDTH};
 use super::linalg::C64;
 use super::symplectic::{InfiniteTrack, TrackError};
 use super::track::Track;
 use super::vehicle::{
-    Mat10, Vehicle, WheelCondensation, condense_onto_wheels, dynamic_stiffness, has_suspension_pattern,
+    Mat10, Vehicle, condense_onto_wheels_lanes, dynamic_stiffness, has_suspension_pattern,
 };
 use nalgebra::{SMatrix, SVector};
 use std::f64::consts::PI;
@@ -86,8 +87,25 @@ pub struct CondensedFrequency {
 /// `[z_c, φ_c, z_t1, φ_t1, z_t2, φ_t2, z_w1..z_w4]` (m, rad), the rail at the four
 /// contacts and at the sensor (m), the four contact forces (N).
 pub const RESPONSE_ROWS: [&str; RESPONSE_COUNT] = [
-    "z_c", "phi_c", "z_t1", "phi_t1", "z_t2", "phi_t2", "z_w1", "z_w2", "z_w3", "z_w4", "rail_1",
-    "rail_2", "rail_3", "rail_4", "rail_sensor", "P_1", "P_2", "P_3", "P_4",
+    "z_c",
+    "phi_c",
+    "z_t1",
+    "phi_t1",
+    "z_t2",
+    "phi_t2",
+    "z_w1",
+    "z_w2",
+    "z_w3",
+    "z_w4",
+    "rail_1",
+    "rail_2",
+    "rail_3",
+    "rail_4",
+    "rail_sensor",
+    "P_1",
+    "P_2",
+    "P_3",
+    "P_4",
 ];
 
 /// Number of rows of the response matrix.
@@ -268,50 +286,125 @@ impl CoupledModel {
     ) -> Result<CondensedFrequency, SolveError> {
         let omega = 2.0 * PI * freq_hz;
         let (k, c, m) = &self.matrices;
-        let WheelCondensation { kw, x } = if self.suspension_pattern {
-            condense_onto_wheels(k, c, m, omega).ok_or(SolveError::Singular(freq_hz))?
+        let (kw, x) = if self.suspension_pattern {
+            let (kw, x, bad) = condense_onto_wheels_lanes::<f64>(k, c, m, omega);
+            if bad {
+                return Err(SolveError::Singular(freq_hz));
+            }
+            (kw, x)
         } else {
             let dv = dynamic_stiffness(k, c, m, omega);
             let dss = dv.fixed_view::<6, 6>(0, 0).into_owned();
             let dsw = dv.fixed_view::<6, 4>(0, 6).into_owned();
             let dww = dv.fixed_view::<4, 4>(6, 6).into_owned();
             let x = dss.lu().solve(&dsw).ok_or(SolveError::Singular(freq_hz))?;
-            WheelCondensation {
-                kw: dww - dsw.transpose() * x,
-                x,
-            }
+            let kw = dww - dsw.transpose() * x;
+            (
+                std::array::from_fn(|i| std::array::from_fn(|j| Cx::splat(kw[(i, j)]))),
+                std::array::from_fn(|i| std::array::from_fn(|j| Cx::splat(x[(i, j)]))),
+            )
         };
-        let kh = C64::new(self.hertz_n_per_m, 0.0);
-        let eye = SMatrix::<C64, 4, 4>::identity();
-        let a = (eye + h * kh) * kw + eye * kh;
-        let a_lu = a.lu();
-        if !a_lu.is_invertible() {
+        let hl = std::array::from_fn(|i| std::array::from_fn(|j| Cx::splat(h[(i, j)])));
+        let hsl = hs.map(Cx::splat);
+        let (resp, bad) = coupled_response::<f64>(&kw, &x, &hl, &hsl, self.hertz_n_per_m);
+        if bad {
             return Err(SolveError::Singular(freq_hz));
-        }
-        let zw = a_lu
-            .solve(&(eye * kh))
-            .ok_or(SolveError::Singular(freq_hz))?;
-        let p = -(kw * zw);
-        let zs = -(x * zw);
-        let zr = h * p;
-        let mut response = [[C64::new(0.0, 0.0); 4]; RESPONSE_COUNT];
-        for j in 0..4 {
-            for i in 0..6 {
-                response[i][j] = zs[(i, j)];
-            }
-            for i in 0..4 {
-                response[6 + i][j] = zw[(i, j)];
-                response[10 + i][j] = zr[(i, j)];
-                response[15 + i][j] = p[(i, j)];
-            }
-            response[14][j] = hs[0] * p[(0, j)] + hs[1] * p[(1, j)] + hs[2] * p[(2, j)] + hs[3] * p[(3, j)];
         }
         Ok(CondensedFrequency {
             freq_hz,
             h: *h,
             hs: *hs,
-            response,
+            response: resp.map(|row| row.map(|z| z.lane(0))),
         })
+    }
+
+    /// [`track_receptance`](Self::track_receptance) then [`condense`](Self::condense).
+    pub fn condense_at(&self, freq_hz: f64) -> Result<CondensedFrequency, SolveError> {
+        let (h, hs) = self.track_receptance(freq_hz)?;
+        self.condense(freq_hz, &h, &hs)
+    }
+
+    /// [`condense_at`](Self::condense_at) for every frequency of `freq_hz`, in order,
+    /// handed to `sink`; stops at the first failing frequency with its error (the
+    /// receptance's before the vehicle's, as `condense_at`).
+    ///
+    /// Exact-span symplectic tracks with the suspension's coupling pattern run
+    /// [`WIDTH`] frequencies side by side ([`lanes`](super::lanes), with AVX2 where the
+    /// processor has it): bit for bit the values of `condense_at`, since every lane does
+    /// the same IEEE operations. A batch with any lane needing the one-frequency path
+    /// (singular block, doubling fallback) is redone one frequency at a time.
+    pub fn condense_grid(
+        &self,
+        freq_hz: &[f64],
+        mut sink: impl FnMut(CondensedFrequency),
+    ) -> Result<(), SolveError> {
+        let lanes = self.suspension_pattern
+            && matches!(&self.solver, TrackSolver::Symplectic(t) if t.has_lanes());
+        if !lanes {
+            for &f in freq_hz {
+                sink(self.condense_at(f)?);
+            }
+            return Ok(());
+        }
+        let mut chunks = freq_hz.chunks_exact(WIDTH);
+        for ch in &mut chunks {
+            match self.condense_batch_dispatch([ch[0], ch[1], ch[2], ch[3]]) {
+                Some(batch) => batch.into_iter().for_each(&mut sink),
+                None => {
+                    for &f in ch {
+                        sink(self.condense_at(f)?);
+                    }
+                }
+            }
+        }
+        for &f in chunks.remainder() {
+            sink(self.condense_at(f)?);
+        }
+        Ok(())
+    }
+
+    fn condense_batch_dispatch(&self, f: [f64; WIDTH]) -> Option<[CondensedFrequency; WIDTH]> {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the processor supports AVX2 (checked just above).
+            return unsafe { self.condense_batch_avx2(f) };
+        }
+        self.condense_batch(f)
+    }
+
+    /// [`condense_batch`](Self::condense_batch) compiled for AVX2 (4 f64 per instruction).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn condense_batch_avx2(&self, f: [f64; WIDTH]) -> Option<[CondensedFrequency; WIDTH]> {
+        self.condense_batch(f)
+    }
+
+    /// [`WIDTH`] frequencies side by side; None if any lane needs the one-frequency path.
+    #[inline(always)]
+    fn condense_batch(&self, f: [f64; WIDTH]) -> Option<[CondensedFrequency; WIDTH]> {
+        let TrackSolver::Symplectic(t) = &self.solver else {
+            return None;
+        };
+        let fr = F4(f);
+        let mut out = [Cx::<F4>::zero(); 20];
+        t.receptance_lanes(fr, &[0, 1, 2, 3], &mut out).ok()?;
+        let h: [[Cx<F4>; 4]; 4] = std::array::from_fn(|i| std::array::from_fn(|j| out[5 * j + i]));
+        let hs: [Cx<F4>; 4] = std::array::from_fn(|j| out[5 * j + 4]);
+        let (k, c, m) = &self.matrices;
+        let (kw, x, bad) = condense_onto_wheels_lanes::<F4>(k, c, m, fr * (2.0 * PI));
+        if bad.any() {
+            return None;
+        }
+        let (resp, bad) = coupled_response::<F4>(&kw, &x, &h, &hs, self.hertz_n_per_m);
+        if bad.any() {
+            return None;
+        }
+        Some(std::array::from_fn(|l| CondensedFrequency {
+            freq_hz: f[l],
+            h: SMatrix::from_fn(|i, j| h[i][j].lane(l)),
+            hs: hs.map(|z| z.lane(l)),
+            response: resp.map(|row| row.map(|z| z.lane(l))),
+        }))
     }
 
     fn response(
@@ -370,4 +463,100 @@ impl CoupledModel {
     pub fn pseudo_response(&self, freq_hz: f64) -> Result<PseudoResponse, SolveError> {
         self.solve(freq_hz, self.pseudo_excitation(freq_hz))
     }
+}
+
+/// The response matrix of [`CoupledModel::condense`] per lane, and the lanes where the
+/// coupled matrix is singular.
+///
+/// With H_c = H + I/k_h, the wheel displacements per unit irregularity solve
+/// (I + H_c K_w) Z = I (the same Z = k_h A⁻¹ as the block system, A = (I + k_h H) K_w +
+/// k_h I, but regular to form at ω → 0 where K_w is singular); Gaussian elimination with
+/// partial pivoting (L1 magnitudes) per lane. Then P = −K_w Z, z_r = H P, z_s = −X Z,
+/// the sensor h_s·P.
+#[inline(always)]
+fn coupled_response<R: Real>(
+    kw: &[[Cx<R>; 4]; 4],
+    x: &[[Cx<R>; 4]; 6],
+    h: &[[Cx<R>; 4]; 4],
+    hs: &[Cx<R>; 4],
+    kh: f64,
+) -> ([[Cx<R>; 4]; RESPONSE_COUNT], R::Mask) {
+    let inv_kh = 1.0 / kh;
+    // Augmented [I + H_c K_w | I].
+    let mut a = [[Cx::<R>::zero(); 8]; 4];
+    for i in 0..4 {
+        for j in 0..4 {
+            let mut s = Cx::zero();
+            for l in 0..4 {
+                let hc = if i == l { h[i][l] + inv_kh } else { h[i][l] };
+                s += hc * kw[l][j];
+            }
+            a[i][j] = if i == j { s + 1.0 } else { s };
+        }
+        a[i][4 + i] = Cx::real(1.0);
+    }
+    let mut bad = R::Mask::splat(false);
+    for col in 0..4 {
+        for r in col + 1..4 {
+            let swap = a[r][col].l1_norm().gt(a[col][col].l1_norm());
+            if swap.any() {
+                for j in col..8 {
+                    let (p, q) = (a[col][j], a[r][j]);
+                    a[col][j] = Cx::select(swap, q, p);
+                    a[r][j] = Cx::select(swap, p, q);
+                }
+            }
+        }
+        let piv = a[col][col];
+        let pl = piv.l1_norm();
+        bad = bad.or(pl.gt(R::splat(0.0)).and(pl.is_finite()).not());
+        let inv = piv.inv();
+        for r in col + 1..4 {
+            let l = a[r][col] * inv;
+            for j in col + 1..8 {
+                a[r][j] = a[r][j] - l * a[col][j];
+            }
+        }
+    }
+    let mut z = [[Cx::<R>::zero(); 4]; 4];
+    for j in 0..4 {
+        for row in (0..4).rev() {
+            let mut v = a[row][4 + j];
+            for c in row + 1..4 {
+                v = v - a[row][c] * z[c][j];
+            }
+            z[row][j] = v / a[row][row];
+        }
+    }
+    let mut resp = [[Cx::<R>::zero(); 4]; RESPONSE_COUNT];
+    for j in 0..4 {
+        let mut p = [Cx::<R>::zero(); 4];
+        for (i, pi) in p.iter_mut().enumerate() {
+            let mut s = Cx::zero();
+            for l in 0..4 {
+                s += kw[i][l] * z[l][j];
+            }
+            *pi = -s;
+        }
+        for i in 0..6 {
+            let mut s = Cx::zero();
+            for l in 0..4 {
+                s += x[i][l] * z[l][j];
+            }
+            resp[i][j] = -s;
+        }
+        let mut sensor = Cx::zero();
+        for i in 0..4 {
+            let mut s = Cx::zero();
+            for l in 0..4 {
+                s += h[i][l] * p[l];
+            }
+            resp[6 + i][j] = z[i][j];
+            resp[10 + i][j] = s;
+            resp[15 + i][j] = p[i];
+            sensor += hs[i] * p[i];
+        }
+        resp[14][j] = sensor;
+    }
+    (resp, bad)
 }

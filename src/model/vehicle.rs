@@ -1,6 +1,7 @@
 //! 10-DOF vertical vehicle per rail (physics.md §7): car body bounce/pitch, two bogies
 //! bounce/pitch, four wheels. z positive down, pitch positive nose down.
 
+use super::lanes::{Cx, Mask, Mat2, Real};
 use super::linalg::C64;
 use nalgebra::{SMatrix, SVector};
 
@@ -180,13 +181,16 @@ pub fn has_suspension_pattern(k: &Mat10, c: &Mat10, m: &Mat10) -> bool {
         let (i, j) = (i.min(j), i.max(j));
         matches!(
             (i, j),
-            (0..=1, 0..=1) | (0..=1, 2 | 4) | (2..=5, 2..=5) | (2..=3, 6..=7) | (4..=5, 8..=9) | (6..=9, 6..=9)
+            (0..=1, 0..=1)
+                | (0..=1, 2 | 4)
+                | (2..=5, 2..=5)
+                | (2..=3, 6..=7)
+                | (4..=5, 8..=9)
+                | (6..=9, 6..=9)
         )
     };
     (0..10).all(|i| {
-        (0..10).all(|j| {
-            allowed(i, j) || (k[(i, j)] == 0.0 && c[(i, j)] == 0.0 && m[(i, j)] == 0.0)
-        })
+        (0..10).all(|j| allowed(i, j) || (k[(i, j)] == 0.0 && c[(i, j)] == 0.0 && m[(i, j)] == 0.0))
     })
 }
 
@@ -196,61 +200,81 @@ pub fn has_suspension_pattern(k: &Mat10, c: &Mat10, m: &Mat10) -> bool {
 /// each bogie only to its own wheels. About a quarter of the work of a dense 6×6 LU with
 /// four right-hand sides. `None` if a block to be eliminated is singular (D_ss is regular
 /// at every ω for a suspension with positive stiffness, damping or mass).
-pub fn condense_onto_wheels(k: &Mat10, c: &Mat10, m: &Mat10, omega: f64) -> Option<WheelCondensation> {
-    use super::linalg::{M2, inv2, mul2};
+pub fn condense_onto_wheels(
+    k: &Mat10,
+    c: &Mat10,
+    m: &Mat10,
+    omega: f64,
+) -> Option<WheelCondensation> {
+    let (kw, x, bad) = condense_onto_wheels_lanes::<f64>(k, c, m, omega);
+    (!bad).then(|| WheelCondensation {
+        kw: SMatrix::from_fn(|i, j| kw[i][j].lane(0)),
+        x: SMatrix::from_fn(|i, j| x[i][j].lane(0)),
+    })
+}
+
+/// [`condense_onto_wheels`] per lane: (K_w, D_ss⁻¹ D_sw, singular lanes).
+#[inline(always)]
+#[allow(clippy::type_complexity)]
+pub fn condense_onto_wheels_lanes<R: Real>(
+    k: &Mat10,
+    c: &Mat10,
+    m: &Mat10,
+    omega: R,
+) -> ([[Cx<R>; 4]; 4], [[Cx<R>; 4]; 6], R::Mask) {
     let w2 = omega * omega;
-    let d = |i: usize, j: usize| C64::new(k[(i, j)] - w2 * m[(i, j)], omega * c[(i, j)]);
+    let d = |i: usize, j: usize| Cx::new(-(w2 * m[(i, j)]) + k[(i, j)], omega * c[(i, j)]);
     // Car body: D_cc and its coupling B_c to the bogie bounces (z_t1, z_t2).
-    let gc = inv2(&M2::new(d(0, 0), d(0, 1), d(1, 0), d(1, 1)))?;
-    let bc = M2::new(d(0, 2), d(0, 4), d(1, 2), d(1, 4));
-    let gcb = mul2(&gc, &bc); // D_cc⁻¹ B_c
-    let upd = mul2(&bc.transpose(), &gcb); // B_cᵀ D_cc⁻¹ B_c over (z_t1, z_t2)
+    let (gc, bad_c) = Mat2::new(d(0, 0), d(0, 1), d(1, 0), d(1, 1)).inv();
+    let bc = Mat2::new(d(0, 2), d(0, 4), d(1, 2), d(1, 4));
+    let gcb = gc.mul(&bc); // D_cc⁻¹ B_c
+    let upd = bc.transpose().mul(&gcb); // B_cᵀ D_cc⁻¹ B_c over (z_t1, z_t2)
     // Bogie block after the car's elimination, as 2×2 blocks over (z_t, φ_t) per bogie.
-    let b1 = M2::new(d(2, 2) - upd[(0, 0)], d(2, 3), d(3, 2), d(3, 3));
-    let b2 = M2::new(d(4, 4) - upd[(1, 1)], d(4, 5), d(5, 4), d(5, 5));
-    let c12 = M2::new(d(2, 4) - upd[(0, 1)], d(2, 5), d(3, 4), d(3, 5));
-    let c21 = M2::new(d(4, 2) - upd[(1, 0)], d(4, 3), d(5, 2), d(5, 3));
+    let b1 = Mat2::new(d(2, 2) - upd.a, d(2, 3), d(3, 2), d(3, 3));
+    let b2 = Mat2::new(d(4, 4) - upd.d, d(4, 5), d(5, 4), d(5, 5));
+    let c12 = Mat2::new(d(2, 4) - upd.b, d(2, 5), d(3, 4), d(3, 5));
+    let c21 = Mat2::new(d(4, 2) - upd.c, d(4, 3), d(5, 2), d(5, 3));
     // Block inverse of [[b1, c12], [c21, b2]].
-    let g1 = inv2(&b1)?;
-    let g1c12 = mul2(&g1, &c12);
-    let c21g1 = mul2(&c21, &g1);
-    let g22 = inv2(&(b2 - mul2(&c21, &g1c12)))?;
-    let g12 = -mul2(&g1c12, &g22);
-    let g21 = -mul2(&g22, &c21g1);
-    let g11 = g1 - mul2(&g12, &c21g1);
+    let (g1, bad_1) = b1.inv();
+    let g1c12 = g1.mul(&c12);
+    let c21g1 = c21.mul(&g1);
+    let (g22, bad_2) = b2.sub(&c21.mul(&g1c12)).inv();
+    let g12 = g1c12.mul(&g22).neg();
+    let g21 = g22.mul(&c21g1).neg();
+    let g11 = g1.sub(&g12.mul(&c21g1));
     // Bogie–wheel couplings: bogie 1 ↔ wheels 1, 2; bogie 2 ↔ wheels 3, 4.
-    let wb1 = M2::new(d(2, 6), d(2, 7), d(3, 6), d(3, 7));
-    let wb2 = M2::new(d(4, 8), d(4, 9), d(5, 8), d(5, 9));
-    let y11 = mul2(&g11, &wb1);
-    let y12 = mul2(&g12, &wb2);
-    let y21 = mul2(&g21, &wb1);
-    let y22 = mul2(&g22, &wb2);
-    let k11 = mul2(&wb1.transpose(), &y11);
-    let k12 = mul2(&wb1.transpose(), &y12);
-    let k21 = mul2(&wb2.transpose(), &y21);
-    let k22 = mul2(&wb2.transpose(), &y22);
-    let mut kw = SMatrix::<C64, 4, 4>::from_fn(|i, j| d(6 + i, 6 + j));
-    let mut x = SMatrix::<C64, 6, 4>::zeros();
-    for (bi, bj, kb, yb) in [
-        (0, 0, &k11, &y11),
-        (0, 2, &k12, &y12),
-        (2, 0, &k21, &y21),
-        (2, 2, &k22, &y22),
-    ] {
-        for r in 0..2 {
-            for cc in 0..2 {
-                kw[(bi + r, bj + cc)] -= kb[(r, cc)];
-                x[(2 + bi + r, bj + cc)] = yb[(r, cc)];
+    let wb1 = Mat2::new(d(2, 6), d(2, 7), d(3, 6), d(3, 7));
+    let wb2 = Mat2::new(d(4, 8), d(4, 9), d(5, 8), d(5, 9));
+    let y = [
+        [g11.mul(&wb1), g12.mul(&wb2)],
+        [g21.mul(&wb1), g22.mul(&wb2)],
+    ];
+    let wbt = [wb1.transpose(), wb2.transpose()];
+    let mut kw = [[Cx::zero(); 4]; 4];
+    let mut x = [[Cx::zero(); 4]; 6];
+    for bi in 0..2 {
+        for bj in 0..2 {
+            let kb = wbt[bi].mul(&y[bi][bj]);
+            let (yb, kb) = (
+                [y[bi][bj].a, y[bi][bj].b, y[bi][bj].c, y[bi][bj].d],
+                [kb.a, kb.b, kb.c, kb.d],
+            );
+            for r in 0..2 {
+                for cc in 0..2 {
+                    let (i, j) = (2 * bi + r, 2 * bj + cc);
+                    kw[i][j] = d(6 + i, 6 + j) - kb[2 * r + cc];
+                    x[2 + i][j] = yb[2 * r + cc];
+                }
             }
         }
     }
     // Car rows: D_cc x_c + B_c x_bounce = 0.
     for j in 0..4 {
-        let (xb1, xb2) = (x[(2, j)], x[(4, j)]);
-        x[(0, j)] = -(gcb[(0, 0)] * xb1 + gcb[(0, 1)] * xb2);
-        x[(1, j)] = -(gcb[(1, 0)] * xb1 + gcb[(1, 1)] * xb2);
+        let (xb1, xb2) = (x[2][j], x[4][j]);
+        x[0][j] = -(gcb.a * xb1 + gcb.b * xb2);
+        x[1][j] = -(gcb.c * xb1 + gcb.d * xb2);
     }
-    Some(WheelCondensation { kw, x })
+    (kw, x, bad_c.or(bad_1).or(bad_2))
 }
 
 /// D_v(ω) = K + iωC − ω²M from precomputed matrices.
@@ -363,8 +387,14 @@ mod tests {
                 let kw = dv.fixed_view::<4, 4>(6, 6).into_owned() - dsw.transpose() * x;
                 let kscale = kw.iter().map(|z| z.norm()).fold(0.0, f64::max);
                 let xscale = x.iter().map(|z| z.norm()).fold(0.0, f64::max);
-                assert!((s.kw - kw).iter().all(|z| z.norm() <= 1e-10 * kscale), "{f} Hz K_w");
-                assert!((s.x - x).iter().all(|z| z.norm() <= 1e-10 * xscale), "{f} Hz X");
+                assert!(
+                    (s.kw - kw).iter().all(|z| z.norm() <= 1e-10 * kscale),
+                    "{f} Hz K_w"
+                );
+                assert!(
+                    (s.x - x).iter().all(|z| z.norm() <= 1e-10 * xscale),
+                    "{f} Hz X"
+                );
                 f *= 1.3;
             }
         }

@@ -61,10 +61,7 @@ pub fn predict(
     let freq = grid.frequencies();
     let model = coupled_model(inputs, speed_mps)?;
     let mut table = PsdTable::with_capacity(freq.len());
-    for &f in &freq {
-        let (h, hs) = model.track_receptance(f)?;
-        table.push(&model.condense(f, &h, &hs)?, inputs, speed_mps);
-    }
+    model.condense_grid(&freq, |c| table.push(&c, inputs, speed_mps))?;
     Ok(summarise(
         inputs,
         speed_mps,

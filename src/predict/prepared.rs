@@ -3,9 +3,9 @@
 use super::error::PredictError;
 use super::grid::FrequencyGrid;
 use super::inputs::EngineInputs;
+use super::responses::PsdTable;
 use super::summary::{Prediction, summarise};
 use super::{coupled_model, predict};
-use super::responses::PsdTable;
 use crate::model::pem::{CondensedFrequency, TrackMethod};
 use crate::model::track::Track;
 use crate::model::vehicle::Vehicle;
@@ -46,13 +46,8 @@ impl PreparedTrack {
         // The speed only sets `CoupledModel::speed_mps`, which the track and vehicle parts
         // never read.
         let model = coupled_model(inputs, inputs.speed_mps)?;
-        let condensed = freq
-            .iter()
-            .map(|&f| {
-                let (h, hs) = model.track_receptance(f)?;
-                model.condense(f, &h, &hs)
-            })
-            .collect::<Result<Vec<_>, _>>()?;
+        let mut condensed = Vec::with_capacity(freq.len());
+        model.condense_grid(&freq, |c| condensed.push(c))?;
         Ok(PreparedTrack {
             track: inputs.track.clone(),
             vehicle: inputs.vehicle,

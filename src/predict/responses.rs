@@ -159,7 +159,9 @@ pub(super) struct PsdTable {
 impl PsdTable {
     pub fn with_capacity(n: usize) -> Self {
         PsdTable {
-            psd: (0..RESPONSES.len()).map(|_| Vec::with_capacity(n)).collect(),
+            psd: (0..RESPONSES.len())
+                .map(|_| Vec::with_capacity(n))
+                .collect(),
         }
     }
 

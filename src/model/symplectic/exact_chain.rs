@@ -9,11 +9,13 @@
 //! partial-span steps to and from the span's supports and P_R^n / P_L^n over n whole
 //! spans. Everything lives on the stack for up to [`INLINE_NODES`] distinct points.
 
-use super::semi_infinite::{matrix_power, mirror, semi_infinite};
+use super::semi_infinite::{
+    MAX_DOUBLING_STEPS, Tp, doubling, matrix_power_lanes, semi_infinite_lanes,
+};
 use super::{Loc, TrackError};
-use crate::model::exact_beam::BeamWaves;
-use crate::model::linalg::{C64, M2, TwoPort, inv2, mul2, mulv2, neg_solve2};
-use nalgebra::Vector2;
+use crate::model::exact_beam::{Segment, Waves};
+use crate::model::lanes::{Cx, Failures, Mask, Mat2, Real, Vec2};
+use crate::model::linalg::{C64, inv2};
 
 /// Nodes held on the stack per frequency (more use the heap).
 const INLINE_NODES: usize = 8;
@@ -46,16 +48,16 @@ pub(super) struct ExactChain {
 
 /// Maps of one node at one frequency (scaled DOFs), needed while its links are formed.
 #[derive(Clone, Copy, Debug)]
-struct NodeMaps {
+struct NodeMaps<R: Real> {
     /// Stiffness of everything left / right of the node.
-    lt: M2,
-    rt: M2,
+    lt: Mat2<R>,
+    rt: Mat2<R>,
     /// Moving right: node → next interface; own left interface → node.
-    up_r: M2,
-    down_r: M2,
+    up_r: Mat2<R>,
+    down_r: Mat2<R>,
     /// Moving left: node → own left interface; next interface → node.
-    up_l: M2,
-    down_l: M2,
+    up_l: Mat2<R>,
+    down_l: Mat2<R>,
 }
 
 /// The rail at one frequency: bending stiffness, ω and half a support stiffness.
@@ -67,13 +69,49 @@ pub(super) struct Rail {
     pub freq_hz: f64,
 }
 
+/// The rail per lane.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct RailLanes<R: Real> {
+    pub ei: Cx<R>,
+    pub omega: R,
+    pub half_support: Cx<R>,
+}
+
+/// Why a lane-wise solve stopped.
+#[derive(Clone, Debug, PartialEq)]
+pub(super) enum LaneFailure {
+    /// A singular block (first reason), in some lane.
+    Singular(&'static str),
+    /// A lane needs the doubling fallback, which runs one frequency at a time.
+    NeedScalar,
+    /// The doubling fallback failed (one frequency).
+    Track(TrackError),
+}
+
 /// Per-frequency results of the node sweep: node flexibilities G = (lt + rt)⁻¹ and the
 /// link maps u_{i+1} = to_next[i] u_i, u_i = from_next[i] u_{i+1}.
-struct Sweep<'a> {
-    g: &'a mut [M2],
-    to_next: &'a mut [M2],
-    from_next: &'a mut [M2],
-    u: &'a mut [Vector2<C64>],
+struct Sweep<'a, R: Real> {
+    g: &'a mut [Mat2<R>],
+    to_next: &'a mut [Mat2<R>],
+    from_next: &'a mut [Mat2<R>],
+    u: &'a mut [Vec2<R>],
+}
+
+/// Half a support added at the a end (`at_a`) or the b end of a segment's two-port.
+#[inline(always)]
+fn with_support<R: Real>(s: &Segment<R>, half: Cx<R>, at_a: bool) -> Tp<R> {
+    let (mut aa, mut bb) = (s.aa(), s.bb());
+    if at_a {
+        aa.a += half;
+    } else {
+        bb.a += half;
+    }
+    Tp {
+        aa,
+        ab: s.ab(),
+        ba: s.ba(),
+        bb,
+    }
 }
 
 impl ExactChain {
@@ -106,32 +144,40 @@ impl ExactChain {
         }
     }
 
-    fn waves(&self, rail: &Rail) -> BeamWaves {
-        BeamWaves::new(rail.ei, self.mass_kg_per_m, rail.omega, self.spacing_m)
+    #[inline(always)]
+    fn waves<R: Real>(&self, rail: &RailLanes<R>) -> Waves<R> {
+        Waves::new(rail.ei, self.mass_kg_per_m, rail.omega, self.spacing_m)
     }
 
-    /// One span with half a support at either end.
-    pub fn span(&self, rail: &Rail) -> Result<TwoPort, TrackError> {
-        let mut s = checked(self.waves(rail).segment(self.spacing_m), rail)?;
-        s.aa[(0, 0)] += rail.half_support;
-        s.bb[(0, 0)] += rail.half_support;
-        Ok(s)
+    /// One span with half a support at either end, and the lanes where it is not finite.
+    #[inline(always)]
+    pub fn span_lanes<R: Real>(&self, rail: &RailLanes<R>) -> (Tp<R>, R::Mask) {
+        let seg = self.waves(rail).segment(self.spacing_m);
+        let mut span = with_support(&seg, rail.half_support, true);
+        span.bb.a += rail.half_support;
+        (span, seg.not_finite())
     }
 
-    /// Receptances into `out` (column-major, node index per point in `point_node`).
-    pub fn receptance_into(
+    /// Receptances per lane into `out` (column-major, node index per point in
+    /// `point_node`), without heap allocation for up to [`INLINE_NODES`] nodes.
+    #[inline(always)]
+    pub fn receptance_lanes<R: Real>(
         &self,
-        rail: &Rail,
+        rail: &RailLanes<R>,
         point_node: &[usize],
         sources: &[usize],
-        out: &mut [C64],
-    ) -> Result<(), TrackError> {
+        out: &mut [Cx<R>],
+    ) -> Result<(), LaneFailure> {
         let m = self.nodes.len();
+        let z = Mat2::<R>::zero();
+        let v = Vec2 {
+            x: Cx::zero(),
+            y: Cx::zero(),
+        };
         if m <= INLINE_NODES {
-            let z = M2::zeros();
             let (mut g, mut tn, mut fnx) =
                 ([z; INLINE_NODES], [z; INLINE_NODES], [z; INLINE_NODES]);
-            let mut u = [Vector2::zeros(); INLINE_NODES];
+            let mut u = [v; INLINE_NODES];
             let sweep = Sweep {
                 g: &mut g[..m],
                 to_next: &mut tn[..m],
@@ -140,9 +186,8 @@ impl ExactChain {
             };
             self.solve(rail, sweep, point_node, sources, out)
         } else {
-            let z = M2::zeros();
             let (mut g, mut tn, mut fnx) = (vec![z; m], vec![z; m], vec![z; m]);
-            let mut u = vec![Vector2::zeros(); m];
+            let mut u = vec![v; m];
             let sweep = Sweep {
                 g: &mut g,
                 to_next: &mut tn,
@@ -153,83 +198,106 @@ impl ExactChain {
         }
     }
 
-    fn solve(
+    #[inline(always)]
+    fn solve<R: Real>(
         &self,
-        rail: &Rail,
-        sw: Sweep<'_>,
+        rail: &RailLanes<R>,
+        sw: Sweep<'_, R>,
         point_node: &[usize],
         sources: &[usize],
-        out: &mut [C64],
-    ) -> Result<(), TrackError> {
-        let sing = |what| TrackError::Singular {
-            freq_hz: rail.freq_hz,
-            what,
-        };
+        out: &mut [Cx<R>],
+    ) -> Result<(), LaneFailure> {
+        let mut fail = Failures::<R::Mask>::none();
         let waves = self.waves(rail);
-        let mut span = checked(waves.segment(self.spacing_m), rail)?;
-        span.aa[(0, 0)] += rail.half_support;
-        span.bb[(0, 0)] += rail.half_support;
-        let (k_right, p_right, _) = semi_infinite(&span, rail.freq_hz)?;
+        let (span, bad) = self.span_lanes(rail);
+        if bad.any() {
+            return Err(LaneFailure::Singular("clamped span resonance"));
+        }
+        let (mut k_right, mut p_right, rejected) = semi_infinite_lanes(&span);
+        if rejected.any() {
+            if R::LANES > 1 {
+                return Err(LaneFailure::NeedScalar);
+            }
+            // One frequency: doubling decides.
+            let s = span.lane(0);
+            let (k, _) = doubling(&s, MAX_DOUBLING_STEPS).ok_or(LaneFailure::Track(
+                TrackError::NotConverged { freq_hz: f64::NAN },
+            ))?;
+            let g = inv2(&(s.bb + k)).ok_or(LaneFailure::Singular("semi-infinite chain"))?;
+            let p = -(g * s.ba);
+            k_right = Mat2::from_fn(|_| k);
+            p_right = Mat2::from_fn(|_| p);
+        }
         // Mirror symmetry of the span: K_L = T K_R T, T = diag(1, −1).
-        let k_left = mirror(&k_right);
+        let k_left = k_right.mirror();
+        let half = rail.half_support;
 
         // Stiffness either side of a node from its own span, and the one-step maps
         // between the node and its span's supports.
-        let maps = |node: &Node| -> Result<NodeMaps, TrackError> {
+        let mut maps = |node: &Node| -> NodeMaps<R> {
             let Some((a, b)) = node.pieces else {
-                let i = M2::identity();
-                return Ok(NodeMaps {
+                let i = Mat2::identity();
+                return NodeMaps {
                     lt: k_left,
                     rt: k_right,
                     up_r: i,
                     down_r: i,
                     up_l: i,
                     down_l: i,
-                });
+                };
             };
-            // Left piece: support half at its a end; right piece: at its b end.
-            let mut lp = checked(waves.segment(a), rail)?;
+            let sa = waves.segment(a);
             // A node at mid-span has two equal pieces.
-            let mut rp = if a == b {
-                lp
-            } else {
-                checked(waves.segment(b), rail)?
-            };
-            lp.aa[(0, 0)] += rail.half_support;
-            rp.bb[(0, 0)] += rail.half_support;
-            let up_l = neg_solve2(&(lp.aa + k_left), &lp.ab).ok_or(sing("left piece"))?;
-            let lt = lp.bb + mul2(&lp.ba, &up_l);
-            let up_r = neg_solve2(&(rp.bb + k_right), &rp.ba).ok_or(sing("right piece"))?;
-            let rt = rp.aa + mul2(&rp.ab, &up_r);
-            Ok(NodeMaps {
+            let sb = if a == b { sa } else { waves.segment(b) };
+            fail.add(
+                sa.not_finite().or(sb.not_finite()),
+                "clamped sub-span resonance",
+            );
+            // Left piece: support half at its a end; right piece: at its b end.
+            let lp = with_support(&sa, half, true);
+            let rp = with_support(&sb, half, false);
+            let (up_l, b1) = lp.aa.add(&k_left).neg_solve(&lp.ab);
+            let lt = lp.bb.add(&lp.ba.mul(&up_l));
+            let (up_r, b2) = rp.bb.add(&k_right).neg_solve(&rp.ba);
+            let rt = rp.aa.add(&rp.ab.mul(&up_r));
+            let (down_r, b3) = lp.bb.add(&rt).neg_solve(&lp.ba);
+            let (down_l, b4) = rp.aa.add(&lt).neg_solve(&rp.ab);
+            fail.add(b1.or(b2), "partial span");
+            fail.add(b3.or(b4), "node");
+            NodeMaps {
                 lt,
                 rt,
                 up_r,
-                down_r: neg_solve2(&(lp.bb + rt), &lp.ba).ok_or(sing("node"))?,
+                down_r,
                 up_l,
-                down_l: neg_solve2(&(rp.aa + lt), &rp.ab).ok_or(sing("node"))?,
-            })
+                down_l,
+            }
         };
         let m = self.nodes.len();
-        let mut prev = maps(&self.nodes[0])?;
-        sw.g[0] = inv2(&(prev.lt + prev.rt)).ok_or(sing("node flexibility"))?;
+        let mut prev = maps(&self.nodes[0]);
+        let mut node_bad = R::Mask::splat(false);
+        let (g0, b0) = prev.lt.add(&prev.rt).inv();
+        sw.g[0] = g0;
+        node_bad = node_bad.or(b0);
         for i in 1..m {
-            let cur = maps(&self.nodes[i])?;
-            sw.g[i] = inv2(&(cur.lt + cur.rt)).ok_or(sing("node flexibility"))?;
+            let cur = maps(&self.nodes[i]);
+            let (gi, bi) = cur.lt.add(&cur.rt).inv();
+            sw.g[i] = gi;
+            node_bad = node_bad.or(bi);
             let (to_next, from_next) = match self.links[i - 1] {
                 Link::Inner(len) => {
-                    let p = checked(waves.segment(len), rail)?;
-                    (
-                        neg_solve2(&(p.bb + cur.rt), &p.ba).ok_or(sing("link"))?,
-                        neg_solve2(&(p.aa + prev.lt), &p.ab).ok_or(sing("link"))?,
-                    )
+                    let p = waves.segment(len);
+                    let (t, b1) = p.bb().add(&cur.rt).neg_solve(&p.ba());
+                    let (f, b2) = p.aa().add(&prev.lt).neg_solve(&p.ab());
+                    node_bad = node_bad.or(b1).or(b2).or(p.not_finite());
+                    (t, f)
                 }
                 Link::Across(n) => {
                     // P_L^n = T P_R^n T (mirror symmetry).
-                    let pn = matrix_power(&p_right, n);
+                    let pn = matrix_power_lanes(&p_right, n);
                     (
-                        mul2(&cur.down_r, &mul2(&pn, &prev.up_r)),
-                        mul2(&prev.down_l, &mul2(&mirror(&pn), &cur.up_l)),
+                        cur.down_r.mul(&pn.mul(&prev.up_r)),
+                        prev.down_l.mul(&pn.mirror().mul(&cur.up_l)),
                     )
                 }
             };
@@ -237,40 +305,95 @@ impl ExactChain {
             sw.from_next[i - 1] = from_next;
             prev = cur;
         }
+        fail.add(node_bad, "node flexibility");
+        if let Some(what) = fail.first {
+            return Err(LaneFailure::Singular(what));
+        }
         let np = point_node.len();
         let u = sw.u;
         for (s, &src) in sources.iter().enumerate() {
-            let j = *point_node.get(src).ok_or(TrackError::BadIndex(src))?;
-            u[j] = sw.g[j].column(0).into_owned();
+            let j = *point_node
+                .get(src)
+                .ok_or(LaneFailure::Track(TrackError::BadIndex(src)))?;
+            u[j] = Vec2 {
+                x: sw.g[j].a,
+                y: sw.g[j].c,
+            };
             for k in j + 1..m {
-                u[k] = mulv2(&sw.to_next[k - 1], &u[k - 1]);
+                u[k] = sw.to_next[k - 1].mulv(&u[k - 1]);
             }
             for k in (0..j).rev() {
-                u[k] = mulv2(&sw.from_next[k], &u[k + 1]);
+                u[k] = sw.from_next[k].mulv(&u[k + 1]);
             }
             let col = &mut out[s * np..(s + 1) * np];
             for (o, &node) in col.iter_mut().zip(point_node) {
-                *o = u[node][0];
+                *o = u[node].x;
             }
+        }
+        Ok(())
+    }
+
+    /// One span with half a support at either end (one frequency).
+    pub fn span(&self, rail: &Rail) -> Result<crate::model::linalg::TwoPort, TrackError> {
+        let (span, bad) = self.span_lanes::<f64>(&rail.lanes());
+        if bad {
+            return Err(TrackError::Singular {
+                freq_hz: rail.freq_hz,
+                what: "clamped span resonance",
+            });
+        }
+        Ok(span.lane(0))
+    }
+
+    /// Receptances into `out` (column-major, node index per point in `point_node`), one
+    /// frequency.
+    pub fn receptance_into(
+        &self,
+        rail: &Rail,
+        point_node: &[usize],
+        sources: &[usize],
+        out: &mut [C64],
+    ) -> Result<(), TrackError> {
+        let z = Cx::<f64>::zero();
+        let np = point_node.len();
+        let mut buf = [z; 4 * INLINE_NODES];
+        let mut heap = Vec::new();
+        let lanes: &mut [Cx<f64>] = if out.len() <= buf.len() {
+            &mut buf[..out.len()]
+        } else {
+            heap.resize(out.len(), z);
+            &mut heap
+        };
+        debug_assert_eq!(out.len(), np * sources.len());
+        self.receptance_lanes(&rail.lanes(), point_node, sources, lanes)
+            .map_err(|e| match e {
+                LaneFailure::Singular(what) => TrackError::Singular {
+                    freq_hz: rail.freq_hz,
+                    what,
+                },
+                LaneFailure::Track(TrackError::NotConverged { .. }) => TrackError::NotConverged {
+                    freq_hz: rail.freq_hz,
+                },
+                LaneFailure::Track(e) => e,
+                // One lane takes the doubling fallback itself and never asks for this.
+                LaneFailure::NeedScalar => TrackError::Singular {
+                    freq_hz: rail.freq_hz,
+                    what: "lane fallback",
+                },
+            })?;
+        for (o, l) in out.iter_mut().zip(lanes.iter()) {
+            *o = l.lane(0);
         }
         Ok(())
     }
 }
 
-/// A segment whose entries are finite (an undamped clamped–clamped resonance is not).
-fn checked(s: TwoPort, rail: &Rail) -> Result<TwoPort, TrackError> {
-    let finite = |m: &M2| {
-        m[(0, 0)].is_finite()
-            && m[(0, 1)].is_finite()
-            && m[(1, 0)].is_finite()
-            && m[(1, 1)].is_finite()
-    };
-    if finite(&s.aa) && finite(&s.ab) {
-        Ok(s)
-    } else {
-        Err(TrackError::Singular {
-            freq_hz: rail.freq_hz,
-            what: "clamped span resonance",
-        })
+impl Rail {
+    fn lanes(&self) -> RailLanes<f64> {
+        RailLanes {
+            ei: Cx::splat(self.ei),
+            omega: self.omega,
+            half_support: Cx::splat(self.half_support),
+        }
     }
 }

@@ -15,10 +15,11 @@ mod element_chain;
 mod exact_chain;
 pub mod semi_infinite;
 
+use super::lanes::{Cx, Real};
 use super::linalg::{C64, M2, TwoPort, inv2};
 use super::track::{LIMITING_ABSORPTION, NODE_MERGE_M, SpanModel, Track};
 use element_chain::ElementChain;
-use exact_chain::{ExactChain, Rail};
+use exact_chain::{ExactChain, Rail, RailLanes};
 use nalgebra::{DMatrix, Matrix4};
 pub use semi_infinite::doubling;
 use semi_infinite::{MAX_DOUBLING_STEPS, mirror};
@@ -202,6 +203,38 @@ impl InfiniteTrack {
             k_left: mirror(&k_right),
             doubling_steps: steps,
         })
+    }
+
+    /// Whether [`receptance_lanes`](Self::receptance_lanes) serves this track (exact spans).
+    pub fn has_lanes(&self) -> bool {
+        matches!(self.chain, Chain::Exact(_))
+    }
+
+    /// [`receptance_into`](Self::receptance_into) for one frequency per lane, bit for bit
+    /// the same values. `Err(())` if the track has element spans or some lane needs the
+    /// one-frequency path (a singular block or the doubling fallback): the caller then
+    /// takes those frequencies one at a time, which also gives the proper error.
+    #[inline(always)]
+    pub fn receptance_lanes<R: Real>(
+        &self,
+        freq_hz: R,
+        sources: &[usize],
+        out: &mut [Cx<R>],
+    ) -> Result<(), ()> {
+        let Chain::Exact(c) = &self.chain else {
+            return Err(());
+        };
+        if out.len() != self.point_count() * sources.len() {
+            return Err(());
+        }
+        let one = self.rail(0.0);
+        let rail = RailLanes {
+            ei: Cx::splat(one.ei),
+            omega: freq_hz * (2.0 * PI),
+            half_support: Cx::from_fn(|i| self.track.support_stiffness(freq_hz.lane(i)) * 0.5),
+        };
+        c.receptance_lanes(&rail, &self.point_node, sources, out)
+            .map_err(|_| ())
     }
 
     /// Receptance (m/N) at one frequency: entry (p, s) is the vertical displacement at point

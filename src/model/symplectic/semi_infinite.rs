@@ -4,7 +4,8 @@
 //! propagators").
 
 use super::TrackError;
-use crate::model::linalg::{C64, M2, TwoPort, csqrt, inv2, max_abs};
+use crate::model::lanes::{Cx, Mask, Mat2, Real, csqrt};
+use crate::model::linalg::{M2, TwoPort, inv2, max_abs};
 
 /// Most doubling steps tried (2⁹⁰ spans: beyond any decay length the floor on the
 /// loss factor allows).
@@ -86,6 +87,37 @@ fn sym_product_t(x: &M2, y: &M2) -> M2 {
     M2::new(p00, p01, p01, p11)
 }
 
+/// A two-port per lane (blocks as in [`TwoPort`]).
+#[derive(Clone, Copy, Debug)]
+pub struct Tp<R: Real> {
+    pub aa: Mat2<R>,
+    pub ab: Mat2<R>,
+    pub ba: Mat2<R>,
+    pub bb: Mat2<R>,
+}
+
+impl<R: Real> Tp<R> {
+    /// Lane `i` as a two-port.
+    pub fn lane(&self, i: usize) -> TwoPort {
+        TwoPort {
+            aa: self.aa.lane(i),
+            ab: self.ab.lane(i),
+            ba: self.ba.lane(i),
+            bb: self.bb.lane(i),
+        }
+    }
+
+    /// From a two-port (every lane alike; tests and the scalar API).
+    pub fn splat(t: &TwoPort) -> Self {
+        Tp {
+            aa: Mat2::from_fn(|_| t.aa),
+            ab: Mat2::from_fn(|_| t.ab),
+            ba: Mat2::from_fn(|_| t.ba),
+            bb: Mat2::from_fn(|_| t.bb),
+        }
+    }
+}
+
 /// K_R from the two right-decaying propagation constants, without iteration.
 ///
 /// Waves u_n = μⁿφ of the chain satisfy (K_ba + μE + μ²K_ab)φ = 0, E = K_aa + K_bb; its
@@ -96,69 +128,76 @@ fn sym_product_t(x: &M2, y: &M2) -> M2 {
 /// K_ba + E P + K_ab P² = 0 into the linear one (E + sK_ab) P = pK_ab − K_ba; then
 /// K_R = K_aa + K_ab P. Only s and p enter, so a degenerate pair μ₁ ≈ μ₂ is harmless.
 ///
-/// None where the linear system is singular or the result is not finite.
-pub fn closed_form_k_right(span: &TwoPort) -> Option<M2> {
+/// Returns K_R and the lanes where the linear system is singular or K_R not finite.
+#[inline(always)]
+pub fn closed_form_lanes<R: Real>(span: &Tp<R>) -> (Mat2<R>, R::Mask) {
     let a = &span.ab;
-    let e = span.aa + span.bb;
-    let (a00, a01, a10, a11) = (a[(0, 0)], a[(0, 1)], a[(1, 0)], a[(1, 1)]);
-    let (e00, e01, e11) = (e[(0, 0)], e[(0, 1)], e[(1, 1)]);
-    let c0 = a00 * a11 - a01 * a10;
-    let c1 = a00 * e11 + e00 * a11 - e01 * (a10 + a01);
-    let c2 = 2.0 * a00 * a11 + e00 * e11 - a10 * a10 - e01 * e01 - a01 * a01;
+    let e = span.aa.add(&span.bb);
+    let c0 = a.a * a.d - a.b * a.c;
+    let c1 = a.a * e.d + e.a * a.d - e.b * (a.c + a.b);
+    let c2 = a.a * a.d * 2.0 + e.a * e.d - a.c * a.c - e.b * e.b - a.b * a.b;
     // Stable roots of c0 ν² + c1 ν + (c2 − 2c0) = 0.
-    let cc = c2 - 2.0 * c0;
-    let disc = csqrt(c1 * c1 - 4.0 * c0 * cc);
-    let q = if (c1 + disc).l1_norm() >= (c1 - disc).l1_norm() {
-        -(c1 + disc) * 0.5
-    } else {
-        -(c1 - disc) * 0.5
-    };
-    let nu = [q / c0, cc / q];
+    let cc = c2 - c0 * 2.0;
+    let disc = csqrt(c1 * c1 - c0 * cc * 4.0);
+    let (plus, minus) = (c1 + disc, c1 - disc);
+    let q = Cx::select(plus.l1_norm().ge(minus.l1_norm()), plus, minus) * -0.5;
     // Decaying root of μ² − νμ + 1 = 0: the other root is the larger, computed stably.
-    let decaying = |nu: C64| {
+    let decaying = |nu: Cx<R>| {
         let d = csqrt(nu * nu - 4.0);
-        let big = if (nu + d).l1_norm() >= (nu - d).l1_norm() {
-            (nu + d) * 0.5
-        } else {
-            (nu - d) * 0.5
-        };
-        1.0 / big
+        let (plus, minus) = (nu + d, nu - d);
+        (Cx::select(plus.l1_norm().ge(minus.l1_norm()), plus, minus) * 0.5).inv()
     };
-    let (mu1, mu2) = (decaying(nu[0]), decaying(nu[1]));
+    let (mu1, mu2) = (decaying(q / c0), decaying(cc / q));
     let s = mu1 + mu2;
     let p = mu1 * mu2;
-    let m = e + a * s;
-    let n = a * p - span.ba;
-    let prop = inv2(&m)? * n;
-    let k = span.aa + a * prop;
-    let off = (k[(0, 1)] + k[(1, 0)]) * 0.5;
-    let k = M2::new(k[(0, 0)], off, off, k[(1, 1)]);
-    k.iter().all(|v| v.is_finite()).then_some(k)
+    let m = e.add(&a.scale(s));
+    let n = a.scale(p).sub(&span.ba);
+    let (g, singular) = m.inv();
+    let k = span.aa.add(&a.mul(&g.mul(&n)));
+    let off = (k.b + k.c) * 0.5;
+    let k = Mat2::new(k.a, off, off, k.d);
+    (k, singular.or(k.is_finite().not()))
 }
 
 /// Riccati residual accepted from the closed form, relative to ‖K_R‖ (its round-off is
 /// ~1e-14; the invariant tests ask 1e-10).
 const CLOSED_FORM_RESIDUAL: f64 = 1e-11;
 
-/// K_R and P_R of the semi-infinite chain of `span`s. The closed form is accepted if it is
-/// a fixed point of the Riccati map K ↦ K_aa + K_ab P(K), P(K) = −(K_bb + K)⁻¹K_ba, to
-/// [`CLOSED_FORM_RESIDUAL`], and passive (Im K_R positive semidefinite to 1e-9 relative:
-/// a growing wave picked by mistake where |μ| ≈ 1 radiates power *out* of the chain, an
-/// O(1) violation); otherwise doubling decides. Returns (K_R, P_R, doubling steps, 0 if
-/// the closed form was accepted).
+/// K_R and P_R of the semi-infinite chain of `span`s by the closed form, and the lanes
+/// where it is not accepted. Accepted if it is a fixed point of the Riccati map
+/// K ↦ K_aa + K_ab P(K), P(K) = −(K_bb + K)⁻¹K_ba, to [`CLOSED_FORM_RESIDUAL`], and
+/// passive (Im K_R positive semidefinite to 1e-9 relative: a growing wave picked by
+/// mistake where |μ| ≈ 1 radiates power *out* of the chain, an O(1) violation).
+#[inline(always)]
+pub fn semi_infinite_lanes<R: Real>(span: &Tp<R>) -> (Mat2<R>, Mat2<R>, R::Mask) {
+    let (k, bad) = closed_form_lanes(span);
+    let (g, singular) = span.bb.add(&k).inv();
+    let p = g.mul(&span.ba).neg();
+    let res = span.aa.add(&span.ab.mul(&p)).sub(&k);
+    let scale = k.max_abs();
+    let tol = scale * 1e-9;
+    let (i00, i01, i11) = (k.a.im, k.b.im, k.d.im);
+    let passive = i00
+        .ge(-tol)
+        .and(i11.ge(-tol))
+        .and((i00 * i11 - i01 * i01).ge(-(tol * scale)));
+    let accepted = res.max_abs().le(scale * CLOSED_FORM_RESIDUAL).and(passive);
+    (k, p, accepted.not().or(bad).or(singular))
+}
+
+/// [`closed_form_lanes`] for one two-port.
+pub fn closed_form_k_right(span: &TwoPort) -> Option<M2> {
+    let (k, bad) = closed_form_lanes::<f64>(&Tp::splat(span));
+    (!bad).then(|| k.lane(0))
+}
+
+/// K_R and P_R of the semi-infinite chain of `span`s: the closed form
+/// ([`semi_infinite_lanes`]) where it is accepted, doubling otherwise. Returns (K_R, P_R,
+/// doubling steps, 0 if the closed form was accepted).
 pub fn semi_infinite(span: &TwoPort, freq_hz: f64) -> Result<(M2, M2, usize), TrackError> {
-    if let Some(k) = closed_form_k_right(span)
-        && let Some(g) = inv2(&(span.bb + k))
-    {
-        let p = -(g * span.ba);
-        let res = span.aa + span.ab * p - k;
-        let scale = max_abs(&k);
-        let tol = 1e-9 * scale;
-        let (i00, i01, i11) = (k[(0, 0)].im, k[(0, 1)].im, k[(1, 1)].im);
-        let passive = i00 >= -tol && i11 >= -tol && i00 * i11 - i01 * i01 >= -tol * scale;
-        if max_abs(&res) <= CLOSED_FORM_RESIDUAL * scale && passive {
-            return Ok((k, p, 0));
-        }
+    let (k, p, rejected) = semi_infinite_lanes::<f64>(&Tp::splat(span));
+    if !rejected {
+        return Ok((k.lane(0), p.lane(0), 0));
     }
     let (k, steps) =
         doubling(span, MAX_DOUBLING_STEPS).ok_or(TrackError::NotConverged { freq_hz })?;
@@ -179,22 +218,21 @@ pub fn mirror(m: &M2) -> M2 {
 /// d = det P) with (α, β) found by binary powering of such pairs: O(log n) scalar
 /// operations. With |eig P| < 1 every intermediate decays, so nothing grows that could
 /// swamp the result.
-pub fn matrix_power(p: &M2, n: u64) -> M2 {
+#[inline(always)]
+pub fn matrix_power_lanes<R: Real>(p: &Mat2<R>, n: u64) -> Mat2<R> {
     match n {
-        0 => M2::identity(),
+        0 => Mat2::identity(),
         1 => *p,
         _ => {
-            let s = p[(0, 0)] + p[(1, 1)];
-            let d = p[(0, 0)] * p[(1, 1)] - p[(0, 1)] * p[(1, 0)];
-            let one = C64::new(1.0, 0.0);
-            let zero = C64::new(0.0, 0.0);
+            let s = p.a + p.d;
+            let d = p.a * p.d - p.b * p.c;
             // (a P + b I)(c P + e I) = (a c s + a e + b c) P + (b e − a c d) I.
-            let mul = |(a, b): (C64, C64), (c, e): (C64, C64)| {
+            let mul = |(a, b): (Cx<R>, Cx<R>), (c, e): (Cx<R>, Cx<R>)| {
                 let ac = a * c;
                 (ac * s + a * e + b * c, b * e - ac * d)
             };
-            let mut result = (zero, one);
-            let mut base = (one, zero);
+            let mut result = (Cx::zero(), Cx::real(1.0));
+            let mut base = (Cx::real(1.0), Cx::zero());
             let mut k = n;
             while k > 0 {
                 if k & 1 == 1 {
@@ -205,14 +243,22 @@ pub fn matrix_power(p: &M2, n: u64) -> M2 {
                     base = mul(base, base);
                 }
             }
-            p * result.0 + M2::identity() * result.1
+            let (alpha, beta) = result;
+            let pa = p.scale(alpha);
+            Mat2::new(pa.a + beta, pa.b, pa.c, pa.d + beta)
         }
     }
+}
+
+/// [`matrix_power_lanes`] for one matrix.
+pub fn matrix_power(p: &M2, n: u64) -> M2 {
+    matrix_power_lanes::<f64>(&Mat2::from_fn(|_| *p), n).lane(0)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::linalg::C64;
 
     /// Cayley–Hamilton powers against plain repeated multiplication (independent
     /// arithmetic), for a non-normal propagator with eigenvalues 0.9 and 0.2i: agree to
