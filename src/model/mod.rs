@@ -1,6 +1,7 @@
 //! Physics engine: everything here is pure computation in SI units, no I/O.
 
 pub mod contact;
+pub mod contact_filter;
 pub mod exact_beam;
 pub mod fem;
 pub mod irregularity;
@@ -9,6 +10,7 @@ pub mod linalg;
 pub mod modes;
 pub mod pad;
 pub mod pem;
+pub mod roughness;
 pub mod symplectic;
 pub mod track;
 pub mod vehicle;

@@ -55,6 +55,7 @@ pub fn aar5() -> Irregularity {
     Irregularity {
         spectrum: Spectrum::Aar { grade: 5 },
         extrapolate: Extrapolate::Formula,
+        contact_filter: None,
     }
 }
 
