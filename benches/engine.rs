@@ -5,11 +5,17 @@
 //!   span model) and for the paper's 7-element spans;
 //! - receptance of the 4 contacts + sensor over the same grid, symplectic vs a
 //!   finite-element rail just long enough for ≤ 1 % agreement (target ratio ≥ 100×);
-//! - natural frequencies, 20 modes with the fixed-point iteration (target ≤ 5 ms).
+//! - natural frequencies, 20 modes with the fixed-point iteration (target ≤ 5 ms);
+//! - the coupled solve over the grid on 1 and 2 threads (`condense_grid_threads`, what
+//!   the `parallel` feature uses; bit for bit the same values, tests/pem.rs);
+//! - peak heap memory of one full prediction, from a counting global allocator (printed
+//!   to stderr before the timings).
 
 use criterion::{Criterion, criterion_group, criterion_main};
+use std::alloc::{GlobalAlloc, Layout, System};
 use std::hint::black_box;
 use std::path::Path;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use symtrack::config;
 use symtrack::model::fem::FiniteTrack;
 use symtrack::model::modes::natural_frequencies;
@@ -18,6 +24,51 @@ use symtrack::model::track::SpanModel;
 use symtrack::predict::{
     EngineInputs, FrequencyGrid, PreparedTrack, coupled_model, predict, predict_prepared,
 };
+
+/// The system allocator, counting live and peak heap bytes (for the peak-memory figure).
+struct Counting;
+static LIVE: AtomicUsize = AtomicUsize::new(0);
+static PEAK: AtomicUsize = AtomicUsize::new(0);
+
+// SAFETY: every call is forwarded to `System` unchanged; only counters are added.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        let p = unsafe { System.alloc(l) };
+        if !p.is_null() {
+            let now = LIVE.fetch_add(l.size(), Ordering::Relaxed) + l.size();
+            PEAK.fetch_max(now, Ordering::Relaxed);
+        }
+        p
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        unsafe { System.dealloc(p, l) };
+        LIVE.fetch_sub(l.size(), Ordering::Relaxed);
+    }
+    unsafe fn realloc(&self, p: *mut u8, l: Layout, new: usize) -> *mut u8 {
+        let q = unsafe { System.realloc(p, l, new) };
+        if !q.is_null() {
+            if new >= l.size() {
+                let now = LIVE.fetch_add(new - l.size(), Ordering::Relaxed) + new - l.size();
+                PEAK.fetch_max(now, Ordering::Relaxed);
+            } else {
+                LIVE.fetch_sub(l.size() - new, Ordering::Relaxed);
+            }
+        }
+        q
+    }
+}
+
+#[global_allocator]
+static ALLOC: Counting = Counting;
+
+/// Heap bytes `f` needs above what is live when it starts (peak) and what it leaves (the
+/// result it returns is dropped inside, so that is 0 for a leak-free call).
+fn peak_heap_bytes(f: impl FnOnce()) -> usize {
+    let base = LIVE.load(Ordering::Relaxed);
+    PEAK.store(base, Ordering::Relaxed);
+    f();
+    PEAK.load(Ordering::Relaxed) - base
+}
 
 const GRID: FrequencyGrid = FrequencyGrid {
     fmin_hz: 0.5,
@@ -50,6 +101,19 @@ fn bench_predict(c: &mut Criterion) {
     for sm in [SpanModel::Exact, SpanModel::Elements] {
         let inp = inputs(sm);
         let name = label(sm);
+        let peak = peak_heap_bytes(|| {
+            black_box(predict(&inp, inp.speed_mps, &GRID, 1000.0).unwrap());
+        });
+        let prepared_bytes = peak_heap_bytes(|| {
+            let p = PreparedTrack::new(&inp, &GRID).unwrap();
+            let r = predict_prepared(&p, &inp, inp.speed_mps, &GRID, 1000.0).unwrap();
+            black_box((p, r));
+        });
+        eprintln!(
+            "peak heap of one full prediction ({name}): {:.2} MiB; preparing + one prepared prediction: {:.2} MiB",
+            peak as f64 / 1048576.0,
+            prepared_bytes as f64 / 1048576.0
+        );
         g.bench_function(format!("full_4096_log_0.5-2000Hz/{name}"), |b| {
             b.iter(|| black_box(predict(&inp, inp.speed_mps, &GRID, 1000.0).unwrap()))
         });
@@ -149,5 +213,36 @@ fn bench_modes(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench_predict, bench_receptance, bench_modes);
+fn bench_threads(c: &mut Criterion) {
+    let freq = GRID.frequencies();
+    let mut g = c.benchmark_group("condense_grid_4096");
+    g.sample_size(30);
+    for sm in [SpanModel::Exact, SpanModel::Elements] {
+        let inp = inputs(sm);
+        let model = coupled_model(&inp, inp.speed_mps).unwrap();
+        for threads in [1, 2] {
+            g.bench_function(format!("{}/threads_{threads}", label(sm)), |b| {
+                b.iter(|| {
+                    let mut n = 0;
+                    model
+                        .condense_grid_threads(&freq, threads, |c| {
+                            black_box(&c);
+                            n += 1;
+                        })
+                        .unwrap();
+                    n
+                })
+            });
+        }
+    }
+    g.finish();
+}
+
+criterion_group!(
+    benches,
+    bench_predict,
+    bench_threads,
+    bench_receptance,
+    bench_modes
+);
 criterion_main!(benches);

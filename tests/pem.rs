@@ -401,3 +401,51 @@ fn batched_grid_equals_one_frequency_solve_bit_for_bit() {
         }
     }
 }
+
+/// The grid split over threads (`condense_grid_threads`, what the `parallel` feature uses)
+/// gives bit for bit the one-thread values, in grid order, for the exact-span (batched)
+/// and the element-span (one frequency at a time) tracks; 2051 frequencies so that 2 and
+/// 3 threads both get parts of unequal length that are not multiples of 4 at the end.
+/// Plumbing (same kernels), but it pins the ordering and the split: a lost, duplicated or
+/// reordered frequency, or any cross-thread shared state, would show here.
+#[test]
+fn threaded_grid_equals_one_thread_bit_for_bit() {
+    use symtrack::model::track::SpanModel;
+    let freq: Vec<f64> = (0..2051)
+        .map(|i| 0.5 * (4000.0_f64).powf(i as f64 / 2050.0))
+        .collect();
+    let bits = |z: &C64| (z.re.to_bits(), z.im.to_bits());
+    for span_model in [SpanModel::Exact, SpanModel::Elements] {
+        let mut t = paper_track(PAPER_SPACING_M, true);
+        t.span_model = span_model;
+        let m = CoupledModel::new(
+            metro_vehicle(),
+            HERTZ_N_PER_M,
+            &t,
+            TrackMethod::Symplectic,
+            aar5(),
+            SPEED_MPS,
+            PAPER_SPACING_M / 2.0,
+            0.3,
+        )
+        .unwrap();
+        let mut one = Vec::new();
+        m.condense_grid_threads(&freq, 1, |c| one.push(c)).unwrap();
+        for threads in [2, 3] {
+            let mut many = Vec::new();
+            m.condense_grid_threads(&freq, threads, |c| many.push(c))
+                .unwrap();
+            assert_eq!(many.len(), freq.len());
+            for (a, b) in one.iter().zip(&many) {
+                assert_eq!(a.freq_hz.to_bits(), b.freq_hz.to_bits());
+                for (ra, rb) in a.response_matrix().iter().zip(b.response_matrix()) {
+                    assert_eq!(
+                        ra.map(|z| bits(&z)),
+                        rb.map(|z| bits(&z)),
+                        "{threads} threads"
+                    );
+                }
+            }
+        }
+    }
+}

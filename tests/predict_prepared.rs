@@ -5,6 +5,7 @@ use std::f64::consts::PI;
 use std::path::Path;
 use symtrack::model::pad::PadDamping;
 use symtrack::model::pem::TrackMethod;
+use symtrack::model::track::SpanModel;
 use symtrack::predict::*;
 
 fn paper(generator: bool) -> EngineInputs {
@@ -73,21 +74,32 @@ const GRID: FrequencyGrid = FrequencyGrid {
     log: true,
 };
 
-/// The prepared path must reproduce `predict` exactly: it evaluates the same functions
+/// The prepared path must reproduce `predict` exactly (element and exact spans, the
+/// latter through the batched 4-lane solve): it evaluates the same functions
 /// on the same operands (receptances and condensation are speed-independent), so any
 /// difference at all, even one ulp, would mean a speed-dependent quantity was cached or
 /// frequencies were mismatched. Speeds span the monitor's accepted range.
 #[test]
 fn prepared_prediction_is_bit_identical_to_predict() {
     let speeds = [0.5, 13.9, 22.2, 41.7, 83.3, 150.0];
-    for generator in [false, true] {
-        let inputs = paper(generator);
+    for (generator, span_model) in [
+        (false, SpanModel::Elements),
+        (true, SpanModel::Elements),
+        (false, SpanModel::Exact),
+        (true, SpanModel::Exact),
+    ] {
+        let mut inputs = paper(generator);
+        inputs.track.span_model = span_model;
         let prepared = PreparedTrack::new(&inputs, &GRID).unwrap();
         assert!(prepared.matches(&inputs, &GRID));
         for v in speeds {
             let a = predict(&inputs, v, &GRID, 1000.0).unwrap();
             let b = predict_prepared(&prepared, &inputs, v, &GRID, 1000.0).unwrap();
-            assert_bit_identical(&a, &b, &format!("generator {generator}, {v} m/s"));
+            assert_bit_identical(
+                &a,
+                &b,
+                &format!("generator {generator}, {span_model:?} spans, {v} m/s"),
+            );
         }
         // The irregularity is free too (the monitor switches class per track state).
         let mut other = inputs.clone();

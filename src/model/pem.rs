@@ -83,6 +83,10 @@ pub struct CondensedFrequency {
     response: [[C64; 4]; RESPONSE_COUNT],
 }
 
+/// Fewest frequencies per thread in [`CoupledModel::condense_grid_threads`] (about
+/// 0.2 ms of work at ~0.4 µs per frequency, well above a thread's spawn and join).
+pub const MIN_FREQUENCIES_PER_THREAD: usize = 512;
+
 /// Rows of [`CondensedFrequency::response_matrix`]: the vehicle DOFs
 /// `[z_c, φ_c, z_t1, φ_t1, z_t2, φ_t2, z_w1..z_w4]` (m, rad), the rail at the four
 /// contacts and at the sensor (m), the four contact forces (N).
@@ -333,7 +337,67 @@ impl CoupledModel {
     /// processor has it): bit for bit the values of `condense_at`, since every lane does
     /// the same IEEE operations. A batch with any lane needing the one-frequency path
     /// (singular block, doubling fallback) is redone one frequency at a time.
+    ///
+    /// With the cargo feature `parallel` the grid is split over
+    /// [`std::thread::available_parallelism`] threads
+    /// ([`condense_grid_threads`](Self::condense_grid_threads)); the values are the same
+    /// bit for bit, since every frequency is computed independently of the others.
     pub fn condense_grid(
+        &self,
+        freq_hz: &[f64],
+        sink: impl FnMut(CondensedFrequency),
+    ) -> Result<(), SolveError> {
+        #[cfg(feature = "parallel")]
+        {
+            let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+            self.condense_grid_threads(freq_hz, threads, sink)
+        }
+        #[cfg(not(feature = "parallel"))]
+        self.condense_grid_serial(freq_hz, sink)
+    }
+
+    /// [`condense_grid`](Self::condense_grid) on `threads` scoped threads, each taking one
+    /// contiguous part of the grid (a multiple of [`WIDTH`] frequencies); the results are
+    /// handed to `sink` in grid order once all parts are done, and the error is the first
+    /// failing frequency's in grid order, as in the serial solve. Grids shorter than
+    /// [`MIN_FREQUENCIES_PER_THREAD`] per thread use fewer threads (the spawn costs
+    /// ~10–50 µs per thread). Same values bit for bit as one thread.
+    pub fn condense_grid_threads(
+        &self,
+        freq_hz: &[f64],
+        threads: usize,
+        mut sink: impl FnMut(CondensedFrequency),
+    ) -> Result<(), SolveError> {
+        let threads = threads
+            .min(freq_hz.len() / MIN_FREQUENCIES_PER_THREAD)
+            .max(1);
+        if threads == 1 {
+            return self.condense_grid_serial(freq_hz, sink);
+        }
+        let part = freq_hz.len().div_ceil(threads).div_ceil(WIDTH) * WIDTH;
+        let parts: Vec<Result<Vec<CondensedFrequency>, SolveError>> = std::thread::scope(|s| {
+            let handles: Vec<_> = freq_hz
+                .chunks(part)
+                .map(|ch| {
+                    s.spawn(move || {
+                        let mut v = Vec::with_capacity(ch.len());
+                        self.condense_grid_serial(ch, |c| v.push(c)).map(|()| v)
+                    })
+                })
+                .collect();
+            handles
+                .into_iter()
+                .map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
+                .collect()
+        });
+        for p in parts {
+            p?.into_iter().for_each(&mut sink);
+        }
+        Ok(())
+    }
+
+    /// [`condense_grid`](Self::condense_grid) on the calling thread.
+    fn condense_grid_serial(
         &self,
         freq_hz: &[f64],
         mut sink: impl FnMut(CondensedFrequency),
