@@ -2,8 +2,10 @@
 
 pub mod contact;
 pub mod contact_filter;
+pub mod exact_beam;
 pub mod fem;
 pub mod irregularity;
+pub mod lanes;
 pub mod linalg;
 pub mod modes;
 pub mod pad;

@@ -14,11 +14,14 @@
 
 use super::fem::{FemError, FiniteTrack};
 use super::irregularity::Irregularity;
+use super::lanes::{Cx, F4, Mask, Real, WIDTH};
 use super::linalg::C64;
 use super::symplectic::{InfiniteTrack, TrackError};
 use super::track::Track;
-use super::vehicle::{Mat10, Vehicle, dynamic_stiffness};
-use nalgebra::{Const, LU, SMatrix, SVector};
+use super::vehicle::{
+    Mat10, Vehicle, condense_onto_wheels_lanes, dynamic_stiffness, has_suspension_pattern,
+};
+use nalgebra::{SMatrix, SVector};
 use std::f64::consts::PI;
 
 /// How the rail receptance is obtained.
@@ -65,9 +68,10 @@ pub struct PseudoResponse {
 }
 
 /// Excitation-independent quantities of the coupled solve at one frequency
-/// ([`CoupledModel::condense`]): rail receptances, vehicle condensation and the factorised
-/// 4×4 coupled matrix. Depends on the track, the vehicle, k_h, the contact/sensor positions
-/// and the frequency — not on the speed or the irregularity spectrum.
+/// ([`CoupledModel::condense`]): rail receptances and the matrix taking the pseudo
+/// excitation at the four wheels to every response. Depends on the track, the vehicle,
+/// k_h, the contact/sensor positions and the frequency — not on the speed or the
+/// irregularity spectrum.
 #[derive(Clone, Debug)]
 pub struct CondensedFrequency {
     pub freq_hz: f64,
@@ -75,20 +79,50 @@ pub struct CondensedFrequency {
     pub h: SMatrix<C64, 4, 4>,
     /// Sensor–contact receptance row h_s (m/N).
     pub hs: [C64; 4],
-    hertz_n_per_m: f64,
-    /// D_ss⁻¹ D_sw (sprung DOFs per wheel displacement).
-    x: SMatrix<C64, 6, 4>,
-    /// Vehicle dynamic stiffness at the wheels K_w.
-    kw: SMatrix<C64, 4, 4>,
-    /// LU factors of (I + k_h H) K_w + k_h I.
-    a_lu: LU<C64, Const<4>, Const<4>>,
+    /// Response per unit irregularity at each wheel, rows in [`RESPONSE_ROWS`] order.
+    response: [[C64; 4]; RESPONSE_COUNT],
 }
+
+/// Fewest frequencies per thread in [`CoupledModel::condense_grid_threads`] (about
+/// 0.2 ms of work at ~0.4 µs per frequency, well above a thread's spawn and join).
+pub const MIN_FREQUENCIES_PER_THREAD: usize = 512;
+
+/// Rows of [`CondensedFrequency::response_matrix`]: the vehicle DOFs
+/// `[z_c, φ_c, z_t1, φ_t1, z_t2, φ_t2, z_w1..z_w4]` (m, rad), the rail at the four
+/// contacts and at the sensor (m), the four contact forces (N).
+pub const RESPONSE_ROWS: [&str; RESPONSE_COUNT] = [
+    "z_c",
+    "phi_c",
+    "z_t1",
+    "phi_t1",
+    "z_t2",
+    "phi_t2",
+    "z_w1",
+    "z_w2",
+    "z_w3",
+    "z_w4",
+    "rail_1",
+    "rail_2",
+    "rail_3",
+    "rail_4",
+    "rail_sensor",
+    "P_1",
+    "P_2",
+    "P_3",
+    "P_4",
+];
+
+/// Number of rows of the response matrix.
+pub const RESPONSE_COUNT: usize = 19;
 
 /// The coupled model at one speed, ready to be evaluated frequency by frequency.
 #[derive(Clone, Debug)]
 pub struct CoupledModel {
     pub vehicle: Vehicle,
     matrices: (Mat10, Mat10, Mat10),
+    /// The matrices couple the DOFs as a suspension does ([`has_suspension_pattern`]),
+    /// so the structured wheel condensation applies.
+    suspension_pattern: bool,
     pub hertz_n_per_m: f64,
     pub solver: TrackSolver,
     pub irregularity: Irregularity,
@@ -99,28 +133,32 @@ pub struct CoupledModel {
 }
 
 impl CondensedFrequency {
-    /// Response to the irregularity amplitudes `r` at the four wheels: the per-excitation
-    /// tail of [`CoupledModel::solve_with`] (the same operations on the same operands, so
-    /// the result is bit-identical to `solve_with` with the receptances stored here).
+    /// Response to the irregularity amplitudes `r` at the four wheels (the per-excitation
+    /// tail of [`CoupledModel::solve_with`], which calls this).
     pub fn solve(&self, r: [C64; 4]) -> Result<PseudoResponse, SolveError> {
-        let kh = C64::new(self.hertz_n_per_m, 0.0);
-        let rv = SVector::<C64, 4>::from_column_slice(&r) * kh;
-        let zw = self
-            .a_lu
-            .solve(&rv)
-            .ok_or(SolveError::Singular(self.freq_hz))?;
-        let p = -(self.kw * zw);
-        let zs = -(self.x * zw);
+        let y = self.responses(&r);
         let mut vehicle = [C64::new(0.0, 0.0); 10];
-        vehicle[..6].copy_from_slice(zs.as_slice());
-        vehicle[6..].copy_from_slice(zw.as_slice());
-        Ok(CoupledModel::response(
-            self.freq_hz,
+        vehicle.copy_from_slice(&y[..10]);
+        Ok(PseudoResponse {
+            freq_hz: self.freq_hz,
             vehicle,
-            p,
-            &self.h,
-            &self.hs,
-        ))
+            rail_contact: [y[10], y[11], y[12], y[13]],
+            rail_sensor: y[14],
+            contact_force: [y[15], y[16], y[17], y[18]],
+        })
+    }
+
+    /// Every response (rows of [`RESPONSE_ROWS`]) to the amplitudes `r`.
+    #[inline]
+    pub fn responses(&self, r: &[C64; 4]) -> [C64; RESPONSE_COUNT] {
+        self.response
+            .map(|row| row[0] * r[0] + row[1] * r[1] + row[2] * r[2] + row[3] * r[3])
+    }
+
+    /// Response per unit irregularity at each wheel: `y = R r`, rows in
+    /// [`RESPONSE_ROWS`] order, one column per wheel.
+    pub fn response_matrix(&self) -> &[[C64; 4]; RESPONSE_COUNT] {
+        &self.response
     }
 }
 
@@ -169,8 +207,10 @@ impl CoupledModel {
             }
             TrackMethod::Rigid => TrackSolver::Rigid,
         };
+        let matrices = vehicle.matrices();
         Ok(CoupledModel {
-            matrices: vehicle.matrices(),
+            suspension_pattern: has_suspension_pattern(&matrices.0, &matrices.1, &matrices.2),
+            matrices,
             vehicle,
             hertz_n_per_m,
             solver,
@@ -186,14 +226,19 @@ impl CoupledModel {
         &self,
         freq_hz: f64,
     ) -> Result<(SMatrix<C64, 4, 4>, [C64; 4]), SolveError> {
-        let h = match &self.solver {
-            TrackSolver::Symplectic(t) => t.receptance(freq_hz, &[0, 1, 2, 3])?,
-            TrackSolver::Fem(t) => t.receptance(freq_hz, &[0, 1, 2, 3])?,
+        // Column-major: point p (4 contacts, sensor) for source s at 5 s + p.
+        let mut h = [C64::new(0.0, 0.0); 20];
+        match &self.solver {
+            TrackSolver::Symplectic(t) => t.receptance_into(freq_hz, &[0, 1, 2, 3], &mut h)?,
+            TrackSolver::Fem(t) => {
+                let m = t.receptance(freq_hz, &[0, 1, 2, 3])?;
+                h.copy_from_slice(m.as_slice());
+            }
             TrackSolver::Rigid => return Ok((SMatrix::zeros(), [C64::new(0.0, 0.0); 4])),
-        };
+        }
         Ok((
-            SMatrix::from_fn(|i, j| h[(i, j)]),
-            [h[(4, 0)], h[(4, 1)], h[(4, 2)], h[(4, 3)]],
+            SMatrix::from_fn(|i, j| h[5 * j + i]),
+            [h[4], h[9], h[14], h[19]],
         ))
     }
 
@@ -228,12 +273,15 @@ impl CoupledModel {
     }
 
     /// The excitation-independent part of [`solve_with`](Self::solve_with) at one frequency:
-    /// the sprung-DOF condensation D_ss⁻¹ D_sw, the wheel stiffness K_w and the LU factors of
-    /// the 4×4 coupled matrix. None of it depends on the speed or the irregularity (these
-    /// enter only through r̃), so it can be kept per frequency and reused for every passage.
+    /// the vehicle condensed onto its wheels (K_w and D_ss⁻¹ D_sw), the coupled 4×4 matrix
+    /// A = (I + k_h H) K_w + k_h I and from it the matrix taking the pseudo excitation to
+    /// every response: z_w = k_h A⁻¹ r̃, P = −K_w z_w, z_s = −D_ss⁻¹ D_sw z_w, rail
+    /// z_r = H P, sensor h_s·P. None of it depends on the speed or the irregularity
+    /// (these enter only through r̃), so it can be kept per frequency and reused for every
+    /// passage.
     ///
-    /// Fails exactly where `solve_with` would fail, for any right-hand side: nalgebra's
-    /// `LU::solve` returns `None` iff a pivot of U is zero, which is `!is_invertible()`.
+    /// Fails where the coupled matrix is singular (nalgebra's LU with partial pivoting
+    /// finds a zero pivot), for any right-hand side.
     pub fn condense(
         &self,
         freq_hz: f64,
@@ -242,29 +290,185 @@ impl CoupledModel {
     ) -> Result<CondensedFrequency, SolveError> {
         let omega = 2.0 * PI * freq_hz;
         let (k, c, m) = &self.matrices;
-        let dv = dynamic_stiffness(k, c, m, omega);
-        let dss = dv.fixed_view::<6, 6>(0, 0).into_owned();
-        let dsw = dv.fixed_view::<6, 4>(0, 6).into_owned();
-        let dww = dv.fixed_view::<4, 4>(6, 6).into_owned();
-        let lu = dss.lu();
-        let x = lu.solve(&dsw).ok_or(SolveError::Singular(freq_hz))?; // D_ss⁻¹ D_sw
-        let kw = dww - dsw.transpose() * x;
-        let kh = C64::new(self.hertz_n_per_m, 0.0);
-        let eye = SMatrix::<C64, 4, 4>::identity();
-        let a = (eye + h * kh) * kw + eye * kh;
-        let a_lu = a.lu();
-        if !a_lu.is_invertible() {
+        let (kw, x) = if self.suspension_pattern {
+            let (kw, x, bad) = condense_onto_wheels_lanes::<f64>(k, c, m, omega);
+            if bad {
+                return Err(SolveError::Singular(freq_hz));
+            }
+            (kw, x)
+        } else {
+            let dv = dynamic_stiffness(k, c, m, omega);
+            let dss = dv.fixed_view::<6, 6>(0, 0).into_owned();
+            let dsw = dv.fixed_view::<6, 4>(0, 6).into_owned();
+            let dww = dv.fixed_view::<4, 4>(6, 6).into_owned();
+            let x = dss.lu().solve(&dsw).ok_or(SolveError::Singular(freq_hz))?;
+            let kw = dww - dsw.transpose() * x;
+            (
+                std::array::from_fn(|i| std::array::from_fn(|j| Cx::splat(kw[(i, j)]))),
+                std::array::from_fn(|i| std::array::from_fn(|j| Cx::splat(x[(i, j)]))),
+            )
+        };
+        let hl = std::array::from_fn(|i| std::array::from_fn(|j| Cx::splat(h[(i, j)])));
+        let hsl = hs.map(Cx::splat);
+        let (resp, bad) = coupled_response::<f64>(&kw, &x, &hl, &hsl, self.hertz_n_per_m);
+        if bad {
             return Err(SolveError::Singular(freq_hz));
         }
         Ok(CondensedFrequency {
             freq_hz,
-            hertz_n_per_m: self.hertz_n_per_m,
             h: *h,
             hs: *hs,
-            x,
-            kw,
-            a_lu,
+            response: resp.map(|row| row.map(|z| z.lane(0))),
         })
+    }
+
+    /// [`track_receptance`](Self::track_receptance) then [`condense`](Self::condense).
+    pub fn condense_at(&self, freq_hz: f64) -> Result<CondensedFrequency, SolveError> {
+        let (h, hs) = self.track_receptance(freq_hz)?;
+        self.condense(freq_hz, &h, &hs)
+    }
+
+    /// [`condense_at`](Self::condense_at) for every frequency of `freq_hz`, in order,
+    /// handed to `sink`; stops at the first failing frequency with its error (the
+    /// receptance's before the vehicle's, as `condense_at`).
+    ///
+    /// Exact-span symplectic tracks with the suspension's coupling pattern run
+    /// [`WIDTH`] frequencies side by side ([`lanes`](super::lanes), with AVX2 where the
+    /// processor has it): bit for bit the values of `condense_at`, since every lane does
+    /// the same IEEE operations. A batch with any lane needing the one-frequency path
+    /// (singular block, doubling fallback) is redone one frequency at a time.
+    ///
+    /// With the cargo feature `parallel` the grid is split over
+    /// [`std::thread::available_parallelism`] threads
+    /// ([`condense_grid_threads`](Self::condense_grid_threads)); the values are the same
+    /// bit for bit, since every frequency is computed independently of the others.
+    pub fn condense_grid(
+        &self,
+        freq_hz: &[f64],
+        sink: impl FnMut(CondensedFrequency),
+    ) -> Result<(), SolveError> {
+        #[cfg(feature = "parallel")]
+        {
+            let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+            self.condense_grid_threads(freq_hz, threads, sink)
+        }
+        #[cfg(not(feature = "parallel"))]
+        self.condense_grid_serial(freq_hz, sink)
+    }
+
+    /// [`condense_grid`](Self::condense_grid) on `threads` scoped threads, each taking one
+    /// contiguous part of the grid (a multiple of [`WIDTH`] frequencies); the results are
+    /// handed to `sink` in grid order once all parts are done, and the error is the first
+    /// failing frequency's in grid order, as in the serial solve. Grids shorter than
+    /// [`MIN_FREQUENCIES_PER_THREAD`] per thread use fewer threads (the spawn costs
+    /// ~10–50 µs per thread). Same values bit for bit as one thread.
+    pub fn condense_grid_threads(
+        &self,
+        freq_hz: &[f64],
+        threads: usize,
+        mut sink: impl FnMut(CondensedFrequency),
+    ) -> Result<(), SolveError> {
+        let threads = threads
+            .min(freq_hz.len() / MIN_FREQUENCIES_PER_THREAD)
+            .max(1);
+        if threads == 1 {
+            return self.condense_grid_serial(freq_hz, sink);
+        }
+        let part = freq_hz.len().div_ceil(threads).div_ceil(WIDTH) * WIDTH;
+        let parts: Vec<Result<Vec<CondensedFrequency>, SolveError>> = std::thread::scope(|s| {
+            let handles: Vec<_> = freq_hz
+                .chunks(part)
+                .map(|ch| {
+                    s.spawn(move || {
+                        let mut v = Vec::with_capacity(ch.len());
+                        self.condense_grid_serial(ch, |c| v.push(c)).map(|()| v)
+                    })
+                })
+                .collect();
+            handles
+                .into_iter()
+                .map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
+                .collect()
+        });
+        for p in parts {
+            p?.into_iter().for_each(&mut sink);
+        }
+        Ok(())
+    }
+
+    /// [`condense_grid`](Self::condense_grid) on the calling thread.
+    fn condense_grid_serial(
+        &self,
+        freq_hz: &[f64],
+        mut sink: impl FnMut(CondensedFrequency),
+    ) -> Result<(), SolveError> {
+        let lanes = self.suspension_pattern
+            && matches!(&self.solver, TrackSolver::Symplectic(t) if t.has_lanes());
+        if !lanes {
+            for &f in freq_hz {
+                sink(self.condense_at(f)?);
+            }
+            return Ok(());
+        }
+        let mut chunks = freq_hz.chunks_exact(WIDTH);
+        for ch in &mut chunks {
+            match self.condense_batch_dispatch([ch[0], ch[1], ch[2], ch[3]]) {
+                Some(batch) => batch.into_iter().for_each(&mut sink),
+                None => {
+                    for &f in ch {
+                        sink(self.condense_at(f)?);
+                    }
+                }
+            }
+        }
+        for &f in chunks.remainder() {
+            sink(self.condense_at(f)?);
+        }
+        Ok(())
+    }
+
+    fn condense_batch_dispatch(&self, f: [f64; WIDTH]) -> Option<[CondensedFrequency; WIDTH]> {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the processor supports AVX2 (checked just above).
+            return unsafe { self.condense_batch_avx2(f) };
+        }
+        self.condense_batch(f)
+    }
+
+    /// [`condense_batch`](Self::condense_batch) compiled for AVX2 (4 f64 per instruction).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn condense_batch_avx2(&self, f: [f64; WIDTH]) -> Option<[CondensedFrequency; WIDTH]> {
+        self.condense_batch(f)
+    }
+
+    /// [`WIDTH`] frequencies side by side; None if any lane needs the one-frequency path.
+    #[inline(always)]
+    fn condense_batch(&self, f: [f64; WIDTH]) -> Option<[CondensedFrequency; WIDTH]> {
+        let TrackSolver::Symplectic(t) = &self.solver else {
+            return None;
+        };
+        let fr = F4(f);
+        let mut out = [Cx::<F4>::zero(); 20];
+        t.receptance_lanes(fr, &[0, 1, 2, 3], &mut out).ok()?;
+        let h: [[Cx<F4>; 4]; 4] = std::array::from_fn(|i| std::array::from_fn(|j| out[5 * j + i]));
+        let hs: [Cx<F4>; 4] = std::array::from_fn(|j| out[5 * j + 4]);
+        let (k, c, m) = &self.matrices;
+        let (kw, x, bad) = condense_onto_wheels_lanes::<F4>(k, c, m, fr * (2.0 * PI));
+        if bad.any() {
+            return None;
+        }
+        let (resp, bad) = coupled_response::<F4>(&kw, &x, &h, &hs, self.hertz_n_per_m);
+        if bad.any() {
+            return None;
+        }
+        Some(std::array::from_fn(|l| CondensedFrequency {
+            freq_hz: f[l],
+            h: SMatrix::from_fn(|i, j| h[i][j].lane(l)),
+            hs: hs.map(|z| z.lane(l)),
+            response: resp.map(|row| row.map(|z| z.lane(l))),
+        }))
     }
 
     fn response(
@@ -323,4 +527,100 @@ impl CoupledModel {
     pub fn pseudo_response(&self, freq_hz: f64) -> Result<PseudoResponse, SolveError> {
         self.solve(freq_hz, self.pseudo_excitation(freq_hz))
     }
+}
+
+/// The response matrix of [`CoupledModel::condense`] per lane, and the lanes where the
+/// coupled matrix is singular.
+///
+/// With H_c = H + I/k_h, the wheel displacements per unit irregularity solve
+/// (I + H_c K_w) Z = I (the same Z = k_h A⁻¹ as the block system, A = (I + k_h H) K_w +
+/// k_h I, but regular to form at ω → 0 where K_w is singular); Gaussian elimination with
+/// partial pivoting (L1 magnitudes) per lane. Then P = −K_w Z, z_r = H P, z_s = −X Z,
+/// the sensor h_s·P.
+#[inline(always)]
+fn coupled_response<R: Real>(
+    kw: &[[Cx<R>; 4]; 4],
+    x: &[[Cx<R>; 4]; 6],
+    h: &[[Cx<R>; 4]; 4],
+    hs: &[Cx<R>; 4],
+    kh: f64,
+) -> ([[Cx<R>; 4]; RESPONSE_COUNT], R::Mask) {
+    let inv_kh = 1.0 / kh;
+    // Augmented [I + H_c K_w | I].
+    let mut a = [[Cx::<R>::zero(); 8]; 4];
+    for i in 0..4 {
+        for j in 0..4 {
+            let mut s = Cx::zero();
+            for l in 0..4 {
+                let hc = if i == l { h[i][l] + inv_kh } else { h[i][l] };
+                s += hc * kw[l][j];
+            }
+            a[i][j] = if i == j { s + 1.0 } else { s };
+        }
+        a[i][4 + i] = Cx::real(1.0);
+    }
+    let mut bad = R::Mask::splat(false);
+    for col in 0..4 {
+        for r in col + 1..4 {
+            let swap = a[r][col].l1_norm().gt(a[col][col].l1_norm());
+            if swap.any() {
+                for j in col..8 {
+                    let (p, q) = (a[col][j], a[r][j]);
+                    a[col][j] = Cx::select(swap, q, p);
+                    a[r][j] = Cx::select(swap, p, q);
+                }
+            }
+        }
+        let piv = a[col][col];
+        let pl = piv.l1_norm();
+        bad = bad.or(pl.gt(R::splat(0.0)).and(pl.is_finite()).not());
+        let inv = piv.inv();
+        for r in col + 1..4 {
+            let l = a[r][col] * inv;
+            for j in col + 1..8 {
+                a[r][j] = a[r][j] - l * a[col][j];
+            }
+        }
+    }
+    let mut z = [[Cx::<R>::zero(); 4]; 4];
+    for j in 0..4 {
+        for row in (0..4).rev() {
+            let mut v = a[row][4 + j];
+            for c in row + 1..4 {
+                v = v - a[row][c] * z[c][j];
+            }
+            z[row][j] = v / a[row][row];
+        }
+    }
+    let mut resp = [[Cx::<R>::zero(); 4]; RESPONSE_COUNT];
+    for j in 0..4 {
+        let mut p = [Cx::<R>::zero(); 4];
+        for (i, pi) in p.iter_mut().enumerate() {
+            let mut s = Cx::zero();
+            for l in 0..4 {
+                s += kw[i][l] * z[l][j];
+            }
+            *pi = -s;
+        }
+        for i in 0..6 {
+            let mut s = Cx::zero();
+            for l in 0..4 {
+                s += x[i][l] * z[l][j];
+            }
+            resp[i][j] = -s;
+        }
+        let mut sensor = Cx::zero();
+        for i in 0..4 {
+            let mut s = Cx::zero();
+            for l in 0..4 {
+                s += h[i][l] * p[l];
+            }
+            resp[6 + i][j] = z[i][j];
+            resp[10 + i][j] = s;
+            resp[15 + i][j] = p[i];
+            sensor += hs[i] * p[i];
+        }
+        resp[14][j] = sensor;
+    }
+    (resp, bad)
 }

@@ -3,9 +3,10 @@
 use super::error::PredictError;
 use super::grid::FrequencyGrid;
 use super::inputs::EngineInputs;
+use super::responses::PsdTable;
 use super::summary::{Prediction, summarise};
 use super::{coupled_model, predict};
-use crate::model::pem::{CondensedFrequency, TrackMethod, pseudo_excitation};
+use crate::model::pem::{CondensedFrequency, TrackMethod};
 use crate::model::track::Track;
 use crate::model::vehicle::Vehicle;
 
@@ -45,13 +46,8 @@ impl PreparedTrack {
         // The speed only sets `CoupledModel::speed_mps`, which the track and vehicle parts
         // never read.
         let model = coupled_model(inputs, inputs.speed_mps)?;
-        let condensed = freq
-            .iter()
-            .map(|&f| {
-                let (h, hs) = model.track_receptance(f)?;
-                model.condense(f, &h, &hs)
-            })
-            .collect::<Result<Vec<_>, _>>()?;
+        let mut condensed = Vec::with_capacity(freq.len());
+        model.condense_grid(&freq, |c| condensed.push(c))?;
         Ok(PreparedTrack {
             track: inputs.track.clone(),
             vehicle: inputs.vehicle,
@@ -88,11 +84,11 @@ impl PreparedTrack {
     }
 }
 
-/// [`predict`] from a [`PreparedTrack`]: only the per-speed work (pseudo excitation, 4×4
-/// back-substitution, PSDs, peaks, bands). Bit-identical to `predict(inputs, speed_mps,
-/// grid, pad_valid_max_hz)`: the prepared quantities are the operands `predict` computes
-/// on its way (same functions, same arguments), and the per-speed tail runs the same
-/// operations in the same order. If `prepared` does not [match](PreparedTrack::matches)
+/// [`predict`] from a [`PreparedTrack`]: only the per-speed work (pseudo excitation, the
+/// response matrix applied to it, PSDs, peaks, bands). Bit-identical to `predict(inputs,
+/// speed_mps, grid, pad_valid_max_hz)`: the prepared quantities are the operands `predict`
+/// computes on its way (same functions, same arguments), and the per-speed tail runs the
+/// same operations in the same order. If `prepared` does not [match](PreparedTrack::matches)
 /// `inputs` and `grid`, falls back to [`predict`].
 pub fn predict_prepared(
     prepared: &PreparedTrack,
@@ -104,24 +100,16 @@ pub fn predict_prepared(
     if !prepared.matches(inputs, grid) {
         return predict(inputs, speed_mps, grid, pad_valid_max_hz);
     }
-    let responses = prepared
-        .condensed
-        .iter()
-        .map(|c| {
-            c.solve(pseudo_excitation(
-                &inputs.vehicle,
-                &inputs.irregularity,
-                speed_mps,
-                c.freq_hz,
-            ))
-        })
-        .collect::<Result<Vec<_>, _>>()?;
+    let mut table = PsdTable::with_capacity(prepared.freq.len());
+    for c in &prepared.condensed {
+        table.push(c, inputs, speed_mps);
+    }
     Ok(summarise(
         inputs,
         speed_mps,
         grid,
         pad_valid_max_hz,
         prepared.freq.clone(),
-        &responses,
+        table.into_named(),
     ))
 }
