@@ -12,6 +12,8 @@ mod replay;
 mod ros_args;
 mod simulate;
 mod tables;
+mod wayside;
+mod wayside_map;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use std::io::Write;
@@ -132,6 +134,12 @@ struct PredictArgs {
     /// Speed sweep: directory for one JSON result per speed.
     #[arg(long, value_name = "DIR", default_value = "sweep")]
     out_dir: PathBuf,
+    /// Pass-by prediction of the fixed rail sensor SENSOR (a key of wayside.sensors): the
+    /// expected Welch estimate over its evaluated interval, bands with non-stationary bounds,
+    /// and the evolutionary PSD map (JSON schema symtrack.wayside/1; --plot also writes
+    /// <stem>_map.<ext>).
+    #[arg(long, value_name = "SENSOR", conflicts_with = "compare")]
+    wayside: Option<String>,
 }
 
 #[derive(Args, Debug)]
@@ -326,11 +334,24 @@ fn cmd_predict(a: PredictArgs) -> CliResult<()> {
         None => Vec::new(),
     };
     if speeds.len() > 1 {
+        if a.wayside.is_some() {
+            return Err(CliError::Usage(
+                "--wayside takes one speed, not a sweep".into(),
+            ));
+        }
         return predict_sweep(&a, &base, &speeds);
     }
     let mut o = base.clone();
     if let Some(v) = speeds.first() {
         o.push(format!("vehicle.speed_mps={v}"));
+    }
+    if let Some(id) = &a.wayside {
+        let out = wayside::Outputs {
+            json: a.json,
+            csv: a.csv.as_deref(),
+            plot: a.plot.as_deref(),
+        };
+        return wayside::run(&a.params, &o, id, out);
     }
     let pred = run_prediction(&a.params, &o)?;
     for w in &pred.warnings {

@@ -17,11 +17,13 @@ mod node;
 mod overrides;
 pub mod schema;
 mod validate;
+mod wayside;
 
 pub use error::ConfigError;
 pub use node::*;
 pub use overrides::apply_override;
 pub use schema::*;
+pub use wayside::{WaysideConfig, WaysideSensorConfig};
 
 use csv::read_irregularity_table;
 use serde_norway::Value;

@@ -37,6 +37,10 @@ pub struct Params {
     /// fields have defaults, see [`crate::config::NodeConfig`].
     #[serde(default)]
     pub node: super::NodeConfig,
+    /// Fixed wayside rail sensors and the pass-by prediction; all fields have defaults, see
+    /// [`crate::config::WaysideConfig`].
+    #[serde(default)]
+    pub wayside: super::WaysideConfig,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -14,6 +14,7 @@ mod inputs;
 mod prepared;
 mod responses;
 mod summary;
+pub mod wayside;
 
 pub use error::PredictError;
 pub use grid::FrequencyGrid;
