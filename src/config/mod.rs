@@ -18,11 +18,13 @@ mod overrides;
 mod roughness;
 pub mod schema;
 mod validate;
+mod wayside;
 
 pub use error::ConfigError;
 pub use node::*;
 pub use overrides::apply_override;
 pub use schema::*;
+pub use wayside::{WaysideConfig, WaysideSensorConfig};
 
 use csv::read_irregularity_table;
 use serde_norway::Value;
