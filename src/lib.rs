@@ -5,5 +5,6 @@ pub mod model;
 pub mod monitor;
 pub mod predict;
 pub mod ros;
+pub mod simulation;
 pub mod spectra;
 pub mod synthetic;

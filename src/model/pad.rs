@@ -3,6 +3,12 @@
 //! Storage stiffness follows the log–log law `K(f) = K0 · (max(f, f0)/f0)^k`, clamped at
 //! `K0` below `f0` so that the static stiffness stays finite. Damping turns it into the
 //! complex support stiffness `k*_s(f)` used by every track model.
+//!
+//! A pad may instead be a generalised Maxwell (Prony) series ([`PadDamping::Maxwell`]):
+//! a spring, a dashpot and spring–dashpot arms in parallel. That form has an exact
+//! time-domain realisation (one internal variable per arm), so the time-domain simulator
+//! fits one to the configured pad and the frequency-domain engine can evaluate the
+//! identical impedance.
 
 use super::linalg::C64;
 use std::f64::consts::PI;
@@ -18,6 +24,117 @@ pub enum PadDamping {
     /// `k* = K(f)(1 + i·tan(kπ/2))`: the phase a modulus ∝ (iω)^k carries, i.e. the
     /// Kramers–Kronig-consistent companion of the power law.
     Causal,
+    /// Generalised Maxwell series: `k* = k_∞ + iωc_∞ + Σ_i k_i iωτ_i/(1 + iωτ_i)`. The
+    /// power-law fields of [`Pad`] are not used by this variant.
+    Maxwell(MaxwellSeries),
+}
+
+/// Most arms a [`MaxwellSeries`] holds (fixed so that the series, and `PadDamping`, stay `Copy`).
+pub const MAX_MAXWELL_ARMS: usize = 8;
+
+/// One Maxwell arm: a spring `k` in series with a dashpot `k·τ`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MaxwellArm {
+    /// Spring stiffness of the arm k_i (N/m), ≥ 0.
+    pub stiffness_n_per_m: f64,
+    /// Relaxation time τ_i = c_i/k_i (s), > 0.
+    pub relaxation_time_s: f64,
+}
+
+/// Invalid generalised Maxwell series.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum MaxwellError {
+    #[error("a Maxwell series holds at most {MAX_MAXWELL_ARMS} arms, got {0}")]
+    TooManyArms(usize),
+    #[error("Maxwell series {what} must be finite and non-negative, got {value}")]
+    Negative { what: &'static str, value: f64 },
+    #[error("Maxwell arm relaxation time must be finite and positive, got {0} s")]
+    BadRelaxationTime(f64),
+}
+
+/// Generalised Maxwell (Prony) series of one rail seat: long-term spring k_∞ and dashpot
+/// c_∞ in parallel with up to [`MAX_MAXWELL_ARMS`] spring–dashpot arms. Passive by
+/// construction (all coefficients ≥ 0), static stiffness k_∞.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MaxwellSeries {
+    static_stiffness_n_per_m: f64,
+    viscous_n_s_per_m: f64,
+    arms: [MaxwellArm; MAX_MAXWELL_ARMS],
+    len: usize,
+}
+
+impl MaxwellSeries {
+    /// Series of the long-term spring k_∞ (N/m), parallel dashpot c_∞ (N·s/m) and `arms`.
+    pub fn new(
+        static_stiffness_n_per_m: f64,
+        viscous_n_s_per_m: f64,
+        arms: &[MaxwellArm],
+    ) -> Result<Self, MaxwellError> {
+        if arms.len() > MAX_MAXWELL_ARMS {
+            return Err(MaxwellError::TooManyArms(arms.len()));
+        }
+        let check = |what, value: f64| {
+            if value.is_finite() && value >= 0.0 {
+                Ok(())
+            } else {
+                Err(MaxwellError::Negative { what, value })
+            }
+        };
+        check("static stiffness", static_stiffness_n_per_m)?;
+        check("viscous damping", viscous_n_s_per_m)?;
+        let mut stored = [MaxwellArm {
+            stiffness_n_per_m: 0.0,
+            relaxation_time_s: 1.0,
+        }; MAX_MAXWELL_ARMS];
+        for (slot, arm) in stored.iter_mut().zip(arms) {
+            check("arm stiffness", arm.stiffness_n_per_m)?;
+            if !(arm.relaxation_time_s.is_finite() && arm.relaxation_time_s > 0.0) {
+                return Err(MaxwellError::BadRelaxationTime(arm.relaxation_time_s));
+            }
+            *slot = *arm;
+        }
+        Ok(MaxwellSeries {
+            static_stiffness_n_per_m,
+            viscous_n_s_per_m,
+            arms: stored,
+            len: arms.len(),
+        })
+    }
+
+    /// Long-term (static) spring k_∞ (N/m): the series' stiffness at f = 0.
+    pub fn static_stiffness_n_per_m(&self) -> f64 {
+        self.static_stiffness_n_per_m
+    }
+
+    /// Parallel dashpot c_∞ (N·s/m).
+    pub fn viscous_n_s_per_m(&self) -> f64 {
+        self.viscous_n_s_per_m
+    }
+
+    /// The arms, in the order given.
+    pub fn arms(&self) -> &[MaxwellArm] {
+        &self.arms[..self.len]
+    }
+
+    /// Complex stiffness `k_∞ + iωc_∞ + Σ k_i iωτ_i/(1 + iωτ_i)` (N/m) for e^{+iωt}.
+    pub fn complex_stiffness(&self, freq_hz: f64) -> C64 {
+        let omega = 2.0 * PI * freq_hz;
+        let mut k = C64::new(
+            self.static_stiffness_n_per_m,
+            omega * self.viscous_n_s_per_m,
+        );
+        for arm in self.arms() {
+            let wt = omega * arm.relaxation_time_s;
+            let den = 1.0 + wt * wt;
+            k += C64::new(wt * wt / den, wt / den) * arm.stiffness_n_per_m;
+        }
+        k
+    }
+
+    /// True if any dashpot carries force at f > 0.
+    pub fn is_damped(&self) -> bool {
+        self.viscous_n_s_per_m > 0.0 || self.arms().iter().any(|a| a.stiffness_n_per_m > 0.0)
+    }
 }
 
 /// Optional temperature dependence: rows of (temperature °C, K0 scale, exponent scale),
@@ -76,6 +193,20 @@ impl Pad {
         }
     }
 
+    /// Pad whose complex stiffness is exactly `series`. The power-law fields are set to a
+    /// constant law at the series' static stiffness (f0 = 1 Hz, k = 0) and no temperature
+    /// table: consumers that read the law directly (the natural-frequency analysis) see a
+    /// constant pad.
+    pub fn from_maxwell(series: MaxwellSeries) -> Self {
+        Pad {
+            k0_n_per_m: series.static_stiffness_n_per_m(),
+            f0_hz: 1.0,
+            exponent: 0.0,
+            damping: PadDamping::Maxwell(series),
+            temperature: None,
+        }
+    }
+
     /// (K0, k) after the optional temperature table.
     pub fn effective_k0_and_exponent(&self) -> (f64, f64) {
         match &self.temperature {
@@ -87,25 +218,32 @@ impl Pad {
         }
     }
 
-    /// Real (storage) stiffness K(f) in N/m.
+    /// Real (storage) stiffness K(f) in N/m (the series' real part for a Maxwell pad).
     pub fn storage_stiffness(&self, freq_hz: f64) -> f64 {
+        if let PadDamping::Maxwell(series) = &self.damping {
+            return series.complex_stiffness(freq_hz).re;
+        }
         let (k0, k) = self.effective_k0_and_exponent();
         storage_law(k0, self.f0_hz, k, freq_hz)
     }
 
     /// Complex support stiffness k*_s(f) in N/m, for harmonic motion e^{+iωt}.
     pub fn complex_stiffness(&self, freq_hz: f64) -> C64 {
-        let kf = self.storage_stiffness(freq_hz);
         let omega = 2.0 * PI * freq_hz;
         match self.damping {
             PadDamping::ViscousHysteretic {
                 viscous_n_s_per_m,
                 loss_factor,
-            } => C64::new(kf, kf * loss_factor + omega * viscous_n_s_per_m),
+            } => {
+                let kf = self.storage_stiffness(freq_hz);
+                C64::new(kf, kf * loss_factor + omega * viscous_n_s_per_m)
+            }
             PadDamping::Causal => {
+                let kf = self.storage_stiffness(freq_hz);
                 let (_, k) = self.effective_k0_and_exponent();
                 C64::new(kf, kf * (k * PI / 2.0).tan())
             }
+            PadDamping::Maxwell(series) => series.complex_stiffness(freq_hz),
         }
     }
 
@@ -117,6 +255,7 @@ impl Pad {
                 loss_factor,
             } => viscous_n_s_per_m > 0.0 || loss_factor > 0.0,
             PadDamping::Causal => self.effective_k0_and_exponent().1 > 0.0,
+            PadDamping::Maxwell(series) => series.is_damped(),
         }
     }
 }
