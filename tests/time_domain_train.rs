@@ -69,17 +69,19 @@ fn harmonics(x: &[f64], fs: f64, f: f64, count: usize) -> (Vec<f64>, f64) {
     (amps, resid.sqrt())
 }
 
-/// Check 2: static loads only. One car (70 kN per wheel) rolls at 1 m/s over a smooth rail
-/// past two sensors (mid-span and over a support); a constant 16 MN/m pad with a light
-/// 2 kN·s/m dashpot. The rail displacement at the sensors must follow Σ_j Q H(X_s, X_j(t); 0)
-/// — the infinite track's static receptance superposed over the four axles at their
-/// current positions — including the kinks where axles cross supports; the deflection
-/// under a wheel must follow Σ_k Q H(X_1, X_k; 0) including its support-passing ripple.
+/// Check 2: static loads only. Two cars 19 m apart (70 kN per wheel) roll at 1 m/s over a
+/// smooth rail past two sensors (mid-span and over a support); a constant 16 MN/m pad with
+/// a light 2 kN·s/m dashpot. The rail displacement at the sensors must follow
+/// Σ_j Q H(X_s, X_j(t); 0) — the infinite track's static receptance superposed over the
+/// eight axles at their current positions — including the kinks where axles cross
+/// supports; the deflection under the leading wheel must follow Σ_k Q H(X_1, X_k; 0)
+/// including its support-passing ripple.
 ///
 /// Tolerances. Sensors: 3e-4 of the peak deflection; the dynamic terms at 1 m/s are of
-/// order c·v/(K·L) with L ≈ 1 m the basin's decay length, ≈ 1.3e-4 (measured 7e-5; it
-/// grows to 3e-4 at 5 m/s). Under the wheel: 1e-4 of the peak (measured 3e-5, also
-/// proportional to speed); the ripple peak-to-peak (≈ 1.1 µm, 0.1 % of the deflection) within 5 %.
+/// order c·v/(K·L) with L ≈ 1 m the basin's decay length, ≈ 1.3e-4 (measured 5.6e-5; one
+/// car at 5 m/s gave 3e-4). Under the wheel: 1e-4 of the peak (measured 5.1e-5, also
+/// proportional to speed); the ripple peak-to-peak (≈ 1.1 µm, 0.1 % of the deflection)
+/// within 5 % (measured 0.5 %).
 /// Sample times with a wheel within 2 mm of a node of the reference's mesh are skipped: the
 /// reference then contains a sub-millimetre element (stiffness ∝ 1/L³) and loses its own
 /// precision (errors up to 5e-7 m were traced to it).
@@ -93,7 +95,8 @@ fn quasi_static_passage_matches_superposed_static_receptances() {
             loss_factor: 0.0,
         },
     );
-    let train = one_car();
+    let train = Train::uniform(metro_vehicle(), 2, 19.0, Some(70e3));
+    let nw = train.wheel_count();
     let mut cfg = TimeDomainConfig::new(1.0, hertz());
     cfg.sensors = vec![sensor("mid", 0.5 * PAPER_SPACING_M), sensor("support", 0.0)];
     cfg.sample_rate_hz = 1024.0;
@@ -112,19 +115,20 @@ fn quasi_static_passage_matches_superposed_static_receptances() {
     let (mut err_w, mut peak_w) = (0.0f64, 0.0f64);
     let (mut lo_td, mut hi_td, mut lo_fd, mut hi_fd) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
     let mut compared = 0;
-    for m in (0..r.samples()).step_by(5) {
+    for m in (0..r.samples()).step_by(10) {
         let time = r.time_s(m);
-        let xs: Vec<f64> = (0..4).map(|j| r.wheel_position_m(j, time)).collect();
+        let xs: Vec<f64> = (0..nw).map(|j| r.wheel_position_m(j, time)).collect();
         if xs.iter().any(|x| near_node(*x)) {
             continue;
         }
         compared += 1;
         let mut pts = vec![cfg.sensors[0].position_m, cfg.sensors[1].position_m];
         pts.extend_from_slice(&xs);
+        let sources: Vec<usize> = (2..2 + nw).collect();
         let h = InfiniteTrack::new(&fd, &pts)
-            .receptance(0.0, &[2, 3, 4, 5])
+            .receptance(0.0, &sources)
             .unwrap();
-        let fd_at = |p: usize| (0..4).map(|j| 70e3 * h[(p, j)].re).sum::<f64>();
+        let fd_at = |p: usize| (0..nw).map(|j| 70e3 * h[(p, j)].re).sum::<f64>();
         for s in 0..2 {
             let want = fd_at(s);
             err_s[s] = err_s[s].max((r.sensors[s].displacement_m[m] - want).abs());
@@ -143,7 +147,7 @@ fn quasi_static_passage_matches_superposed_static_receptances() {
         err_s[1] / peak_s[1],
         err_w / peak_w
     );
-    assert!(compared > 1000);
+    assert!(compared > 2000);
     for s in 0..2 {
         assert!(err_s[s] < 3e-4 * peak_s[s], "sensor {s}");
     }

@@ -351,6 +351,40 @@ mod tests {
     }
 
     #[test]
+    fn maxwell_series_limits_and_validation() {
+        let arm = |k, f: f64| MaxwellArm {
+            stiffness_n_per_m: k,
+            relaxation_time_s: 1.0 / (2.0 * PI * f),
+        };
+        let s = MaxwellSeries::new(1e7, 2e3, &[arm(4e6, 10.0), arm(6e6, 300.0)]).unwrap();
+        // f = 0: the long-term spring alone; an arm at its relaxation frequency carries
+        // k/2 + i k/2; far above every relaxation frequency all springs act in parallel.
+        assert_eq!(s.complex_stiffness(0.0), C64::new(1e7, 0.0));
+        let single = MaxwellSeries::new(0.0, 0.0, &[arm(4e6, 10.0)]).unwrap();
+        let k = single.complex_stiffness(10.0);
+        assert!((k - C64::new(2e6, 2e6)).norm() < 1e-6);
+        let hi = s.complex_stiffness(1e6);
+        assert!((hi.re / 2e7 - 1.0).abs() < 1e-3);
+        // Passive: Im k ≥ 0 at every frequency.
+        for f in [0.1, 1.0, 10.0, 100.0, 1e3, 1e4] {
+            assert!(s.complex_stiffness(f).im >= 0.0);
+        }
+        let pad = Pad::from_maxwell(s);
+        assert_eq!(pad.complex_stiffness(123.0), s.complex_stiffness(123.0));
+        assert_eq!(pad.storage_stiffness(123.0), s.complex_stiffness(123.0).re);
+        assert!(pad.is_damped());
+        assert!(!Pad::from_maxwell(MaxwellSeries::new(1e7, 0.0, &[]).unwrap()).is_damped());
+        assert!(MaxwellSeries::new(-1.0, 0.0, &[]).is_err());
+        assert!(MaxwellSeries::new(1.0, f64::NAN, &[]).is_err());
+        assert!(MaxwellSeries::new(1.0, 0.0, &[arm(1.0, 10.0); 9]).is_err());
+        let bad_tau = MaxwellArm {
+            stiffness_n_per_m: 1.0,
+            relaxation_time_s: 0.0,
+        };
+        assert!(MaxwellSeries::new(1.0, 0.0, &[bad_tau]).is_err());
+    }
+
+    #[test]
     fn temperature_table_interpolates_and_clamps() {
         let t = |temp| PadTemperatureTable {
             rows: vec![(-20.0, 2.0, 1.5), (20.0, 1.0, 1.0)],

@@ -321,3 +321,73 @@ impl RailIntegrator {
             .collect()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::pad::{MaxwellSeries, Pad, PadDamping};
+    use crate::model::track::{Rail, Track};
+    use crate::simulation::time_domain::rail::RailLayout;
+
+    /// The trapezoidal rule conserves the energy ½vᵀMv + ½uᵀKu of an undamped linear
+    /// system exactly (up to round-off), whatever the step: an undamped rail on undamped
+    /// pads, released from a static deflection, keeps its energy over 2000 steps.
+    #[test]
+    fn undamped_rail_conserves_energy() {
+        let t = Track {
+            rail: Rail {
+                youngs_modulus_pa: 2.059e11,
+                second_moment_m4: 3.217e-5,
+                mass_per_length_kg_per_m: 60.64,
+                loss_factor: 0.0,
+            },
+            generator: None,
+            spacing_m: 0.6,
+            elements_per_span: 4,
+            pad: Pad::constant(
+                2e7,
+                PadDamping::ViscousHysteretic {
+                    viscous_n_s_per_m: 0.0,
+                    loss_factor: 0.0,
+                },
+            ),
+            sleeper: None,
+        };
+        let layout = RailLayout {
+            first_support: -10,
+            last_support: 10,
+            elements_per_span: 4,
+            damping_zone_m: 0.0,
+            zone_damping_n_s_per_m2: 0.0,
+            extra_nodes_m: vec![],
+        };
+        let series = MaxwellSeries::new(2e7, 0.0, &[]).unwrap();
+        let model = RailModel::new(&t, &series, &layout, 0.0).unwrap();
+        let mut integ = RailIntegrator::new(model, 1e-4).unwrap();
+        let b = integ.model().load_vector(0.3, false).unwrap();
+        let u0 = integ.static_response(&[(b, 1e4)]).unwrap();
+        let n = u0.len();
+        integ.set_state(0.0, u0, vec![0.0; n], &[]).unwrap();
+        let energy = |i: &RailIntegrator| {
+            let mut mv = vec![0.0; n];
+            i.model().m.mul_add(1.0, i.velocity(), &mut mv);
+            let mut ku = vec![0.0; n];
+            i.model().k.mul_add(1.0, i.displacement(), &mut ku);
+            0.5 * (0..n)
+                .map(|k| i.velocity()[k] * mv[k] + i.displacement()[k] * ku[k])
+                .sum::<f64>()
+        };
+        let e0 = energy(&integ);
+        for _ in 0..2000 {
+            integ.begin_step(&[]);
+            integ.finish_step(&[]).unwrap();
+        }
+        let e1 = energy(&integ);
+        assert!((e1 / e0 - 1.0).abs() < 1e-9, "{e0} → {e1}");
+        // The state did move (kinetic energy is a good part of the total).
+        let mut mv = vec![0.0; n];
+        integ.model().m.mul_add(1.0, integ.velocity(), &mut mv);
+        let kinetic = 0.5 * (0..n).map(|k| integ.velocity()[k] * mv[k]).sum::<f64>();
+        assert!(kinetic > 1e-3 * e0);
+    }
+}

@@ -151,4 +151,65 @@ mod tests {
         let r = IrregularityRealisation::synthesise(&irr, 0.0, len, lmin, 1).unwrap();
         assert_eq!(r.at(r.start_m + 3.0 * r.spacing_m), r.values_m[3]);
     }
+
+    /// The profile as a wheel sees it: r(v t) sampled at 2048 Hz at 20 m/s, Welch PSD
+    /// against `Irregularity::temporal_psd` (one-sided, m²/Hz) in 1/3-octave bands from 10 to
+    /// 400 Hz (inside the synthesised band v/L … v/λ_min = 0.04 … 500 Hz; below 10 Hz the
+    /// bands hold fewer than two 1 Hz bins and the Hann leakage of the steep spectrum,
+    /// −24 dB/octave, biases them). Averaged over 8
+    /// seeds of a 200 m profile (10 s each); bound: the 99.9 % χ² interval of the pooled
+    /// band EDOF, Bonferroni over the bands, widened by the interpolation attenuation
+    /// (≤ 0.028 dB). Evidence: the spectrum formula and the Welch estimator are independent
+    /// of the synthesis.
+    #[test]
+    fn sampled_along_a_wheel_path_it_has_the_temporal_psd() {
+        use crate::spectra::{BandKind, QualityConfig, WelchConfig, chi2_quantile, welch};
+        let irr = Irregularity {
+            spectrum: Spectrum::Aar { grade: 5 },
+            extrapolate: Extrapolate::Formula,
+        };
+        let (v, fs) = (20.0, 2048.0);
+        let cfg = WelchConfig {
+            segment_len: 2048,
+            ..WelchConfig::default()
+        };
+        let mut sums: Vec<(f64, f64, f64, f64)> = Vec::new(); // (centre, Σ ms, Σ edof, predicted)
+        let seeds = 8;
+        for seed in 0..seeds {
+            let r = IrregularityRealisation::synthesise(&irr, 0.0, 200.0, v / 500.0, seed).unwrap();
+            let x: Vec<f64> = (0..(10.0 * fs) as usize)
+                .map(|i| r.at(v * i as f64 / fs))
+                .collect();
+            let est = welch(&x, fs, &cfg, &QualityConfig::default()).unwrap();
+            let bands = est.band_spectrum(BandKind::ThirdOctave, 10.0, 400.0);
+            for (k, b) in bands.bands.iter().enumerate() {
+                assert!(b.resolved, "{}", b.band.center_hz);
+                if seed == 0 {
+                    // Predicted band power on the same bins.
+                    let (first, w) =
+                        crate::spectra::welch::bin_weights(&b.band, fs / 2048.0, est.psd.len());
+                    let df = fs / 2048.0;
+                    let p: f64 = w
+                        .iter()
+                        .enumerate()
+                        .map(|(i, wi)| wi * irr.temporal_psd((first + i) as f64 * df, v) * df)
+                        .sum();
+                    sums.push((b.band.center_hz, 0.0, 0.0, p));
+                }
+                sums[k].1 += b.mean_square;
+                sums[k].2 += b.edof;
+            }
+        }
+        let alpha = 1e-3 / sums.len() as f64;
+        let margin = 10f64.powf(0.028 / 10.0);
+        for (c, ms, nu, p) in sums {
+            let ratio = ms / seeds as f64 / p;
+            let lo = chi2_quantile(nu, alpha / 2.0).unwrap() / nu / margin;
+            let hi = chi2_quantile(nu, 1.0 - alpha / 2.0).unwrap() / nu * margin;
+            assert!(
+                ratio > lo && ratio < hi,
+                "{c} Hz: {ratio} not in [{lo}, {hi}]"
+            );
+        }
+    }
 }

@@ -334,3 +334,110 @@ fn foundation(
     c.add(dof, dof, layer.foundation_damping_n_s_per_m)?;
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::pad::{Pad, PadDamping};
+    use crate::model::track::Rail;
+    use crate::simulation::time_domain::band::BandCholesky;
+
+    fn track() -> Track {
+        Track {
+            rail: Rail {
+                youngs_modulus_pa: 2.059e11,
+                second_moment_m4: 3.217e-5,
+                mass_per_length_kg_per_m: 60.64,
+                loss_factor: 0.0,
+            },
+            generator: None,
+            spacing_m: 0.6,
+            elements_per_span: 4,
+            pad: Pad::constant(
+                2e7,
+                PadDamping::ViscousHysteretic {
+                    viscous_n_s_per_m: 0.0,
+                    loss_factor: 0.0,
+                },
+            ),
+            sleeper: None,
+        }
+    }
+
+    fn model(extra: &[f64]) -> RailModel {
+        let t = track();
+        let layout = RailLayout {
+            first_support: -20,
+            last_support: 20,
+            elements_per_span: 4,
+            damping_zone_m: 0.0,
+            zone_damping_n_s_per_m2: 0.0,
+            extra_nodes_m: extra.to_vec(),
+        };
+        RailModel::new(
+            &t,
+            &MaxwellSeries::new(2e7, 0.0, &[]).unwrap(),
+            &layout,
+            0.0,
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn load_vectors_are_hermite_and_their_derivative_is_consistent() {
+        let m = model(&[0.37]);
+        assert!(m.node_z_dof(0.37).is_some());
+        for x in [0.0, 0.05, 0.151, 0.37, 0.599, -3.3] {
+            let n = m.load_vector(x, false).unwrap();
+            // Rigid translation: the z shape functions sum to 1.
+            let sum_z: f64 = [0, n.values.len() - 2].iter().map(|k| n.values[*k]).sum();
+            assert!((sum_z - 1.0).abs() < 1e-12, "{x}");
+            let h = 1e-6;
+            let (a, b) = (
+                m.load_vector(x - h, false).unwrap(),
+                m.load_vector(x + h, false).unwrap(),
+            );
+            let d = m.load_vector(x, true).unwrap();
+            if a.start == b.start {
+                for k in 0..d.values.len() {
+                    let fd = (b.values[k] - a.values[k]) / (2.0 * h);
+                    assert!(
+                        (fd - d.values[k]).abs() < 1e-5 * (1.0 + fd.abs()),
+                        "{x} {k}"
+                    );
+                }
+            }
+        }
+        assert!(m.load_vector(100.0, false).is_none());
+    }
+
+    #[test]
+    fn clamped_element_term_makes_the_static_deflection_under_an_interior_load_exact() {
+        // Coarse mesh: load at 0.23 m inside an element (elements 0.15 m long); refined
+        // mesh: a node at the load (the Hermite solution is then exact at the load).
+        // N·u + c_loc·P must equal the refined nodal value; N·u alone is off by c_loc·P.
+        let x = 0.23;
+        let p = 7e4;
+        let solve = |m: &RailModel| {
+            let b = m.load_vector(x, false).unwrap();
+            let mut f = vec![0.0; m.dof_count()];
+            b.add_to(p, &mut f);
+            BandCholesky::new(&m.k).unwrap().solve_in_place(&mut f);
+            f
+        };
+        let coarse = model(&[]);
+        let fine = model(&[x]);
+        let uc = solve(&coarse);
+        let uf = solve(&fine);
+        let exact = uf[fine.node_z_dof(x).unwrap()];
+        let (c_loc, _) = coarse.local_flexibility(x).unwrap();
+        let interpolated = coarse.interpolate(&uc, x).unwrap();
+        assert!(((interpolated + c_loc * p) / exact - 1.0).abs() < 1e-10);
+        assert!(
+            (interpolated / exact - 1.0).abs() > 1e-6,
+            "the correction matters"
+        );
+        // And it vanishes at the nodes.
+        assert_eq!(coarse.local_flexibility(0.15).unwrap().0, 0.0);
+    }
+}
