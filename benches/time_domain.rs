@@ -76,6 +76,7 @@ fn config(train: &Train) -> TimeDomainConfig {
     c.irregularity = Some(Irregularity {
         spectrum: Spectrum::Aar { grade: 5 },
         extrapolate: Extrapolate::Formula,
+        contact_filter: None,
     });
     c.passing(train, 8.0, 8.0)
 }

@@ -9,10 +9,11 @@
 //! * The envelope, the noise floor and the mains hum have the requested levels.
 
 use std::path::Path;
-use symtrack::config::{self, EngineInputs};
+use symtrack::config;
+use symtrack::predict::EngineInputs;
 use symtrack::predict::{FrequencyGrid, predict};
+use symtrack::simulation::*;
 use symtrack::spectra::{QualityConfig, WelchConfig, welch};
-use symtrack::synthetic::*;
 
 fn paper() -> EngineInputs {
     config::load(

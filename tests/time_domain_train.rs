@@ -336,6 +336,7 @@ fn hertz_contact_loses_contact_on_a_rough_rail_and_reports_it() {
             psd_m2_per_inv_m: vec![1e-7, 1e-7],
         },
         extrapolate: Extrapolate::None,
+        contact_filter: None,
     });
     cfg.duration_s = 1.0;
     cfg.seed = 11;

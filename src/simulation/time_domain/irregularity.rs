@@ -127,6 +127,7 @@ mod tests {
         let irr = Irregularity {
             spectrum: Spectrum::Aar { grade: 6 },
             extrapolate: Extrapolate::Formula,
+            contact_filter: None,
         };
         let (lmin, len) = (0.5, 200.0);
         let mut vars = Vec::new();
@@ -167,6 +168,7 @@ mod tests {
         let irr = Irregularity {
             spectrum: Spectrum::Aar { grade: 5 },
             extrapolate: Extrapolate::Formula,
+            contact_filter: None,
         };
         let (v, fs) = (20.0, 2048.0);
         let cfg = WelchConfig {
