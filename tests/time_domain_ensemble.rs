@@ -40,6 +40,7 @@ use symtrack::spectra::{
 };
 
 struct Spec {
+    speed_mps: f64,
     seeds: u64,
     duration_s: f64,
     settle_s: f64,
@@ -64,7 +65,7 @@ fn ensemble(spec: &Spec) -> Vec<Row> {
     };
     let run = |seed: u64| {
         let mut cfg = TimeDomainConfig::new(
-            SPEED_MPS,
+            spec.speed_mps,
             HertzSpec::Linearised {
                 stiffness_n_per_m: HERTZ_N_PER_M,
                 at_load_n: 70e3,
@@ -120,7 +121,7 @@ fn ensemble(spec: &Spec) -> Vec<Row> {
                 &fd,
                 TrackMethod::Symplectic,
                 aar5(),
-                SPEED_MPS,
+                spec.speed_mps,
                 (i as f64 + 0.5) / 8.0 * PAPER_SPACING_M,
                 0.0,
             )
@@ -179,7 +180,8 @@ fn ensemble(spec: &Spec) -> Vec<Row> {
     }
     let db = |x: f64| 10.0 * x.log10();
     println!(
-        "{} seeds × {} s ({} s settling), f_max {} Hz, {:?} contact, Δt = {:.2} µs",
+        "{:.2} m/s, {} seeds × {} s ({} s settling), f_max {} Hz, {:?} contact, Δt = {:.2} µs",
+        spec.speed_mps,
         spec.seeds,
         spec.duration_s,
         spec.settle_s,
@@ -217,6 +219,7 @@ fn assert_within(rows: &[Row]) {
 #[test]
 fn contact_force_psd_ensemble_matches_pem() {
     let rows = ensemble(&Spec {
+        speed_mps: SPEED_MPS,
         seeds: 24,
         duration_s: 2.5,
         settle_s: 0.5,
@@ -227,14 +230,16 @@ fn contact_force_psd_ensemble_matches_pem() {
     assert_within(&rows);
 }
 
-/// Long run (≈ 5 min on two cores; `cargo test --release --test time_domain_ensemble --
-/// --ignored`): 50 seeds × 3 s, 1 kHz of interest (Δt = 48.8 µs), bands 20–800 Hz;
-/// linearised contact asserted within the bounds, non-linear Hertz contact reported
-/// against the same reference (its difference is the contact non-linearity, not an error).
+/// Long run (≈ 10 min on two free cores; `cargo test --release --test
+/// time_domain_ensemble -- --ignored`): 50 seeds × 3 s at two speeds, 80 and 120 km/h,
+/// 1 kHz of interest (Δt = 48.8 µs), bands 20–800 Hz; linearised contact asserted within
+/// the bounds, non-linear Hertz contact (80 km/h) reported against the same reference
+/// (its difference is the contact non-linearity, not an error).
 #[test]
 #[ignore]
 fn contact_force_psd_ensemble_matches_pem_long() {
-    let spec = |law| Spec {
+    let spec = |speed_mps, law| Spec {
+        speed_mps,
         seeds: 50,
         duration_s: 3.0,
         settle_s: 0.5,
@@ -242,8 +247,10 @@ fn contact_force_psd_ensemble_matches_pem_long() {
         law,
         band_hz: (18.0, 900.0),
     };
-    assert_within(&ensemble(&spec(ContactLaw::Linearised)));
-    let hertz = ensemble(&spec(ContactLaw::Hertz));
+    for v in [80.0 / 3.6, 120.0 / 3.6] {
+        assert_within(&ensemble(&spec(v, ContactLaw::Linearised)));
+    }
+    let hertz = ensemble(&spec(SPEED_MPS, ContactLaw::Hertz));
     let worst = hertz
         .iter()
         .map(|(_, _, r, _, _, _)| (10.0 * r.log10()).abs())

@@ -189,9 +189,9 @@ fn lib_error(e: SimulationError) -> CliError {
             usage(format!("--synthetic {preset}: {reason}"))
         }
         SimulationError::Spectra(s) => spectra_error(s),
-        e @ (SimulationError::Solve(_) | SimulationError::Bag { .. }) => {
-            CliError::Runtime(e.to_string())
-        }
+        e @ (SimulationError::Solve(_)
+        | SimulationError::Bag { .. }
+        | SimulationError::TimeDomain(_)) => CliError::Runtime(e.to_string()),
     }
 }
 

@@ -5,7 +5,7 @@
 
 use super::error::SimulationError;
 use super::passage::synthesize_gaussian;
-use crate::bag::{BagError, Recorder, RecorderConfig, RecordingSummary};
+use crate::bag::{BagCompression, BagError, Recorder, RecorderConfig, RecordingSummary};
 use crate::monitor::{TrackModel, topics};
 use crate::msgs::{
     AccelerationBlock, Header, QosProfile, RosMessage, Time, TrackState, TrainPassage, TypeInfo,
@@ -293,12 +293,22 @@ pub fn write_bag(
     path: &Path,
     msgs: impl IntoIterator<Item = (String, TypeInfo, u64, u64, Vec<u8>)>,
 ) -> Result<RecordingSummary, BagError> {
+    write_bag_with(path, BagCompression::Zstd, msgs)
+}
+
+/// [`write_bag`] with the chunk compression given (`node.recording.compression`).
+pub fn write_bag_with(
+    path: &Path,
+    compression: BagCompression,
+    msgs: impl IntoIterator<Item = (String, TypeInfo, u64, u64, Vec<u8>)>,
+) -> Result<RecordingSummary, BagError> {
     let dir = path
         .parent()
         .filter(|p| !p.as_os_str().is_empty())
         .map_or(PathBuf::from("."), Path::to_path_buf);
     let mut cfg = RecorderConfig::new(&dir, format!(".tmp-{}", std::process::id()));
     cfg.flush_interval = None;
+    cfg.compression = compression;
     let mut rec = Recorder::new(cfg)?;
     rec.add_topic(
         topics::ACCELERATION,
@@ -319,15 +329,26 @@ pub fn write_bag(
     Ok(summary)
 }
 
-/// Simulates `spec` and writes it to `path`.
+/// Simulates `spec` and writes it to `path` (zstd).
 pub fn write_demo_bag(
     model: &TrackModel,
     spec: &DemoSpec,
     path: &Path,
 ) -> Result<RecordingSummary, SimulationError> {
+    write_demo_bag_with(model, spec, path, BagCompression::Zstd)
+}
+
+/// [`write_demo_bag`] with the chunk compression given.
+pub fn write_demo_bag_with(
+    model: &TrackModel,
+    spec: &DemoSpec,
+    path: &Path,
+    compression: BagCompression,
+) -> Result<RecordingSummary, SimulationError> {
     let msgs = demo_messages(model, spec)?;
-    write_bag(
+    write_bag_with(
         path,
+        compression,
         msgs.into_iter().map(|m| {
             (
                 m.topic.to_string(),

@@ -32,6 +32,9 @@ pub enum SimulationError {
     /// The record could not be analysed (too short, non-finite samples, …).
     #[error(transparent)]
     Spectra(#[from] SpectraError),
+    /// A time-domain simulation could not be set up or run.
+    #[error("time-domain simulation: {0}")]
+    TimeDomain(#[from] super::time_domain::TimeDomainError),
     /// A simulated bag could not be written.
     #[error("writing {path}: {source}")]
     Bag {

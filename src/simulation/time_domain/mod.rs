@@ -21,6 +21,8 @@
 //! - [`irregularity`]: Gaussian FFT realisation of the spectrum;
 //! - [`decimate`]: anti-alias decimation to the output rate;
 //! - [`config`], [`output`], [`error`]: settings, results, errors;
+//! - [`wayside`]: the pass window at a fixed sensor and ensemble Welch estimates there;
+//! - [`recording`]: passages as an MCAP recording (what `replay` reads);
 //! - [`simulate`](mod@simulate): the run.
 
 pub mod band;
@@ -34,13 +36,17 @@ pub mod nnls;
 pub mod output;
 pub mod pad_fit;
 pub mod rail;
+pub mod recording;
 pub mod simulate;
 pub mod train;
+pub mod wayside;
 
 pub use config::{RailOptions, SensorPoint, TimeDomainConfig};
 pub use contact::{ContactLaw, HertzSpec};
 pub use error::{TimeDomainError, TimeDomainWarning};
 pub use output::{LossOfContact, SensorRecord, TimeDomainResult, WheelRecord};
 pub use pad_fit::{PadFit, PadFitConfig, fit_pad};
+pub use recording::{RecordingSpec, recording_messages, write_recording};
 pub use simulate::simulate;
 pub use train::{Car, Train};
+pub use wayside::{PassWindow, sensor_welch_ensemble};
