@@ -44,7 +44,15 @@ fn setup() -> (symtrack::model::track::Track, Train, TimeDomainConfig) {
 #[test]
 fn pass_window_and_ensemble_estimates() {
     let (t, train, cfg) = setup();
-    let r = simulate(&t, &train, &TimeDomainConfig { seed: 5, ..cfg.clone() }).unwrap();
+    let r = simulate(
+        &t,
+        &train,
+        &TimeDomainConfig {
+            seed: 5,
+            ..cfg.clone()
+        },
+    )
+    .unwrap();
     let (first, last) = r.axle_times_s(cfg.sensors[0].position_m).unwrap();
     assert!((first - 0.9).abs() < 1e-12, "{first}");
     assert!((last - first - 14.8 / 20.0).abs() < 1e-12, "{last}");

@@ -50,6 +50,16 @@ pub fn default_zone_damping(mass_per_length_kg_per_m: f64) -> f64 {
     2.0 * mass_per_length_kg_per_m * 2.0 * std::f64::consts::PI * 250.0
 }
 
+/// A harmonic force F·sin(2πft) pushing one wheel down, on top of its static load: with
+/// the train at rest (speed 0, smooth rail) the frozen-wheel receptance check.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WheelForce {
+    /// Wheel index in the train (car-major, 4 per car).
+    pub wheel: usize,
+    pub amplitude_n: f64,
+    pub freq_hz: f64,
+}
+
 /// A time-domain run: a train at constant speed over a finite rail, from static
 /// equilibrium at t = 0 for `duration_s`.
 #[derive(Clone, Debug, PartialEq)]
@@ -77,6 +87,8 @@ pub struct TimeDomainConfig {
     pub hertz: HertzSpec,
     pub pad_fit: PadFitConfig,
     pub rail: RailOptions,
+    /// Optional external harmonic wheel force (checks); `None` in service runs.
+    pub wheel_force: Option<WheelForce>,
 }
 
 impl TimeDomainConfig {
@@ -98,6 +110,7 @@ impl TimeDomainConfig {
             hertz,
             pad_fit: PadFitConfig::default(),
             rail: RailOptions::default(),
+            wheel_force: None,
         }
     }
 

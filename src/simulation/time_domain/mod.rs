@@ -41,7 +41,7 @@ pub mod simulate;
 pub mod train;
 pub mod wayside;
 
-pub use config::{RailOptions, SensorPoint, TimeDomainConfig};
+pub use config::{RailOptions, SensorPoint, TimeDomainConfig, WheelForce};
 pub use contact::{ContactLaw, HertzSpec};
 pub use error::{TimeDomainError, TimeDomainWarning};
 pub use output::{LossOfContact, SensorRecord, TimeDomainResult, WheelRecord};

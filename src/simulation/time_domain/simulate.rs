@@ -60,6 +60,12 @@ fn validate(track: &Track, c: &TimeDomainConfig) -> Result<(), TimeDomainError> 
     if !c.lead_wheel_start_m.is_finite() {
         return bad("lead_wheel_start_m", c.lead_wheel_start_m, "must be finite");
     }
+    if let Some(wf) = c.wheel_force {
+        positive("wheel_force.freq_hz", wf.freq_hz)?;
+        if !wf.amplitude_n.is_finite() {
+            return bad("wheel_force.amplitude_n", wf.amplitude_n, "must be finite");
+        }
+    }
     if c.substeps == Some(0) {
         return bad("substeps", 0.0, "must be at least 1");
     }
@@ -137,6 +143,15 @@ pub fn simulate(
 ) -> Result<TimeDomainResult, TimeDomainError> {
     validate(track, config)?;
     train.validate()?;
+    if let Some(wf) = config.wheel_force
+        && wf.wheel >= train.wheel_count()
+    {
+        return bad(
+            "wheel_force.wheel",
+            wf.wheel as f64,
+            "must be a wheel of the train",
+        );
+    }
     let mut warnings = Vec::new();
     let fit = fit_pad(&track.pad, &config.pad_fit)?;
     if fit.series.static_stiffness_n_per_m() <= 0.0 {
@@ -387,6 +402,10 @@ pub fn simulate(
             }
             a[j * n_w + j] += local[j];
             delta_star[j] = -rail.predicted(nj) - r_at(x0[j] + v * t);
+        }
+        if let Some(wf) = config.wheel_force {
+            let f = wf.amplitude_n * (2.0 * PI * wf.freq_hz * t).sin();
+            cars[wf.wheel / 4].set_wheel_force(wf.wheel % 4, f);
         }
         for (c, car) in cars.iter_mut().enumerate() {
             let zw = car.begin_step();

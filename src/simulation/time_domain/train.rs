@@ -184,6 +184,8 @@ pub struct CarIntegrator {
     khat_inv: Mat10,
     /// Gravity + preload (N).
     load: Vec10,
+    /// Gravity + preload without any external wheel force (N).
+    base_load: Vec10,
     dt: f64,
     pub(crate) w: Vec10,
     pub(crate) wv: Vec10,
@@ -214,6 +216,7 @@ impl CarIntegrator {
             m,
             khat_inv,
             load,
+            base_load: load,
             dt: dt_s,
             w: Vec10::zeros(),
             wv: Vec10::zeros(),
@@ -259,6 +262,12 @@ impl CarIntegrator {
         }
         // M is diagonal.
         Vec10::from_fn(|i, _| f[i] / self.m[(i, i)])
+    }
+
+    /// External downward force `force_n` (N) on wheel `wheel` (0–3) from the next
+    /// [`begin_step`](Self::begin_step) on (it is the load at the end of that step).
+    pub fn set_wheel_force(&mut self, wheel: usize, force_n: f64) {
+        self.load[dof::WHEEL1 + wheel] = self.base_load[dof::WHEEL1 + wheel] + force_n;
     }
 
     /// Wheel flexibility over one step, B K̂⁻¹ Bᵀ (m/N), row-major 4×4.
