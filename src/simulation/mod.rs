@@ -1,4 +1,5 @@
-//! Synthetic wayside passages and the measured-vs-predicted comparison pipeline.
+//! Synthetic wayside passages, the measured-vs-predicted comparison pipeline, and the
+//! independent time-domain vehicle–track simulator ([`time_domain`]).
 //!
 //! Pure computation: no I/O. Three pieces:
 //!
@@ -99,6 +100,7 @@ mod error;
 mod fault;
 mod passage;
 mod spectrum;
+pub mod time_domain;
 
 pub use error::SimulationError;
 
