@@ -82,9 +82,9 @@ fn header(ns: i64, frame: &str) -> Header {
 /// The demo scenario starting at `t0_ns` plus one message of every bad kind, sorted by time;
 /// offsets count from the returned base time (the earliest message, ns since the epoch).
 fn scenario(loaded: &LoadedParams, t0_ns: i64) -> (u64, Vec<ToSend>) {
-    let p = |v, fault| DemoPassage {
+    let p = |v, generator, fault| DemoPassage {
         speed_mps: v,
-        generator: false,
+        generator,
         fault,
     };
     let spec = DemoSpec {
@@ -94,7 +94,10 @@ fn scenario(loaded: &LoadedParams, t0_ns: i64) -> (u64, Vec<ToSend>) {
         passage_s: 2.5,
         gap_s: 1.5,
         floor_psd: 1e-8,
-        passages: vec![p(18.0, None), p(22.0, Some(BandFault::strong()))],
+        passages: vec![
+            p(18.0, false, None),
+            p(22.0, true, Some(BandFault::strong())),
+        ],
         seed: 11,
         t0_ns,
     };
@@ -107,6 +110,28 @@ fn scenario(loaded: &LoadedParams, t0_ns: i64) -> (u64, Vec<ToSend>) {
         .unwrap()
         .min(t0_ns as u64);
     let at_t0 = t0_ns as u64 - base;
+    // The second passage runs with the generator installed: its TrackState is moved to 2 ms
+    // before the passage message, so the passage arrives while the node prepares the new
+    // track (the node must serve it with that track, and no later than 20 ms after the
+    // preparation).
+    let mut demo = demo;
+    let t_pas2 = demo
+        .iter()
+        .filter(|m| m.info.type_name == TrainPassage::TYPE_NAME)
+        .nth(1)
+        .map(|m| m.log_time_ns)
+        .unwrap();
+    let switch = demo
+        .iter()
+        .rposition(|m| m.info.type_name == TrackState::TYPE_NAME)
+        .unwrap();
+    assert!(
+        TrackState::from_cdr(&demo[switch].data)
+            .unwrap()
+            .generator_installed,
+        "the last track state switches the generator on"
+    );
+    demo[switch].log_time_ns = t_pas2 - 2_000_000;
     let mut out: Vec<ToSend> = demo
         .into_iter()
         .map(|m| {
@@ -319,7 +344,14 @@ fn live_node_end_to_end() {
             &topics.train_passage,
             ros_type::<TrainPassage>(),
         );
-        let t_trk = topic(&mut client, &topics.track_state, ros_type::<TrackState>());
+        // Track state latched (transient local), as the node subscribes it by default.
+        let t_trk = client
+            .create_topic(
+                &Name::parse(&topics.track_state).unwrap(),
+                ros_type::<TrackState>(),
+                &reliable(1).durability(ros2_client::qos::Durability::TransientLocal),
+            )
+            .unwrap();
         let t_pre = topic(&mut client, &topics.predicted_bands, ros_type::<PsdBands>());
         let t_mea = topic(&mut client, &topics.measured_bands, ros_type::<PsdBands>());
         let t_dev = topic(
@@ -430,6 +462,35 @@ fn live_node_end_to_end() {
     println!("node stderr:\n  {}", log.join("\n  "));
     assert_eq!(status, Some(0), "node exit status");
     assert!(log.iter().any(|l| l.contains("stopped (SIGINT)")));
+
+    // Track change off the event loop: the passage sent 2 ms after the generator switch
+    // waited for the preparation, and no passage's predicted bands were published more than
+    // 20 ms (the requirement; the rest is one prepared prediction, a few ms) after the
+    // preparation(s) it waited for.
+    let line = log
+        .iter()
+        .find(|l| l.contains("beyond track preparation: max"))
+        .expect("latency summary line");
+    let num_after = |key: &str| -> f64 {
+        let rest = &line[line.find(key).unwrap_or_else(|| panic!("{key} in {line}")) + key.len()..];
+        rest.split_whitespace().next().unwrap().parse().unwrap()
+    };
+    let beyond_ms = num_after("beyond track preparation: max");
+    let waited = num_after("ms (");
+    println!("delay beyond track preparation: max {beyond_ms} ms, {waited} passages waited");
+    assert!(
+        waited >= 1.0,
+        "the passage after the track change did not wait for it: {line}"
+    );
+    assert!(
+        beyond_ms <= 20.0,
+        "predicted bands delayed > 20 ms beyond preparation: {line}"
+    );
+    assert!(
+        log.iter()
+            .any(|l| l.contains("track states handled on the pipeline thread: 2")),
+        "two track states (initial, switch) handled on the pipeline thread"
+    );
 
     // Passage → predicted bands at the test client (DDS both ways included).
     for (id, t) in &passage_sent_at {

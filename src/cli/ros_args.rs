@@ -3,8 +3,10 @@
 
 /// Rewrites a `--ros-args …` tail (ROS 2 launch/run conventions) into our flags:
 /// `--params-file F` → `--params F`, `-p name:=value` → `--set name=value`,
-/// `-r __node:=N` / `-r __ns:=/NS` → `--set node.name=N` / `--set node.namespace=/NS`.
-/// Topic remaps (`-r from:=to`), `--log-level` and `--enclave` are not supported and are
+/// `-r __node:=N` / `-r __ns:=/NS` → `--set node.name=N` / `--set node.namespace=/NS`,
+/// topic remaps `-r from:=to` → `--remap from:=to` (applied to `node.topics.*` and the Imu
+/// topics after loading). A node-scoped remap `node:from:=to` is kept only for our node name
+/// (`symtrack` or `-r __node`'s). `--log-level` and `--enclave` are not supported and are
 /// reported on stderr; the tail ends at `--`.
 pub fn translate_ros_args(args: Vec<String>) -> Vec<String> {
     let Some(start) = args.iter().position(|a| a == "--ros-args") else {
@@ -12,6 +14,8 @@ pub fn translate_ros_args(args: Vec<String>) -> Vec<String> {
     };
     let mut out: Vec<String> = args[..start].to_vec();
     let mut i = start + 1;
+    let mut node_name = "symtrack".to_string();
+    let mut scoped: Vec<(String, String)> = Vec::new();
     while i < args.len() {
         let a = args[i].as_str();
         let next = args.get(i + 1).cloned();
@@ -37,6 +41,7 @@ pub fn translate_ros_args(args: Vec<String>) -> Vec<String> {
             "-r" | "--remap" => {
                 match next.as_deref().and_then(|r| r.split_once(":=")) {
                     Some(("__node" | "__name", n)) => {
+                        node_name = n.to_string();
                         out.push("--set".into());
                         out.push(format!("node.name={n}"));
                     }
@@ -44,8 +49,18 @@ pub fn translate_ros_args(args: Vec<String>) -> Vec<String> {
                         out.push("--set".into());
                         out.push(format!("node.namespace={ns}"));
                     }
+                    Some((from, to)) if !from.is_empty() && !to.is_empty() => {
+                        match from.split_once(':') {
+                            // `node:from:=to` applies to that node only (decided below).
+                            Some((n, f)) => scoped.push((n.to_string(), format!("{f}:={to}"))),
+                            None => {
+                                out.push("--remap".into());
+                                out.push(format!("{from}:={to}"));
+                            }
+                        }
+                    }
                     _ => eprintln!(
-                        "symtrack: --ros-args remap {:?} ignored: set node.topics.* in the parameter file",
+                        "symtrack: --ros-args remap {:?} ignored: expected FROM:=TO",
                         next.unwrap_or_default()
                     ),
                 }
@@ -58,6 +73,18 @@ pub fn translate_ros_args(args: Vec<String>) -> Vec<String> {
             other => eprintln!("symtrack: --ros-args {other:?} ignored"),
         }
         i += 1;
+    }
+    for (n, rule) in scoped {
+        if n == node_name {
+            // Before a `--` tail's arguments would be wrong only if they were positional;
+            // ours are all flags, so appending is fine.
+            out.push("--remap".into());
+            out.push(rule);
+        } else {
+            eprintln!(
+                "symtrack: --ros-args remap {n}:{rule} is for node {n}, not {node_name}: ignored"
+            );
+        }
     }
     out
 }
@@ -84,5 +111,21 @@ mod tests {
             )
         );
         assert_eq!(translate_ros_args(v("symtrack node")), v("symtrack node"));
+    }
+
+    #[test]
+    fn topic_remaps_become_remap_flags_node_scoped_ones_only_for_this_node() {
+        let got = translate_ros_args(v(
+            "symtrack node --ros-args -r __node:=mon -r acceleration:=/site/acc \
+             --remap /symtrack/train_passage:=/site/passage -r mon:track_state:=/site/track \
+             -r other:diagnostics:=/x",
+        ));
+        assert_eq!(
+            got,
+            v(
+                "symtrack node --set node.name=mon --remap acceleration:=/site/acc \
+               --remap /symtrack/train_passage:=/site/passage --remap track_state:=/site/track"
+            )
+        );
     }
 }

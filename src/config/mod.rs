@@ -59,6 +59,7 @@ pub fn load_str(
         path: "(file)".into(),
         message: e.to_string(),
     })?;
+    root = node::select_node_sections(root, overrides)?;
     for o in overrides {
         apply_override(&mut root, o)?;
     }

@@ -11,6 +11,7 @@ use crate::monitor::{MonitorError, PipelineConfig, TopicsConfig};
 use crate::msgs::names::{fully_qualified_node_name, validate_namespace, validate_node_name};
 use crate::msgs::qos::{Durability, History, QosProfile, Reliability};
 use serde::{Deserialize, Serialize};
+use serde_norway::Value;
 use std::collections::BTreeMap;
 
 /// `node:` — everything the monitoring node needs besides the physics.
@@ -30,6 +31,7 @@ pub struct NodeConfig {
     pub qos: QosConfig,
     pub pipeline: PipelineConfig,
     pub recording: RecordingConfig,
+    pub queues: QueueConfig,
 }
 
 impl Default for NodeConfig {
@@ -43,6 +45,7 @@ impl Default for NodeConfig {
             qos: QosConfig::default(),
             pipeline: PipelineConfig::default(),
             recording: RecordingConfig::default(),
+            queues: QueueConfig::default(),
         }
     }
 }
@@ -98,9 +101,13 @@ pub struct QosConfig {
     /// Acceleration blocks and Imu samples (default: ROS sensor-data profile, best effort,
     /// volatile, but depth 100 so bursts are not dropped while a prediction runs).
     pub sensor_data: QosSetting,
-    /// Train passages and track state (default reliable, volatile, depth 10; a transient-local
-    /// publisher matches too).
+    /// Train passages (default reliable, volatile, depth 10: matches volatile and
+    /// transient-local publishers; a restarted node must not re-evaluate old passages).
     pub events: QosSetting,
+    /// Track state (default reliable, transient local, depth 1: a latched state, so a node
+    /// started or restarted after the last change still receives it). Only a transient-local
+    /// publisher matches a transient-local subscription; set `volatile` for a volatile one.
+    pub track_state: QosSetting,
     /// Published bands, deviations and diagnostics (default reliable, volatile, depth 10).
     pub outputs: QosSetting,
 }
@@ -119,6 +126,11 @@ impl Default for QosConfig {
                 depth: 100,
             },
             events: reliable.clone(),
+            track_state: QosSetting {
+                reliability: ReliabilityKind::Reliable,
+                durability: DurabilityKind::TransientLocal,
+                depth: 1,
+            },
             outputs: reliable,
         }
     }
@@ -138,9 +150,10 @@ pub struct RecordingConfig {
     pub compression: String,
     /// Uncompressed chunk size (bytes, default 1 MiB).
     pub chunk_size_bytes: u64,
-    /// Rotate after this many bytes (0 = never, default 0).
+    /// Rotate after this many bytes (0 = never; default 256 MiB, so a crash leaves at most
+    /// one unfinished file of about that size to recover).
     pub max_file_bytes: u64,
-    /// Rotate after this much log time (s, 0 = never, default 0).
+    /// Rotate after this much log time (s, 0 = never; default 900 s = 15 min).
     pub max_file_duration_s: f64,
     /// Close the open chunk at least this often (s, default 2): bounds what a crash loses.
     pub flush_interval_s: f64,
@@ -154,9 +167,41 @@ impl Default for RecordingConfig {
             prefix: "symtrack".into(),
             compression: "zstd".into(),
             chunk_size_bytes: 1024 * 1024,
-            max_file_bytes: 0,
-            max_file_duration_s: 0.0,
+            max_file_bytes: DEFAULT_MAX_FILE_BYTES,
+            max_file_duration_s: DEFAULT_MAX_FILE_DURATION_S,
             flush_interval_s: 2.0,
+        }
+    }
+}
+
+/// Default rotation size of node recordings (bytes): 256 MiB, about 2.7 min of 8 sensors at
+/// 25.6 kHz uncompressed, small enough to recover in memory after a crash.
+pub const DEFAULT_MAX_FILE_BYTES: u64 = 256 * 1024 * 1024;
+/// Default rotation interval of node recordings (s of log time).
+pub const DEFAULT_MAX_FILE_DURATION_S: f64 = 900.0;
+
+/// `node.queues`: how much may wait between the subscriptions, the pipeline and the disk. A
+/// message that finds its queue full is dropped, counted, logged once and reported in
+/// `/diagnostics` (status `<node>: queues`) and at shutdown.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct QueueConfig {
+    /// Messages received but not yet processed by the pipeline (default 20000: 25 s of
+    /// 8 sensors × 100 blocks/s, far beyond a track preparation of ~50 ms).
+    pub ingress_messages: u32,
+    /// Their payload bytes (default 64 MiB).
+    pub ingress_bytes: u64,
+    /// Bytes of messages waiting for the recorder's disk writes (default 256 MiB: 160 s of
+    /// 8 sensors × 25.6 kHz float64).
+    pub recorder_bytes: u64,
+}
+
+impl Default for QueueConfig {
+    fn default() -> Self {
+        QueueConfig {
+            ingress_messages: 20_000,
+            ingress_bytes: 64 * 1024 * 1024,
+            recorder_bytes: 256 * 1024 * 1024,
         }
     }
 }
@@ -199,6 +244,7 @@ impl NodeConfig {
         for (k, q) in [
             ("sensor_data", &self.qos.sensor_data),
             ("events", &self.qos.events),
+            ("track_state", &self.qos.track_state),
             ("outputs", &self.qos.outputs),
         ] {
             if !(1..=10_000).contains(&q.depth) {
@@ -279,6 +325,25 @@ impl NodeConfig {
                 "> 0 s",
             ));
         }
+        let qc = &self.queues;
+        for (k, v, lo, hi) in [
+            (
+                "ingress_messages",
+                qc.ingress_messages as u64,
+                16,
+                10_000_000,
+            ),
+            ("ingress_bytes", qc.ingress_bytes, 1 << 16, 1 << 40),
+            ("recorder_bytes", qc.recorder_bytes, 1 << 16, 1 << 40),
+        ] {
+            if !(lo..=hi).contains(&v) {
+                return Err(invalid(
+                    &format!("node.queues.{k}"),
+                    v,
+                    &format!("{lo}..={hi}"),
+                ));
+            }
+        }
         if r.prefix.is_empty() || r.prefix.contains(['/', '\\']) {
             return Err(invalid(
                 "node.recording.prefix",
@@ -310,6 +375,236 @@ impl NodeConfig {
         let mut v = self.sensors.clone();
         v.extend(self.imu.keys().cloned());
         v
+    }
+}
+
+/// The parameter-file sections addressed to this node, merged into the one
+/// `symtrack: { ros__parameters: … }` section the schema reads.
+///
+/// A ROS 2 parameter file addresses nodes by key: the fully qualified name (`/wayside/symtrack`,
+/// or nested `/wayside: { symtrack: … }`), wildcards (`/**` any node, `*` one name token,
+/// `**` any number), and here also the bare node name (`symtrack` or the configured
+/// `node.name`, in any namespace; `symtrack` always applies, as in every file of this project).
+/// Sections that apply are merged in file order, later wins (maps merge key by key, other
+/// values are replaced); `--set` overrides (and `-p` from `--ros-args`) are applied after
+/// that, in command-line order. So the precedence is: defaults < `/**` and other sections in
+/// file order < command line. The node name used for matching is `node.name`/`node.namespace`
+/// from the command line, else from the file's sections, else `/symtrack`. Sections for other
+/// nodes are ignored (shared launch files); no section for this node is an error.
+/// `use_sim_time: false` (common under `/**`) is accepted and dropped; `true` is refused (the
+/// node stamps with the wall clock).
+pub(super) fn select_node_sections(
+    root: Value,
+    overrides: &[String],
+) -> Result<Value, ConfigError> {
+    let Value::Mapping(top) = &root else {
+        return Err(parse_err(
+            "(file)",
+            "expected a mapping of node names to { ros__parameters: … }",
+        ));
+    };
+    let mut sections: Vec<(Vec<String>, Value)> = Vec::new();
+    walk_sections(&mut Vec::new(), top, &mut sections)?;
+    if sections.is_empty() {
+        return Err(parse_err(
+            "(file)",
+            "no ros__parameters section (expected `symtrack: { ros__parameters: … }` or `/**: …`)",
+        ));
+    }
+    // The node's name: command line, else the file (all sections merged), else the default.
+    let mut all = Value::Mapping(Default::default());
+    for (_, v) in &sections {
+        merge(&mut all, v.clone());
+    }
+    let from_file = |k: &str| {
+        all.get("node")
+            .and_then(|n| n.get(k))
+            .and_then(Value::as_str)
+            .map(str::to_string)
+    };
+    let from_cli = |k: &str| {
+        overrides.iter().rev().find_map(|o| {
+            o.strip_prefix(&format!("node.{k}="))
+                .map(|v| v.trim().trim_matches(['"', '\'']).to_string())
+        })
+    };
+    let d = NodeConfig::default();
+    let name = from_cli("name")
+        .or_else(|| from_file("name"))
+        .unwrap_or(d.name);
+    let ns = from_cli("namespace")
+        .or_else(|| from_file("namespace"))
+        .unwrap_or(d.namespace);
+    let fqn: Vec<String> = ns
+        .split('/')
+        .filter(|t| !t.is_empty())
+        .map(str::to_string)
+        .chain([name.clone()])
+        .collect();
+    let mut merged = Value::Mapping(Default::default());
+    let mut matched = 0;
+    for (key, v) in sections {
+        let applies =
+            glob(&key, &fqn) || (key.len() == 1 && (key[0] == name || key[0] == super::NODE_KEY));
+        if applies {
+            merge(&mut merged, v);
+            matched += 1;
+        }
+    }
+    if matched == 0 {
+        return Err(parse_err(
+            "(file)",
+            &format!(
+                "no section for node /{}: expected a key `{}`, `/**` or `/{}`",
+                fqn.join("/"),
+                super::NODE_KEY,
+                fqn.join("/")
+            ),
+        ));
+    }
+    if let Value::Mapping(m) = &mut merged
+        && let Some(v) = m.remove("use_sim_time")
+        && v != Value::Bool(false)
+    {
+        return Err(invalid(
+            "use_sim_time",
+            format!("{v:?}"),
+            "false (the node stamps with the wall clock; simulated time is not supported)",
+        ));
+    }
+    let mut section = serde_norway::Mapping::new();
+    section.insert("ros__parameters".into(), merged);
+    let mut out = serde_norway::Mapping::new();
+    out.insert(super::NODE_KEY.into(), Value::Mapping(section));
+    Ok(Value::Mapping(out))
+}
+
+fn parse_err(path: &str, message: &str) -> ConfigError {
+    ConfigError::Parse {
+        path: path.to_string(),
+        message: message.to_string(),
+    }
+}
+
+/// Collects `(key tokens, ros__parameters)` in file order; keys may hold several tokens
+/// (`/wayside/symtrack`) and nest (`/wayside: { symtrack: … }`).
+fn walk_sections(
+    path: &mut Vec<String>,
+    map: &serde_norway::Mapping,
+    out: &mut Vec<(Vec<String>, Value)>,
+) -> Result<(), ConfigError> {
+    for (k, v) in map {
+        let Some(k) = k.as_str() else {
+            return Err(parse_err("(file)", &format!("non-string key {k:?}")));
+        };
+        if k == "ros__parameters" {
+            if path.is_empty() {
+                return Err(parse_err(
+                    "ros__parameters",
+                    "needs a node key above it (e.g. `symtrack:` or `/**:`)",
+                ));
+            }
+            out.push((path.clone(), v.clone()));
+            continue;
+        }
+        let Value::Mapping(m) = v else {
+            let at = path
+                .iter()
+                .chain([&k.to_string()])
+                .cloned()
+                .collect::<Vec<_>>();
+            return Err(parse_err(
+                &at.join("/"),
+                "expected a node or namespace key holding ros__parameters",
+            ));
+        };
+        let n = path.len();
+        path.extend(k.split('/').filter(|t| !t.is_empty()).map(str::to_string));
+        walk_sections(path, m, out)?;
+        path.truncate(n);
+    }
+    Ok(())
+}
+
+/// ROS parameter-file key matching: `*` = one name token, `**` = zero or more.
+fn glob(p: &[String], n: &[String]) -> bool {
+    match (p.first(), n.first()) {
+        (None, None) => true,
+        (Some(a), _) if a == "**" => glob(&p[1..], n) || (!n.is_empty() && glob(p, &n[1..])),
+        (Some(a), Some(_)) if a == "*" => glob(&p[1..], &n[1..]),
+        (Some(a), Some(b)) if a == b => glob(&p[1..], &n[1..]),
+        _ => false,
+    }
+}
+
+/// Deep merge: maps key by key, anything else replaced by `v`.
+fn merge(into: &mut Value, v: Value) {
+    match (into, v) {
+        (Value::Mapping(a), Value::Mapping(b)) => {
+            for (k, v) in b {
+                match a.get_mut(&k) {
+                    Some(slot) => merge(slot, v),
+                    None => {
+                        a.insert(k, v);
+                    }
+                }
+            }
+        }
+        (slot, v) => *slot = v,
+    }
+}
+
+impl NodeConfig {
+    /// Applies ROS topic remaps (`-r from:=to`) to the node's topics: `from` and `to` are
+    /// resolved like ROS names (absolute, `~/x` = under the node, relative = under the
+    /// namespace) and every configured topic equal to `from` becomes `to`; the result is
+    /// validated again. Returns the rules that matched no topic (a remap for another node of
+    /// a launch file, or a typo: the caller warns).
+    pub fn apply_remaps(&mut self, rules: &[(String, String)]) -> Result<Vec<String>, ConfigError> {
+        let mut unmatched = Vec::new();
+        for (from, to) in rules {
+            let (f, t) = (self.resolve_name(from), self.resolve_name(to));
+            crate::msgs::names::validate_topic(&t)
+                .map_err(|e| invalid("--remap", format!("{from}:={to}"), &e.rule()))?;
+            let mut hit = false;
+            let tp = &mut self.topics;
+            for topic in [
+                &mut tp.acceleration,
+                &mut tp.train_passage,
+                &mut tp.track_state,
+                &mut tp.predicted_bands,
+                &mut tp.measured_bands,
+                &mut tp.spectrum_deviation,
+                &mut tp.diagnostics,
+            ]
+            .into_iter()
+            .chain(self.imu.values_mut().map(|c| &mut c.topic))
+            {
+                if *topic == f {
+                    *topic = t.clone();
+                    hit = true;
+                }
+            }
+            if !hit {
+                unmatched.push(format!("{from}:={to}"));
+            }
+        }
+        self.validate()?;
+        Ok(unmatched)
+    }
+
+    /// A ROS name as absolute: `/x` stays, `~/x` goes under the node, `x` under the namespace.
+    fn resolve_name(&self, n: &str) -> String {
+        let ns = self.namespace.trim_end_matches('/');
+        if n.starts_with('/') {
+            n.to_string()
+        } else if let Some(rest) = n.strip_prefix("~/") {
+            format!("{}/{rest}", self.fully_qualified_name())
+        } else if n == "~" {
+            self.fully_qualified_name()
+        } else {
+            format!("{ns}/{n}")
+        }
     }
 }
 

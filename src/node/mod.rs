@@ -11,8 +11,10 @@
 
 mod error;
 pub mod params;
+mod recorder;
 pub mod republish;
 pub mod run;
+mod worker;
 
 pub use error::NodeError;
 pub use run::{NodeReport, NodeRunOptions, dds_environment, run};

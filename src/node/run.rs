@@ -8,12 +8,14 @@
 //! parameter services answer `ros2 param list/get`.
 
 use super::error::NodeError;
-use crate::bag::{BackgroundRecorder, RecorderConfig, RecordingSummary, now_ns};
+use super::recorder::BoundedRecorder;
+use super::worker::{Done, Ingress, Job, Worker};
+use crate::bag::{RecorderConfig, RecordingSummary, now_ns};
 use crate::config::{DurabilityKind, LoadedParams, QosSetting, ReliabilityKind};
-use crate::monitor::{Emitted, Monitor, MonitorSummary, Output, Pipeline, output_cdr};
+use crate::monitor::{Monitor, MonitorSummary, Output, Pipeline, output_cdr};
 use crate::msgs::{
-    AccelerationBlock, DiagnosticArray, Imu, Log, PsdBands, RosMessage, SpectrumDeviation,
-    TrackState, TrainPassage, TypeInfo,
+    AccelerationBlock, DiagnosticArray, DiagnosticStatus, Header, Imu, KeyValue, Log, PsdBands,
+    RosMessage, SpectrumDeviation, Time, TrackState, TrainPassage, TypeInfo,
 };
 use futures::StreamExt;
 use ros2_client::log::LogLevel;
@@ -23,6 +25,7 @@ use ros2_client::{
 use serde::de::DeserializeOwned;
 use std::collections::{BTreeMap, BTreeSet};
 use std::net::Ipv4Addr;
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 use tokio::sync::mpsc;
 
@@ -74,6 +77,19 @@ pub struct NodeReport {
     pub recording: Option<Result<RecordingSummary, String>>,
     /// Passage-start latencies: receipt of the passage to the last predicted band published (s).
     pub prediction_latency_s: Vec<f64>,
+    /// For the same passages: the part of the latency spent waiting behind a track-state
+    /// preparation (s). Latency minus this is the delay beyond preparation.
+    pub prediction_waited_for_preparation_s: Vec<f64>,
+    /// Durations of the track-state preparations run on the pipeline thread (s).
+    pub track_preparation_s: Vec<f64>,
+    /// Messages dropped because the ingress queue was full (and their bytes).
+    pub ingress_dropped: (u64, u64),
+    /// Most messages that waited for the pipeline at once.
+    pub ingress_peak_messages: u64,
+    /// Messages dropped because the recorder's queue was full (and their bytes).
+    pub recorder_dropped: (u64, u64),
+    /// Most bytes that waited for the recorder at once.
+    pub recorder_peak_bytes: u64,
     /// Why the node stopped.
     pub stop_reason: String,
 }
@@ -143,6 +159,7 @@ fn qos_profile(q: &QosSetting) -> ros2_client::QosProfile {
 /// The subscriptions: one forwarding task per input topic, and what the bag declares for it.
 struct Inputs {
     tx: mpsc::UnboundedSender<Incoming>,
+    ingress: Arc<Ingress>,
     tasks: Vec<tokio::task::JoinHandle<()>>,
     topics: Vec<(String, &'static TypeInfo, crate::msgs::QosProfile)>,
 }
@@ -157,7 +174,7 @@ impl Inputs {
     where
         M: RosMessage + ros2_client::Message + DeserializeOwned + Send + 'static,
     {
-        let task = forward::<M>(node, topic, qos, self.tx.clone())?;
+        let task = forward::<M>(node, topic, qos, self.tx.clone(), self.ingress.clone())?;
         self.tasks.push(task);
         self.topics
             .push((topic.to_string(), M::type_info(), qos.profile()));
@@ -165,12 +182,14 @@ impl Inputs {
     }
 }
 
-/// Subscribes `topic` and forwards each message, re-encoded once to CDR, to `tx`.
+/// Subscribes `topic` and forwards each message, re-encoded once to CDR, to `tx` if the
+/// ingress queue has room for it (else it is dropped and counted in `ingress`).
 fn forward<M>(
     node: &mut Node,
     topic: &str,
     qos: &QosSetting,
     tx: mpsc::UnboundedSender<Incoming>,
+    ingress: Arc<Ingress>,
 ) -> Result<tokio::task::JoinHandle<()>, NodeError>
 where
     M: RosMessage + ros2_client::Message + DeserializeOwned + Send + 'static,
@@ -202,6 +221,10 @@ where
                     publish_time_ns: None,
                 },
             };
+            let len = item.data.as_ref().map_or(0, Vec::len);
+            if !ingress.admit(len) {
+                continue;
+            }
             if tx.send(item).is_err() {
                 break;
             }
@@ -258,8 +281,8 @@ impl Publishers {
 
 /// Runs the node until SIGINT/SIGTERM (or `run_for`), then finishes the bag and leaves the
 /// DDS graph. Errors before the node is up are returned; afterwards bad input and publish or
-/// recording failures are counted and logged, never fatal. Needs a multi-thread tokio
-/// runtime (the pipeline runs in `block_in_place`).
+/// recording failures are counted and logged, never fatal. The pipeline runs on its own
+/// thread ([`Worker`]): a track preparation never stalls receiving, recording or signals.
 pub async fn run(opts: NodeRunOptions) -> Result<NodeReport, NodeError> {
     let loaded = opts.loaded;
     let nc = loaded.params.node.clone();
@@ -278,6 +301,7 @@ pub async fn run(opts: NodeRunOptions) -> Result<NodeReport, NodeError> {
     let mut pipeline = Pipeline::new(monitor, nc.pipeline.tick_s, &nc.imu_sensors())?;
     // Track receptances for the configured track state before the first passage arrives.
     pipeline.prepare();
+    let initial_summary = pipeline.monitor().summary();
 
     // Signal streams made once, before anything is announced, keep a signal that arrives while
     // a message is being processed (a fresh `ctrl_c()` future per iteration could miss it).
@@ -292,7 +316,7 @@ pub async fn run(opts: NodeRunOptions) -> Result<NodeReport, NodeError> {
     })?;
     // Recording first: a node that cannot record must not pretend to run.
     let mut recorder = match opts.recording {
-        Some(cfg) => Some(BackgroundRecorder::start(cfg)?),
+        Some(cfg) => Some(BoundedRecorder::start(cfg, nc.queues.recorder_bytes)?),
         None => None,
     };
 
@@ -331,11 +355,13 @@ pub async fn run(opts: NodeRunOptions) -> Result<NodeReport, NodeError> {
     let spinner = node.spinner().map_err(|e| NodeError::dds("spinner", e))?;
     let spin = tokio::spawn(spinner.spin());
 
+    let ingress = Ingress::new(nc.queues.ingress_messages as u64, nc.queues.ingress_bytes);
     let (tx, mut rx) = mpsc::unbounded_channel::<Incoming>();
     let q = &nc.qos;
     let t = &nc.topics;
     let mut inputs = Inputs {
         tx,
+        ingress: ingress.clone(),
         tasks: Vec::new(),
         topics: Vec::new(),
     };
@@ -346,11 +372,12 @@ pub async fn run(opts: NodeRunOptions) -> Result<NodeReport, NodeError> {
         inputs.subscribe::<Imu>(&mut node, &c.topic, &q.sensor_data)?;
     }
     inputs.subscribe::<TrainPassage>(&mut node, &t.train_passage, &q.events)?;
-    inputs.subscribe::<TrackState>(&mut node, &t.track_state, &q.events)?;
+    inputs.subscribe::<TrackState>(&mut node, &t.track_state, &q.track_state)?;
     let Inputs {
         tx,
         tasks,
         topics: in_topics,
+        ..
     } = inputs;
     drop(tx);
     let pubs = Publishers {
@@ -376,6 +403,12 @@ pub async fn run(opts: NodeRunOptions) -> Result<NodeReport, NodeError> {
         rosout_qos.depth = 1000;
         r.add_topic(ROSOUT, Log::type_info(), &[rosout_qos]);
     }
+    let (done_tx, mut done_rx) = mpsc::unbounded_channel::<Done>();
+    let worker =
+        Worker::start(pipeline, ingress.clone(), done_tx).map_err(|source| NodeError::Os {
+            what: "pipeline thread",
+            source,
+        })?;
     let fqn = nc.fully_qualified_name();
     say!(
         node,
@@ -401,9 +434,15 @@ pub async fn run(opts: NodeRunOptions) -> Result<NodeReport, NodeError> {
         received: 0,
         published: 0,
         publish_errors: 0,
-        summary: pipeline.monitor().summary(),
+        summary: initial_summary,
         recording: None,
         prediction_latency_s: Vec::new(),
+        prediction_waited_for_preparation_s: Vec::new(),
+        track_preparation_s: Vec::new(),
+        ingress_dropped: (0, 0),
+        ingress_peak_messages: 0,
+        recorder_dropped: (0, 0),
+        recorder_peak_bytes: 0,
         stop_reason: String::new(),
     };
     let mut logged_causes: BTreeSet<String> = BTreeSet::new();
@@ -421,103 +460,70 @@ pub async fn run(opts: NodeRunOptions) -> Result<NodeReport, NodeError> {
         }
     };
     tokio::pin!(sleep_until);
+    // Log times given to the pipeline, never decreasing: recording order = processing order.
+    let mut last_log_ns = 0u64;
+    let mut queue_status = QueueStatus::default();
 
     loop {
-        let mut emitted: Vec<Emitted> = Vec::new();
-        let mut received_at: Option<Instant> = None;
         tokio::select! {
             _ = sigint.recv() => { report.stop_reason = "SIGINT".into(); break; }
             _ = sigterm.recv() => { report.stop_reason = "SIGTERM".into(); break; }
             _ = &mut sleep_until => { report.stop_reason = "run time elapsed".into(); break; }
             _ = tick.tick() => {
-                emitted = pipeline.advance(now_ns());
+                last_log_ns = last_log_ns.max(now_ns());
+                worker.send(Job::Advance(last_log_ns));
                 if let Some(r) = recorder.as_mut() && last_flush.elapsed() >= flush_every {
                     r.flush();
                     last_flush = Instant::now();
                 }
+                let now = QueueStatus::now(&ingress, recorder.as_ref());
+                if now.drops() > queue_status.drops() {
+                    say!(
+                        node,
+                        recorder,
+                        LogLevel::Warn,
+                        "queues full: {} messages dropped at ingress ({} bytes), {} not recorded ({} bytes) so far (node.queues; reported in {})",
+                        now.ingress.0, now.ingress.1, now.recorder.0, now.recorder.1, nc.topics.diagnostics
+                    );
+                    queue_status = now;
+                }
             }
             inc = rx.recv() => {
                 let Some(inc) = inc else { report.stop_reason = "all subscriptions closed".into(); break; };
-                received_at = Some(Instant::now());
+                let received = Instant::now();
                 report.received += 1;
-                let t = pipeline.log_time(now_ns());
+                last_log_ns = last_log_ns.max(now_ns());
+                let t = last_log_ns;
                 match inc.data {
                     Ok(data) => {
                         if let Some(r) = recorder.as_mut() {
                             r.write(&inc.topic, inc.info, t, inc.publish_time_ns.unwrap_or(t), data.clone());
                         }
-                        let (_, outs) = tokio::task::block_in_place(|| {
-                            pipeline.message(&inc.topic, inc.type_name, &data, t)
+                        worker.send(Job::Message {
+                            topic: inc.topic,
+                            type_name: inc.type_name,
+                            data,
+                            log_time_ns: t,
+                            received,
                         });
-                        emitted = outs;
                     }
                     Err(e) => {
-                        pipeline.count_undecodable();
+                        ingress.release(0);
+                        worker.send(Job::Undecodable);
                         if logged_causes.insert(format!("undecodable:{}", inc.topic)) {
                             say!(node, recorder, LogLevel::Warn, "undecodable message on {}: {e} (logged once per topic)", inc.topic);
                         }
                     }
                 }
             }
-        }
-        let had_prediction = emitted
-            .iter()
-            .any(|e| matches!(e.output, Output::Predicted(_)));
-        for e in emitted {
-            if let Some(r) = recorder.as_mut() {
-                let (info, data) = output_cdr(&e.output);
-                r.write(
-                    nc.topics.of(&e.output),
-                    &info,
-                    e.log_time_ns,
-                    now_ns(),
-                    data,
-                );
-            }
-            if let Output::Deviation(d) = &e.output
-                && d.verdict > 0
-            {
-                say!(
-                    node,
-                    recorder,
-                    if d.verdict >= 2 {
-                        LogLevel::Error
-                    } else {
-                        LogLevel::Warn
-                    },
-                    "passage {} sensor {}: {} of {} bands flagged",
-                    d.passage_id,
-                    d.sensor_id,
-                    d.n_flagged,
-                    d.n_tested
-                );
-            }
-            match pubs.publish(e.output).await {
-                Ok(()) => report.published += 1,
-                Err(err) => {
-                    report.publish_errors += 1;
-                    if logged_causes.insert("publish".into()) {
-                        say!(
-                            node,
-                            recorder,
-                            LogLevel::Warn,
-                            "publish failed: {err} (logged once)"
-                        );
-                    }
+            done = done_rx.recv() => {
+                let Some(done) = done else { report.stop_reason = "pipeline thread ended".into(); break; };
+                let had_ticks = done.emitted.iter().any(|e| matches!(e.output, Output::Diagnostics(_)));
+                handle_done(done, &nc, &node, &mut recorder, &pubs, &mut report, &mut logged_causes).await;
+                if had_ticks && queue_status.drops() > 0 {
+                    let st = queue_status_message(&fqn, last_log_ns, &QueueStatus::now(&ingress, recorder.as_ref()));
+                    publish_own(Output::Diagnostics(st), last_log_ns, &nc, &mut recorder, &pubs, &mut report).await;
                 }
-            }
-        }
-        if had_prediction && let Some(t0) = received_at {
-            report.prediction_latency_s.push(t0.elapsed().as_secs_f64());
-        }
-        for (cause, n) in pipeline.monitor().summary().bad {
-            if logged_causes.insert(cause.clone()) {
-                say!(
-                    node,
-                    recorder,
-                    LogLevel::Warn,
-                    "bad input: {cause} ({n} so far; counted in /diagnostics, logged once per cause)"
-                );
             }
         }
         if !logged_record_error && let Some(err) = recorder.as_ref().and_then(|r| r.error()) {
@@ -531,8 +537,139 @@ pub async fn run(opts: NodeRunOptions) -> Result<NodeReport, NodeError> {
         }
     }
 
-    // Shutdown: evaluate what is pending, publish it, finish the bag, leave the graph.
-    for e in pipeline.finish(now_ns()) {
+    // Shutdown: stop receiving, let the pipeline work off what is queued, evaluate what is
+    // pending, publish it, finish the bag, leave the graph.
+    for t in tasks {
+        t.abort();
+    }
+    drop(rx);
+    worker.send(Job::Finish(last_log_ns.max(now_ns())));
+    while let Some(done) = done_rx.recv().await {
+        let finished = done.finished;
+        handle_done(
+            done,
+            &nc,
+            &node,
+            &mut recorder,
+            &pubs,
+            &mut report,
+            &mut logged_causes,
+        )
+        .await;
+        if finished {
+            break;
+        }
+    }
+    worker.join();
+    let qs = QueueStatus::now(&ingress, recorder.as_ref());
+    report.ingress_dropped = qs.ingress;
+    report.recorder_dropped = qs.recorder;
+    report.ingress_peak_messages = ingress
+        .peak_messages
+        .load(std::sync::atomic::Ordering::Relaxed);
+    report.recorder_peak_bytes = recorder.as_ref().map_or(0, |r| r.peak_queued_bytes());
+    report.recording = recorder.map(BoundedRecorder::finish);
+    node.stop_spinner();
+    let _ = tokio::time::timeout(Duration::from_secs(1), spin).await;
+    drop(pubs);
+    drop(node);
+    drop(ctx);
+    Ok(report)
+}
+
+/// Drop counts of the node's queues: (messages, bytes) at ingress and at the recorder.
+#[derive(Clone, Copy, Debug, Default)]
+struct QueueStatus {
+    ingress: (u64, u64),
+    recorder: (u64, u64),
+}
+
+impl QueueStatus {
+    fn now(ingress: &Ingress, recorder: Option<&BoundedRecorder>) -> QueueStatus {
+        QueueStatus {
+            ingress: ingress.drops(),
+            recorder: recorder.map_or((0, 0), BoundedRecorder::dropped),
+        }
+    }
+
+    fn drops(&self) -> u64 {
+        self.ingress.0 + self.recorder.0
+    }
+}
+
+/// The node's own diagnostics status (`<node>: queues`, WARN), published next to the
+/// pipeline's diagnostics once anything was dropped. Kept out of the pipeline's messages so
+/// a replay of the bag still reproduces those exactly.
+fn queue_status_message(fqn: &str, t_ns: u64, s: &QueueStatus) -> DiagnosticArray {
+    let kv = |k: &str, v: u64| KeyValue {
+        key: k.into(),
+        value: v.to_string(),
+    };
+    DiagnosticArray {
+        header: Header {
+            stamp: Time::from_nanos(t_ns as i64),
+            frame_id: String::new(),
+        },
+        status: vec![DiagnosticStatus {
+            level: DiagnosticStatus::WARN,
+            name: format!("{fqn}: queues"),
+            message: "messages dropped: a queue was full (see node.queues)".into(),
+            hardware_id: String::new(),
+            values: vec![
+                kv("ingress_dropped", s.ingress.0),
+                kv("ingress_dropped_bytes", s.ingress.1),
+                kv("recorder_dropped", s.recorder.0),
+                kv("recorder_dropped_bytes", s.recorder.1),
+            ],
+        }],
+    }
+}
+
+/// Records and publishes one output the node made itself.
+async fn publish_own(
+    o: Output,
+    t_ns: u64,
+    nc: &crate::config::NodeConfig,
+    recorder: &mut Option<BoundedRecorder>,
+    pubs: &Publishers,
+    report: &mut NodeReport,
+) {
+    if let Some(r) = recorder.as_mut() {
+        let (info, data) = output_cdr(&o);
+        r.write(nc.topics.of(&o), &info, t_ns, now_ns(), data);
+    }
+    match pubs.publish(o).await {
+        Ok(()) => report.published += 1,
+        Err(_) => report.publish_errors += 1,
+    }
+}
+
+/// Records and publishes what the pipeline produced for one job, logs verdicts, bad input
+/// and track preparations, and keeps the latency figures.
+async fn handle_done(
+    done: Done,
+    nc: &crate::config::NodeConfig,
+    node: &Node,
+    recorder: &mut Option<BoundedRecorder>,
+    pubs: &Publishers,
+    report: &mut NodeReport,
+    logged_causes: &mut BTreeSet<String>,
+) {
+    if let Some(s) = done.track_prepared_s {
+        report.track_preparation_s.push(s);
+        say!(
+            *node,
+            recorder,
+            LogLevel::Info,
+            "track state handled in {:.1} ms on the pipeline thread (track preparation)",
+            s * 1e3
+        );
+    }
+    let had_prediction = done
+        .emitted
+        .iter()
+        .any(|e| matches!(e.output, Output::Predicted(_)));
+    for e in done.emitted {
         if let Some(r) = recorder.as_mut() {
             let (info, data) = output_cdr(&e.output);
             r.write(
@@ -543,19 +680,56 @@ pub async fn run(opts: NodeRunOptions) -> Result<NodeReport, NodeError> {
                 data,
             );
         }
-        if pubs.publish(e.output).await.is_ok() {
-            report.published += 1;
+        if let Output::Deviation(d) = &e.output
+            && d.verdict > 0
+        {
+            say!(
+                *node,
+                recorder,
+                if d.verdict >= 2 {
+                    LogLevel::Error
+                } else {
+                    LogLevel::Warn
+                },
+                "passage {} sensor {}: {} of {} bands flagged",
+                d.passage_id,
+                d.sensor_id,
+                d.n_flagged,
+                d.n_tested
+            );
+        }
+        match pubs.publish(e.output).await {
+            Ok(()) => report.published += 1,
+            Err(err) => {
+                report.publish_errors += 1;
+                if logged_causes.insert("publish".into()) {
+                    say!(
+                        *node,
+                        recorder,
+                        LogLevel::Warn,
+                        "publish failed: {err} (logged once)"
+                    );
+                }
+            }
         }
     }
-    report.recording = recorder.map(|r| r.finish().map_err(|e| e.to_string()));
-    report.summary = pipeline.monitor().summary();
-    for t in tasks {
-        t.abort();
+    if had_prediction && let Some(t0) = done.passage_received {
+        report.prediction_latency_s.push(t0.elapsed().as_secs_f64());
+        report
+            .prediction_waited_for_preparation_s
+            .push(done.waited_for_preparation_s);
     }
-    node.stop_spinner();
-    let _ = tokio::time::timeout(Duration::from_secs(1), spin).await;
-    drop(pubs);
-    drop(node);
-    drop(ctx);
-    Ok(report)
+    if let Some(s) = done.summary {
+        for (cause, n) in &s.bad {
+            if logged_causes.insert(cause.clone()) {
+                say!(
+                    *node,
+                    recorder,
+                    LogLevel::Warn,
+                    "bad input: {cause} ({n} so far; counted in /diagnostics, logged once per cause)"
+                );
+            }
+        }
+        report.summary = s;
+    }
 }

@@ -256,6 +256,9 @@ def main():
     # compares the node's outputs with the library bit for bit, so no block may be lost.
     sensor_qos = Qos(Policy.Reliability.Reliable(duration(milliseconds=100)), Policy.History.KeepLast(1000))
     event_qos = Qos(Policy.Reliability.Reliable(duration(milliseconds=100)), Policy.History.KeepLast(10))
+    # Track state is latched (the node subscribes it transient local by default).
+    track_qos = Qos(Policy.Reliability.Reliable(duration(milliseconds=100)), Policy.Durability.TransientLocal,
+                    Policy.History.KeepLast(1))
     # Keep every output sample until taken (the loop takes every few ms).
     output_qos = Qos(Policy.Reliability.Reliable(duration(milliseconds=100)), Policy.History.KeepLast(1000))
 
@@ -265,7 +268,7 @@ def main():
         if topic in writers:
             continue
         cls, _ = INPUT_TYPES[type_name]
-        qos = sensor_qos if cls is AccelerationBlock_ else event_qos
+        qos = sensor_qos if cls is AccelerationBlock_ else track_qos if type_name.endswith("/TrackState") else event_qos
         writers[topic] = DataWriter(dp, Topic(dp, "rt" + topic, cls), qos=qos)
     readers = {t: DataReader(dp, Topic(dp, "rt" + t, cls), qos=output_qos) for t, cls in OUTPUTS.items()}
     received = {t: [] for t in OUTPUTS}
