@@ -686,4 +686,72 @@ mod tests {
             assert!(e.contains(want), "{o:?}: {e}");
         }
     }
+
+    /// `/**` and node-name sections merge in file order (later wins), the command line wins
+    /// over both; sections for other nodes are ignored; no section for the node is an error.
+    /// Expected values are written here by hand from the rules (not computed by the code).
+    #[test]
+    fn wildcard_and_node_sections_merge_in_file_order() {
+        let site = std::fs::read_to_string("config/site.yaml").unwrap();
+        let body = site.replacen("symtrack:", "/wayside/symtrack:", 1);
+        let text = format!(
+            "/**:\n  ros__parameters:\n    use_sim_time: false\n    node:\n      queues:\n        ingress_messages: 500\n      recording:\n        prefix: from_wildcard\n\
+             {body}\n\
+             /other/node:\n  ros__parameters:\n    node:\n      recording:\n        prefix: not_ours\n\
+             /**/symtrack:\n  ros__parameters:\n    node:\n      recording:\n        prefix: later_wins\n"
+        );
+        let base = Path::new("config");
+        let l = crate::config::load_str(&text, &[], base).unwrap();
+        let n = &l.params.node;
+        assert_eq!(
+            n.queues.ingress_messages, 500,
+            "from /** (site.yaml does not set it)"
+        );
+        assert_eq!(n.recording.prefix, "later_wins");
+        assert_eq!(n.fully_qualified_name(), "/wayside/symtrack");
+        let l =
+            crate::config::load_str(&text, &["node.recording.prefix=cli".into()], base).unwrap();
+        assert_eq!(l.params.node.recording.prefix, "cli");
+        // Renamed node: the `/wayside/symtrack` and `/**/symtrack` sections no longer apply,
+        // so the physics (only there) is missing.
+        let e = crate::config::load_str(&text, &["node.name=mon".into()], base).unwrap_err();
+        assert!(e.to_string().contains("track"), "{e}");
+        let e = crate::config::load_str("/other/node:\n  ros__parameters: {}\n", &[], base)
+            .unwrap_err();
+        assert!(
+            e.to_string().contains("no section for node /symtrack"),
+            "{e}"
+        );
+        let e = crate::config::load_str(
+            &format!("/**:\n  ros__parameters:\n    use_sim_time: true\n{site}"),
+            &[],
+            base,
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("use_sim_time"), "{e}");
+    }
+
+    /// Remaps: absolute, relative to the namespace and `~/` names; unmatched rules returned.
+    #[test]
+    fn remaps_rename_topics_and_report_unmatched_rules() {
+        let mut n = load(Path::new("config/site.yaml"), &[])
+            .unwrap()
+            .params
+            .node;
+        let acc = n.topics.acceleration.clone();
+        let rules = [
+            (acc.clone(), "/site/acc".to_string()),
+            ("~/diag".to_string(), "diag_out".to_string()),
+            ("/nope".to_string(), "/x".to_string()),
+        ];
+        n.topics.diagnostics = "/wayside/symtrack/diag".into();
+        let unmatched = n.apply_remaps(&rules).unwrap();
+        assert_eq!(n.topics.acceleration, "/site/acc");
+        assert_eq!(n.topics.diagnostics, "/wayside/diag_out");
+        assert_eq!(unmatched, ["/nope:=/x"]);
+        let e = n
+            .apply_remaps(&[("/site/acc".into(), n.topics.train_passage.clone())])
+            .unwrap_err();
+        assert!(e.to_string().contains("must differ"), "{e}");
+    }
 }

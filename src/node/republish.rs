@@ -65,7 +65,7 @@ pub fn dds_type_name(type_name: &str) -> String {
     }
 }
 
-fn policies(q: Option<&BagQos>) -> QosPolicies {
+fn policies(q: Option<&BagQos>, latched: bool) -> QosPolicies {
     use ros2_client::qos::{Durability as D, History, Reliability as R, WhenFull};
     let mut p = ros2_client::QosProfile::publisher_default()
         .reliability(R::Reliable {
@@ -82,6 +82,9 @@ fn policies(q: Option<&BagQos>) -> QosPolicies {
         p = p.history(History::KeepLast {
             depth: q.depth.clamp(1, 10_000) as usize,
         });
+    }
+    if latched {
+        p = p.durability(D::TransientLocal);
     }
     QosPolicies::from(&p)
 }
@@ -112,7 +115,12 @@ pub async fn republish(
         if writers.contains_key(&key) {
             continue;
         }
-        let q = policies(m.qos.as_ref());
+        // Track state is latched by convention (the node subscribes it transient local by
+        // default); bags recorded before that say volatile. A transient-local writer matches
+        // volatile readers too.
+        let latched =
+            m.type_name == <crate::msgs::TrackState as crate::msgs::RosMessage>::TYPE_NAME;
+        let q = policies(m.qos.as_ref(), latched);
         let topic = dp
             .create_topic(
                 format!("rt{}", m.topic),
