@@ -89,7 +89,8 @@ symtrack:
         diagnostics: /diagnostics                  # out: diagnostic_msgs/DiagnosticArray, every tick_s
       qos:
         sensor_data: {reliability: best_effort, durability: volatile, depth: 100}  # blocks, Imu
-        events: {reliability: reliable, durability: volatile, depth: 10}           # passages, track state
+        events: {reliability: reliable, durability: volatile, depth: 10}           # passages
+        track_state: {reliability: reliable, durability: transient_local, depth: 1} # latched: a restarted node gets it
         outputs: {reliability: reliable, durability: volatile, depth: 10}          # bands, deviations, diagnostics
       pipeline:
         output: rail_sensor_accel            # prediction output compared with the sensors
@@ -106,6 +107,10 @@ symtrack:
         prefix: symtrack                     # files <prefix>_<UTC time>_<n>.mcap
         compression: zstd                    # zstd | lz4 | none
         chunk_size_bytes: 1048576            # bytes (uncompressed)
-        max_file_bytes: 0                    # bytes; rotate after this size (0 = never)
-        max_file_duration_s: 3600.0          # s; rotate every hour
+        max_file_bytes: 268435456            # bytes; rotate after this size (256 MiB, the default; 0 = never)
+        max_file_duration_s: 900.0           # s; rotate every 15 min (the default; 0 = never)
         flush_interval_s: 2.0                # s; a crash loses at most this much
+      queues:
+        ingress_messages: 20000              # count; received, not yet processed (full: dropped, counted)
+        ingress_bytes: 67108864              # bytes; their payload (64 MiB)
+        recorder_bytes: 268435456            # bytes; waiting for the disk (256 MiB; full: not recorded, counted)
