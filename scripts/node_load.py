@@ -98,8 +98,10 @@ class Node:
         self.p.wait()
 
 
-def publish(cp, sensors, duration_s, stop_at=None, node=None, samples=None):
-    """Publishes the load; returns (sent blocks per sensor, passages sent)."""
+def publish(cp, sensors, duration_s, stop_at=None, node=None, samples=None, kill=None, started=None):
+    """Publishes the load; returns (sent blocks per sensor, passages sent, …). With `kill`
+    (a dict the killer thread sets "t" in), the blocks written before the kill are stored in
+    kill["seq"]."""
     from cyclonedds.core import Policy, Qos
     from cyclonedds.domain import DomainParticipant
     from cyclonedds.pub import DataWriter
@@ -123,6 +125,8 @@ def publish(cp, sensors, duration_s, stop_at=None, node=None, samples=None):
     rng = random.Random(1)
     noise = [float(rng.gauss(0.0, 0.05)) for _ in range(BLOCK * 16)]
     seq = {s: 0 for s in sensors}
+    if started is not None:
+        started.set()
     t0 = time.time()
     t0_ns = time.time_ns()
     period = BLOCK / FS_HZ
@@ -132,6 +136,9 @@ def publish(cp, sensors, duration_s, stop_at=None, node=None, samples=None):
     next_sample = 0.0
     while True:
         el = time.time() - t0
+        if kill is not None and "t" in kill and "seq" not in kill:
+            kill["seq"] = dict(seq)
+            stop_at = el + 0.5
         if el >= duration_s or (stop_at is not None and el >= stop_at):
             break
         due = int(el / period)
@@ -252,15 +259,17 @@ def run_crash(a):
         try:
             assert node.ready.wait(60), "node not ready"
             holder = {}
+            started = threading.Event()
 
             def killer():
+                started.wait(60)
                 time.sleep(at)
-                holder["t"] = time.time()
                 node.p.send_signal(signal.SIGKILL)
-            # publish until slightly after the kill
+                holder["t"] = time.time()
+            # `at` counts from the first block; publish until slightly after the kill.
             th = threading.Thread(target=killer)
             th.start()
-            seq, _, dp, ws, _ = publish(cp, sensors, a.max_s + 5, stop_at=at + 0.5)
+            seq, _, dp, ws, _ = publish(cp, sensors, a.max_s + 5, stop_at=None, kill=holder, started=started)
             th.join()
             node.p.wait(10)
             del ws, dp
@@ -280,13 +289,13 @@ def run_crash(a):
         else:
             got = bag_blocks(outs)
             nrb = rosbags_count(outs)
-            # Blocks the node received before the kill are unknown; blocks sent up to the kill
-            # bound them. Loss = sent before kill - recorded; tail-only: recorded sequences of
-            # each sensor are 0..n-1 without holes.
-            sent_before_kill = int(at * FS_HZ / BLOCK)
+            # Loss = blocks written by the publisher before the kill - blocks recorded (an upper
+            # bound: blocks still in flight in DDS at the kill count as lost); tail-only: the
+            # recorded sequences of each sensor are 0..n-1 without holes.
+            sent_before_kill = holder["seq"]
             holes = sum(1 for s in sensors for a_, b_ in zip(got.get(s, []), got.get(s, [])[1:]) if b_ != a_ + 1)
             starts_at_zero = all(got.get(s, [0])[0] == 0 for s in sensors if got.get(s))
-            lost = [max(0, sent_before_kill - len(got.get(s, []))) for s in sensors]
+            lost = [max(0, sent_before_kill[s] - len(got.get(s, []))) for s in sensors]
             runs.append({"run": i, "kill_s": round(at, 3), "recorded_blocks": sum(len(v) for v in got.values()),
                          "rosbags_blocks": nrb, "lost_blocks_max_per_sensor": max(lost),
                          "lost_s": max(lost) * BLOCK / FS_HZ, "lost_blocks_total": sum(lost),

@@ -3,6 +3,9 @@
 //!
 //! * [`run`]: subscriptions → pipeline → publications, everything recorded to MCAP, read-only
 //!   parameter services, `/rosout`, SIGINT/SIGTERM shutdown;
+//! * `worker`: the pipeline on its own thread (track preparations never block the event loop)
+//!   and the bounded ingress queue;
+//! * `recorder`: MCAP recording behind a queue bounded in bytes;
 //! * [`params`]: the parameter file as declared ROS parameters;
 //! * [`republish`]: recorded messages back onto ROS 2 topics (`symtrack replay --rate`).
 //!
