@@ -24,7 +24,14 @@ fn node_records_every_block_of_8_sensors_at_25_6_khz() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let out = Command::new(python)
         .arg(root.join("scripts/node_load.py"))
-        .args(["load", "--duration", "20", "--retention-s", "4", "--symtrack"])
+        .args([
+            "load",
+            "--duration",
+            "20",
+            "--retention-s",
+            "4",
+            "--symtrack",
+        ])
         .arg(env!("CARGO_BIN_EXE_symtrack"))
         .output()
         .expect("running scripts/node_load.py");
