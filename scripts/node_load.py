@@ -200,9 +200,16 @@ def rosbags_count(paths):
 
 
 def run_load(a):
+    work = Path(tempfile.mkdtemp(prefix="symtrack-load-"))
+    try:
+        return run_load_in(a, work)
+    finally:
+        subprocess.run(["rm", "-rf", str(work)])
+
+
+def run_load_in(a, work):
     cp = peer_types()
     sensors = [f"s{i}" for i in range(1, a.sensors + 1)]
-    work = Path(tempfile.mkdtemp(prefix="symtrack-load-"))
     node = Node(a.symtrack, work / "rec", sensors, a.retention_s)
     try:
         assert node.ready.wait(60), "node not ready:\n" + "\n".join(node.lines)
@@ -243,7 +250,6 @@ def run_load(a):
           and res["rss_growth"] <= 0.10 and evaluated == passages)
     if a.out:
         Path(a.out).write_text(json.dumps(res, indent=1))
-    subprocess.run(["rm", "-rf", str(work)])
     return 0 if ok else 1
 
 
