@@ -114,6 +114,7 @@ fn filters_apply_to_indexed_and_linear_reads() {
         start_ns: Some(start),
         end_ns: Some(end),
         strict: false,
+        ..Default::default()
     };
     let want: Vec<&Sent> = sent
         .iter()

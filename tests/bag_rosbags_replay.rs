@@ -112,6 +112,7 @@ fn check(zstd: bool) {
         start_ns: Some(t0 + 100_000_000),
         end_ns: Some(t0 + 400_000_000),
         strict: true,
+        ..Default::default()
     };
     let got: Vec<BagMessage> = BagReader::open_with([&bag], &opts)
         .unwrap()

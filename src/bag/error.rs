@@ -48,14 +48,44 @@ pub enum BagError {
     /// A bag path names neither an `.mcap` file nor a directory containing some.
     #[error("{0}: no .mcap file found")]
     NoMcapFiles(PathBuf),
-    /// Strict reading: a file ends early (crash, copy cut short).
-    #[error("{path}: truncated after {messages} messages: {error}")]
+    /// Strict reading: a file is damaged (cut short by a crash, a chunk CRC mismatch, sizes
+    /// that cannot be right...).
+    #[error("{path}: damaged: {error} ({messages} messages readable)")]
     Truncated {
         /// File.
         path: PathBuf,
-        /// Messages read before the damage.
+        /// Messages that could be read despite the damage.
         messages: u64,
-        /// Reader's complaint.
+        /// What is damaged (see [`super::FileDamage::error`]).
+        error: String,
+    },
+    /// The file is not MCAP at all (no MCAP magic, no header record after a damaged one).
+    #[error("{path}: not an MCAP file: {why}")]
+    NotMcap {
+        /// File.
+        path: PathBuf,
+        /// What it looks like instead.
+        why: String,
+    },
+    /// The file starts like MCAP but holds nothing readable (only the magic, or no record
+    /// and no chunk anywhere after it).
+    #[error("{path}: unreadable MCAP file: {why}")]
+    Unreadable {
+        /// File.
+        path: PathBuf,
+        /// What was found.
+        why: String,
+    },
+    /// A block that passed the check at open failed when read again (the file changed?).
+    #[error(
+        "{path}: offset {offset}: {error} (it was readable when the file was opened: did the file change?)"
+    )]
+    ReadFailed {
+        /// File.
+        path: PathBuf,
+        /// Offset of the block.
+        offset: u64,
+        /// Decoder's complaint.
         error: String,
     },
     /// A message could not be decoded as the requested type.

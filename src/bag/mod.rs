@@ -6,9 +6,11 @@
 //!   summary with chunk indexes and statistics; rotation by size and by (log-time) duration;
 //!   files `<prefix>_<YYYYmmddTHHMMSS>_<n>.mcap`.
 //! * [`BagReader`] reads one or more files or bag directories (ours, rosbag2's, Python
-//!   rosbags', any MCAP) in log-time order; files cut short by a crash are read up to their
-//!   last complete chunk and reported in [`BagReader::damage`].
-//! * [`recover`] rewrites such a file with a full index.
+//!   rosbags', any MCAP) in log-time order. Damaged files (cut short by a crash, flipped
+//!   bytes, hostile lengths) are read wherever they are intact: every length is checked
+//!   before anything is allocated, every chunk CRC is checked, and each skipped part is
+//!   reported in [`BagReader::damage`] with the messages it held.
+//! * [`recover`] rewrites such a file as a complete, indexed one with every intact message.
 //! * [`BackgroundRecorder`] runs a [`Recorder`] on its own thread (the live node).
 //!
 //! No `rosbag2` metadata record and no `metadata.yaml` are written: the C++ reader then
@@ -16,16 +18,23 @@
 //! bare `.mcap` files. No `topic_type_hash` is written (it would have to be the exact RIHS01).
 
 pub mod background;
+mod chunk;
+pub mod damage;
 pub mod error;
 pub mod reader;
+mod record_guard;
 pub mod recover;
+mod scan;
 pub mod time;
+mod verify;
 pub mod writer;
 
 pub use background::BackgroundRecorder;
+pub use damage::{DamagedPart, FileDamage, MessagesLost};
 pub use error::BagError;
-pub use reader::{BagMessage, BagReader, ChannelInfo, FileDamage, ReadOptions};
+pub use reader::{BagMessage, BagReader, ChannelInfo, ReadOptions};
 pub use recover::{RecoverOptions, RecoverReport, recover, recover_with};
+pub use scan::DEFAULT_MAX_RECORD_BYTES;
 pub use time::{now_ns, utc_compact};
 pub use writer::{
     BagCompression, FileSummary, ROS2_PROFILE, Recorder, RecorderConfig, RecordingSummary,

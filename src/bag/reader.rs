@@ -2,18 +2,18 @@
 
 use std::cmp::Ordering;
 use std::collections::{BTreeMap, BTreeSet, BinaryHeap, HashMap, VecDeque};
-use std::fs::{self, File};
-use std::io::{BufReader, Read, Seek, SeekFrom};
+use std::fs;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use mcap::sans_io::indexed_reader::ReadOrder;
-use mcap::sans_io::{
-    IndexedReadEvent, IndexedReader, IndexedReaderOptions, LinearReaderOptions, SummaryReadEvent,
-    SummaryReader,
-};
+use mcap::records::{Record, SchemaHeader, op};
 
+use super::chunk::{chunk_records, plain_records};
+use super::damage::FileDamage;
 use super::error::BagError;
+use super::record_guard;
+use super::scan::{BlockKind, DEFAULT_MAX_RECORD_BYTES, FileBytes};
+use super::verify::{CheckOptions, Checked, Readable, check_file};
 use crate::ros::qos::{OFFERED_QOS_PROFILES, QosParseError, QosProfile, parse_offered_qos_yaml};
 use crate::ros::schema::MESSAGE_ENCODING_CDR;
 use crate::ros::{RosMessage, TypeInfo};
@@ -36,14 +36,17 @@ pub struct ChannelInfo {
 }
 
 impl ChannelInfo {
-    fn from_mcap(c: &mcap::Channel<'_>) -> ChannelInfo {
-        let (type_name, schema_encoding, schema) = match &c.schema {
-            Some(s) => (
-                s.name.clone(),
-                s.encoding.clone(),
-                String::from_utf8_lossy(&s.data).into_owned(),
+    pub(crate) fn from_record(
+        c: &mcap::records::Channel,
+        schemas: &HashMap<u16, (SchemaHeader, Vec<u8>)>,
+    ) -> ChannelInfo {
+        let (type_name, schema_encoding, schema) = match schemas.get(&c.schema_id) {
+            Some((h, data)) if c.schema_id != 0 => (
+                h.name.clone(),
+                h.encoding.clone(),
+                String::from_utf8_lossy(data).into_owned(),
             ),
-            None => (String::new(), String::new(), String::new()),
+            _ => (String::new(), String::new(), String::new()),
         };
         ChannelInfo {
             topic: c.topic.clone(),
@@ -122,17 +125,6 @@ impl BagMessage {
     }
 }
 
-/// A file whose end is missing or damaged; its messages up to the damage were read.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub struct FileDamage {
-    /// File.
-    pub path: PathBuf,
-    /// Messages read from it.
-    pub messages_read: u64,
-    /// What the reader reported where it stopped.
-    pub error: String,
-}
-
 /// Reading options.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct ReadOptions {
@@ -142,9 +134,15 @@ pub struct ReadOptions {
     pub start_ns: Option<u64>,
     /// Only log times < this (ns).
     pub end_ns: Option<u64>,
-    /// Fail at open on a damaged file ([`BagError::Truncated`]) instead of reading it up to the
-    /// damage and listing it in [`BagReader::damage`].
+    /// Fail at open on a damaged file ([`BagError::Truncated`]) instead of reading what is
+    /// intact and listing the damage in [`BagReader::damage`].
     pub strict: bool,
+    /// Do not check chunk CRCs (`replay --no-crc`): a chunk whose CRC does not match is read
+    /// like one without CRC instead of being skipped. Its messages may be altered.
+    pub no_crc: bool,
+    /// Largest record, and largest uncompressed chunk, accepted (bytes); larger claims are
+    /// reported as damage before anything is allocated. `None`: 256 MiB.
+    pub max_record_bytes: Option<u64>,
 }
 
 impl ReadOptions {
@@ -153,70 +151,194 @@ impl ReadOptions {
             && self.start_ns.is_none_or(|s| log_time >= s)
             && self.end_ns.is_none_or(|e| log_time < e)
     }
+
+    fn wants_range(&self, (a, b): (u64, u64)) -> bool {
+        self.start_ns.is_none_or(|s| b >= s) && self.end_ns.is_none_or(|e| a < e)
+    }
+
+    pub(crate) fn check(&self) -> CheckOptions {
+        CheckOptions {
+            check_crc: !self.no_crc,
+            limit: self.max_record_bytes.unwrap_or(DEFAULT_MAX_RECORD_BYTES),
+        }
+    }
 }
 
-/// Per-file source of messages in log-time order.
-enum Source {
-    /// Finished file with chunk indexes: streamed chunk by chunk in log-time order.
-    Indexed {
-        path: PathBuf,
-        file: File,
-        reader: Box<IndexedReader>,
-        channels: HashMap<u16, Arc<ChannelInfo>>,
-        buf: Vec<u8>,
-        index: usize,
-    },
-    /// Unfinished or index-less file: read completely at open, sorted by log time (stable).
-    Buffered(VecDeque<BagMessage>),
+/// A decoded message waiting in a file's merge, ordered by (log time, block rank, position).
+struct Pending {
+    key: (u64, usize, u64),
+    msg: BagMessage,
+}
+
+impl PartialEq for Pending {
+    fn eq(&self, other: &Self) -> bool {
+        self.key == other.key
+    }
+}
+impl Eq for Pending {}
+impl PartialOrd for Pending {
+    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
+        Some(self.cmp(other))
+    }
+}
+impl Ord for Pending {
+    fn cmp(&self, other: &Self) -> Ordering {
+        other.key.cmp(&self.key) // min-heap
+    }
+}
+
+/// Messages of one checked file in log-time order: its readable blocks sorted by their first
+/// log time, each decoded when the merge reaches that time (memory: the blocks that overlap
+/// in time, typically one chunk).
+struct Source {
+    path: PathBuf,
+    fb: FileBytes,
+    checked: Checked,
+    /// Indexes into `checked.readable`, in load order.
+    order: Vec<usize>,
+    next: usize,
+    heap: BinaryHeap<Pending>,
+    channels: HashMap<u16, Arc<ChannelInfo>>,
+    index: usize,
+    opts: ReadOptions,
+    failed: bool,
+    counter: u64,
 }
 
 impl Source {
+    fn new(
+        path: &Path,
+        index: usize,
+        checked: Checked,
+        opts: &ReadOptions,
+    ) -> Result<Source, BagError> {
+        let channels: HashMap<u16, Arc<ChannelInfo>> = checked
+            .channels
+            .iter()
+            .map(|(id, c)| (*id, Arc::new(ChannelInfo::from_record(c, &checked.schemas))))
+            .collect();
+        let wanted: BTreeSet<u16> = channels
+            .iter()
+            .filter(|(_, c)| opts.topics.as_ref().is_none_or(|t| t.contains(&c.topic)))
+            .map(|(id, _)| *id)
+            .collect();
+        let mut order: Vec<usize> = checked
+            .readable
+            .iter()
+            .enumerate()
+            .filter(|(_, r)| {
+                r.log_range.is_some_and(|lr| opts.wants_range(lr))
+                    && r.per_channel.keys().any(|id| wanted.contains(id))
+            })
+            .map(|(i, _)| i)
+            .collect();
+        let first = |i: &usize| {
+            let r = &checked.readable[*i];
+            (
+                r.log_range.map_or(0, |(a, _)| a),
+                checked.layout.blocks[r.block].offset,
+            )
+        };
+        order.sort_by_key(first);
+        Ok(Source {
+            path: path.to_path_buf(),
+            fb: FileBytes::open(path)?,
+            checked,
+            order,
+            next: 0,
+            heap: BinaryHeap::new(),
+            channels,
+            index,
+            opts: opts.clone(),
+            failed: false,
+            counter: 0,
+        })
+    }
+
+    /// Decodes readable block `order[rank]` into the merge.
+    fn load(&mut self, rank: usize) -> Result<(), BagError> {
+        let r: &Readable = &self.checked.readable[self.order[rank]];
+        let block = &self.checked.layout.blocks[r.block];
+        let take = r.take_records.unwrap_or(u64::MAX);
+        let check = self.opts.check();
+        let (channels, opts, index) = (&self.channels, &self.opts, self.index);
+        let (heap, counter) = (&mut self.heap, &mut self.counter);
+        let mut records = 0u64;
+        const ENOUGH: &str = "\0enough";
+        let mut f = |opcode: u8, body: &[u8]| -> Result<(), String> {
+            if records >= take {
+                return Err(ENOUGH.into());
+            }
+            records += 1;
+            if opcode != op::MESSAGE {
+                return Ok(());
+            }
+            let Record::Message { header, data } = record_guard::parse(opcode, body)? else {
+                return Ok(());
+            };
+            let Some(ch) = channels.get(&header.channel_id) else {
+                return Ok(()); // reported as lost by the check
+            };
+            if !opts.wants(&ch.topic, header.log_time) {
+                return Ok(());
+            }
+            *counter += 1;
+            heap.push(Pending {
+                key: (header.log_time, rank, *counter),
+                msg: BagMessage {
+                    channel: ch.clone(),
+                    log_time_ns: header.log_time,
+                    publish_time_ns: header.publish_time,
+                    sequence: header.sequence,
+                    data: data.into_owned(),
+                    file_index: index,
+                },
+            });
+            Ok(())
+        };
+        let res = match &block.kind {
+            BlockKind::Chunk(loc) => chunk_records(
+                &mut self.fb,
+                loc,
+                &loc.sizes[r.sizes],
+                check.check_crc,
+                check.limit,
+                &mut f,
+            ),
+            BlockKind::Plain => plain_records(&mut self.fb, block.offset, block.length, &mut f),
+            BlockKind::Attachment | BlockKind::Metadata => Ok(()),
+        };
+        match res {
+            Err(e) if e != ENOUGH && r.take_records.is_none_or(|n| records < n) => {
+                Err(BagError::ReadFailed {
+                    path: self.path.clone(),
+                    offset: block.offset,
+                    error: e,
+                })
+            }
+            _ => Ok(()),
+        }
+    }
+
     fn next(&mut self) -> Option<Result<BagMessage, BagError>> {
-        match self {
-            Source::Buffered(q) => q.pop_front().map(Ok),
-            Source::Indexed {
-                path,
-                file,
-                reader,
-                channels,
-                buf,
-                index,
-            } => loop {
-                let ev = match reader.next_event()? {
-                    Ok(ev) => ev,
-                    Err(e) => return Some(Err(BagError::mcap(path.clone(), e))),
-                };
-                match ev {
-                    IndexedReadEvent::ReadChunkRequest { offset, length } => {
-                        buf.resize(length, 0);
-                        if let Err(e) = file
-                            .seek(SeekFrom::Start(offset))
-                            .and_then(|_| file.read_exact(buf))
-                        {
-                            return Some(Err(BagError::io(path.clone(), e)));
-                        }
-                        if let Err(e) = reader.insert_chunk_record_data(offset, buf) {
-                            return Some(Err(BagError::mcap(path.clone(), e)));
-                        }
-                    }
-                    IndexedReadEvent::Message { header, data } => {
-                        let Some(channel) = channels.get(&header.channel_id) else {
-                            return Some(Err(BagError::mcap(
-                                path.clone(),
-                                mcap::McapError::UnknownChannel(header.sequence, header.channel_id),
-                            )));
-                        };
-                        return Some(Ok(BagMessage {
-                            channel: channel.clone(),
-                            log_time_ns: header.log_time,
-                            publish_time_ns: header.publish_time,
-                            sequence: header.sequence,
-                            data: data.to_vec(),
-                            file_index: *index,
-                        }));
-                    }
-                }
-            },
+        loop {
+            if self.failed {
+                return None;
+            }
+            let due = self.order.get(self.next).is_some_and(|&i| {
+                let first = self.checked.readable[i].log_range.map_or(0, |(a, _)| a);
+                self.heap.peek().is_none_or(|p| first <= p.key.0)
+            });
+            if !due {
+                return self.heap.pop().map(|p| Ok(p.msg));
+            }
+            let rank = self.next;
+            self.next += 1;
+            if let Err(e) = self.load(rank) {
+                self.failed = true;
+                self.heap.clear();
+                return Some(Err(e));
+            }
         }
     }
 }
@@ -254,14 +376,19 @@ impl Ord for Head {
 /// log-time order (ties: file order, then order within the file).
 ///
 /// Paths may be `.mcap` files or directories (all `*.mcap` inside, sorted by name — a rosbag2
-/// bag directory or a [`crate::bag::Recorder`] output directory). Finished files are streamed
-/// through their chunk indexes (memory ≈ a few chunks). Files without a summary — e.g. cut
-/// short by a crash — are read linearly up to the last complete chunk at open (held in
-/// memory) and listed in [`BagReader::damage`].
+/// bag directory or a [`crate::bag::Recorder`] output directory). Each file is checked at
+/// open (`super::verify`: every record length checked against the file and
+/// [`ReadOptions::max_record_bytes`], every chunk decoded and its CRC checked, streaming);
+/// then its intact chunks are decoded again as the merge reaches them (memory ≈ the chunks
+/// overlapping in log time). Whatever could not be read — a file cut short by a crash, a
+/// chunk with a CRC mismatch, sizes that cannot be right — is skipped and listed in
+/// [`BagReader::damage`] with the messages it held; the rest of the file is read, wherever
+/// the damage is.
 pub struct BagReader {
     files: Vec<PathBuf>,
     channels: Vec<Arc<ChannelInfo>>,
     damage: Vec<FileDamage>,
+    unverified: (u64, u64),
     sources: Vec<Source>,
     heap: BinaryHeap<Head>,
     pending: VecDeque<BagError>,
@@ -269,12 +396,14 @@ pub struct BagReader {
 }
 
 impl BagReader {
-    /// Opens with default [`ReadOptions`] (all topics and times, tolerant of damaged ends).
+    /// Opens with default [`ReadOptions`] (all topics and times, CRCs checked, tolerant of
+    /// damage).
     pub fn open<P: AsRef<Path>>(paths: impl IntoIterator<Item = P>) -> Result<BagReader, BagError> {
         BagReader::open_with(paths, &ReadOptions::default())
     }
 
-    /// Opens with the given options.
+    /// Opens with the given options. Errors: a path that does not exist, a file that is not
+    /// MCAP or holds nothing readable, a damaged file with [`ReadOptions::strict`].
     pub fn open_with<P: AsRef<Path>>(
         paths: impl IntoIterator<Item = P>,
         opts: &ReadOptions,
@@ -284,46 +413,31 @@ impl BagReader {
             files: files.clone(),
             channels: Vec::new(),
             damage: Vec::new(),
+            unverified: (0, 0),
             sources: Vec::new(),
             heap: BinaryHeap::new(),
             pending: VecDeque::new(),
             counter: 0,
         };
         for (index, path) in files.iter().enumerate() {
-            let end = read_end(path)?;
-            let indexed = match &end {
-                FileEnd::Summary(s) => open_indexed(s, path, index, opts)?,
-                _ => None,
-            };
-            let src = match indexed {
-                Some((src, chans)) => {
-                    r.channels.extend(chans);
-                    src
+            let checked = check_file(path, opts.check())?;
+            if !checked.parts.is_empty() {
+                let d = FileDamage::new(path.clone(), checked.messages, checked.parts.clone());
+                if opts.strict {
+                    return Err(BagError::Truncated {
+                        path: d.path,
+                        messages: d.messages_read,
+                        error: d.error,
+                    });
                 }
-                None => {
-                    let (msgs, chans, mut damage, messages_read) = read_linear(path, index, opts)?;
-                    if let (None, FileEnd::Unfinished(why)) = (&damage, &end) {
-                        // Ended cleanly at a record boundary, but without summary and footer.
-                        damage = Some(FileDamage {
-                            path: path.clone(),
-                            messages_read,
-                            error: format!("file not finished: {why}"),
-                        });
-                    }
-                    if let Some(d) = damage {
-                        if opts.strict {
-                            return Err(BagError::Truncated {
-                                path: d.path,
-                                messages: d.messages_read,
-                                error: d.error,
-                            });
-                        }
-                        r.damage.push(d);
-                    }
-                    r.channels.extend(chans);
-                    Source::Buffered(msgs)
-                }
-            };
+                r.damage.push(d);
+            }
+            r.unverified.0 += checked.unverified.0;
+            r.unverified.1 += checked.unverified.1;
+            let src = Source::new(path, index, checked, opts)?;
+            let mut chans: Vec<(&u16, &Arc<ChannelInfo>)> = src.channels.iter().collect();
+            chans.sort_by_key(|(id, _)| **id);
+            r.channels.extend(chans.into_iter().map(|(_, c)| c.clone()));
             r.sources.push(src);
         }
         for i in 0..r.sources.len() {
@@ -342,9 +456,16 @@ impl BagReader {
         &self.channels
     }
 
-    /// Files read only up to damage (missing summary/footer, truncated chunk, ...).
+    /// Damaged files: each damaged part (skipped chunk, cut-short end, unusable summary,
+    /// repaired size field...) with the messages it held. Complete at open.
     pub fn damage(&self) -> &[FileDamage] {
         &self.damage
+    }
+
+    /// Blocks read without a checked CRC (chunks that record none, records outside chunks,
+    /// every chunk with [`ReadOptions::no_crc`]) and the messages in them.
+    pub fn unverified(&self) -> (u64, u64) {
+        self.unverified
     }
 
     fn pull(&mut self, source: usize) {
@@ -402,140 +523,4 @@ fn expand_paths<P: AsRef<Path>>(
         return Err(BagError::NoMcapFiles(PathBuf::new()));
     }
     Ok(out)
-}
-
-/// What the end of a file says.
-pub(crate) enum FileEnd {
-    /// Footer and summary present.
-    Summary(Box<mcap::Summary>),
-    /// Footer present, no summary section.
-    NoSummary,
-    /// No valid footer/end magic: the file was not finished (the reason says why).
-    Unfinished(String),
-}
-
-/// Reads the summary section of a file via its footer.
-pub(crate) fn read_end(path: &Path) -> Result<FileEnd, BagError> {
-    let mut file = File::open(path).map_err(|e| BagError::io(path, e))?;
-    let mut sr = SummaryReader::new();
-    while let Some(ev) = sr.next_event() {
-        match ev {
-            Ok(SummaryReadEvent::ReadRequest(n)) => {
-                let got = file.read(sr.insert(n)).map_err(|e| BagError::io(path, e))?;
-                sr.notify_read(got);
-            }
-            Ok(SummaryReadEvent::SeekRequest(to)) => {
-                let pos = file.seek(to).map_err(|e| BagError::io(path, e))?;
-                sr.notify_seeked(pos);
-            }
-            Err(e) => return Ok(FileEnd::Unfinished(e.to_string())),
-        }
-    }
-    Ok(match sr.finish() {
-        Some(s) => FileEnd::Summary(Box::new(s)),
-        None => FileEnd::NoSummary,
-    })
-}
-
-type Opened = (Source, Vec<Arc<ChannelInfo>>);
-
-fn open_indexed(
-    summary: &mcap::Summary,
-    path: &Path,
-    index: usize,
-    opts: &ReadOptions,
-) -> Result<Option<Opened>, BagError> {
-    let has_messages = summary.stats.as_ref().is_none_or(|s| s.message_count > 0);
-    if summary.chunk_indexes.is_empty() && has_messages {
-        return Ok(None);
-    }
-    let mut ro = IndexedReaderOptions::new().with_order(ReadOrder::LogTime);
-    if let Some(t) = &opts.topics {
-        ro = ro.include_topics(t.iter().cloned());
-    }
-    if let Some(s) = opts.start_ns {
-        ro = ro.starting_at(s);
-    }
-    if let Some(e) = opts.end_ns {
-        ro = ro.ending_before(e);
-    }
-    let Ok(reader) = IndexedReader::new_with_options(summary, ro) else {
-        return Ok(None);
-    };
-    let mut ids: Vec<&u16> = summary.channels.keys().collect();
-    ids.sort();
-    let channels: HashMap<u16, Arc<ChannelInfo>> = ids
-        .into_iter()
-        .map(|id| (*id, Arc::new(ChannelInfo::from_mcap(&summary.channels[id]))))
-        .collect();
-    let mut list: Vec<(u16, Arc<ChannelInfo>)> =
-        channels.iter().map(|(k, v)| (*k, v.clone())).collect();
-    list.sort_by_key(|(k, _)| *k);
-    let file = File::open(path).map_err(|e| BagError::io(path, e))?;
-    Ok(Some((
-        Source::Indexed {
-            path: path.to_path_buf(),
-            file,
-            reader: Box::new(reader),
-            channels,
-            buf: Vec::new(),
-            index,
-        },
-        list.into_iter().map(|(_, c)| c).collect(),
-    )))
-}
-
-type Linear = (
-    VecDeque<BagMessage>,
-    Vec<Arc<ChannelInfo>>,
-    Option<FileDamage>,
-    u64,
-);
-
-fn read_linear(path: &Path, index: usize, opts: &ReadOptions) -> Result<Linear, BagError> {
-    let file = File::open(path).map_err(|e| BagError::io(path, e))?;
-    let lo = LinearReaderOptions::default().with_skip_end_magic(true);
-    let reader = mcap::io::MessageReader::new_with_options(BufReader::new(file), lo);
-    let mut chans: HashMap<u16, Arc<ChannelInfo>> = HashMap::new();
-    let mut msgs = Vec::new();
-    let mut count = 0u64;
-    let mut damage = None;
-    for m in reader {
-        match m {
-            Ok(m) => {
-                count += 1;
-                let ch = chans
-                    .entry(m.channel.id)
-                    .or_insert_with(|| Arc::new(ChannelInfo::from_mcap(&m.channel)))
-                    .clone();
-                if opts.wants(&ch.topic, m.log_time) {
-                    msgs.push(BagMessage {
-                        channel: ch,
-                        log_time_ns: m.log_time,
-                        publish_time_ns: m.publish_time,
-                        sequence: m.sequence,
-                        data: m.data.into_owned(),
-                        file_index: index,
-                    });
-                }
-            }
-            Err(e) => {
-                damage = Some(FileDamage {
-                    path: path.to_path_buf(),
-                    messages_read: count,
-                    error: e.to_string(),
-                });
-                break;
-            }
-        }
-    }
-    msgs.sort_by_key(|m| m.log_time_ns);
-    let mut list: Vec<(u16, Arc<ChannelInfo>)> = chans.into_iter().collect();
-    list.sort_by_key(|(k, _)| *k);
-    Ok((
-        msgs.into(),
-        list.into_iter().map(|(_, c)| c).collect(),
-        damage,
-        count,
-    ))
 }

@@ -12,8 +12,10 @@ pub struct BagArgs {
 
 #[derive(Subcommand, Debug)]
 enum BagCommand {
-    /// Rewrite a bag cut short by a crash (readable up to its last complete chunk) as a
-    /// complete, indexed file.
+    /// Rewrite a damaged bag (cut short by a crash, flipped bytes, a broken index) as a
+    /// complete, indexed file with every message that could be verified: every chunk whose CRC
+    /// matches is kept, wherever the damage is; chunks with a CRC mismatch are dropped and
+    /// reported. Exits 1 if nothing could be saved.
     Recover {
         /// Damaged .mcap file.
         input: PathBuf,
@@ -33,7 +35,28 @@ pub fn run(a: BagArgs) -> CliResult<()> {
             }
             let report =
                 crate::bag::recover(&input, &output).map_err(super::runtime("bag recover"))?;
+            if report.messages == 0 && report.attachments == 0 && report.metadata == 0 {
+                let _ = std::fs::remove_file(&output);
+                return Err(super::CliError::Runtime(format!(
+                    "bag recover: {}: nothing could be saved ({}); no output written",
+                    input.display(),
+                    report
+                        .stopped_at
+                        .as_deref()
+                        .unwrap_or("the file holds no message")
+                )));
+            }
             println!("{report}");
+            if !report.damage.is_empty() {
+                eprintln!(
+                    "warning: {}: {} damaged parts, {}; saved {} messages to {}",
+                    input.display(),
+                    report.damage.len(),
+                    report.messages_lost,
+                    report.messages,
+                    output.display()
+                );
+            }
             Ok(())
         }
     }

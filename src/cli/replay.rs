@@ -2,7 +2,7 @@
 
 use super::plot::{Highlight, Panel, Series, plot_panels};
 use super::{CliError, CliResult, ParamArgs};
-use crate::bag::BagReader;
+use crate::bag::{BagReader, FileDamage, ReadOptions};
 use crate::monitor::demo::write_bag;
 use crate::monitor::{
     Emitted, Monitor, MonitorConfig, PassageResult, Pipeline, output_cdr, severity_name,
@@ -44,6 +44,10 @@ pub struct ReplayArgs {
     /// With --rate: wait this long for subscribers to match before the first message (s).
     #[arg(long, value_name = "S", default_value_t = 2.0)]
     discovery_wait_s: f64,
+    /// Read chunks whose CRC does not match instead of skipping them (their data may be
+    /// altered; a warning counts them).
+    #[arg(long)]
+    no_crc: bool,
 }
 
 /// Totals printed at the end.
@@ -74,7 +78,12 @@ pub fn run(a: ReplayArgs) -> CliResult<()> {
         }
     }
     let loaded = super::load(&a.params, &[])?;
-    let open = || BagReader::open(&a.inputs).map_err(super::runtime("opening the bags"));
+    let read_opts = ReadOptions {
+        no_crc: a.no_crc,
+        ..Default::default()
+    };
+    let open =
+        || BagReader::open_with(&a.inputs, &read_opts).map_err(super::runtime("opening the bags"));
 
     // Pass 1: message count (progress) and sensor ids.
     let mut total = 0u64;
@@ -106,9 +115,14 @@ pub fn run(a: ReplayArgs) -> CliResult<()> {
         }
     }
     if sensors.is_empty() {
-        return Err(CliError::Runtime(
-            "replay: no AccelerationBlock messages in the bags and no sensors in node.sensors / node.imu".into(),
-        ));
+        let damaged = open()?.damage().to_vec();
+        return Err(CliError::Runtime(format!(
+            "replay: no AccelerationBlock messages in the bags and no sensors in node.sensors / node.imu{}",
+            damaged
+                .iter()
+                .map(|d| format!("; {} is damaged: {}", d.path.display(), d.error))
+                .collect::<String>()
+        )));
     }
     let spectra = loaded.params.monitoring.clone();
     let node = loaded.params.node.clone();
@@ -155,18 +169,8 @@ pub fn run(a: ReplayArgs) -> CliResult<()> {
     };
     let mut read_error = None;
     let reader = open()?;
-    let damage: Vec<String> = reader
-        .damage()
-        .iter()
-        .map(|d| {
-            format!(
-                "{}: {} ({} messages read)",
-                d.path.display(),
-                d.error,
-                d.messages_read
-            )
-        })
-        .collect();
+    let damage: Vec<FileDamage> = reader.damage().to_vec();
+    let unverified = reader.unverified();
     for m in reader {
         let m = match m {
             Ok(m) => m,
@@ -215,6 +219,7 @@ pub fn run(a: ReplayArgs) -> CliResult<()> {
             "config": monitor.config(),
             "summary": monitor.summary(),
             "passages": results,
+            "damage": damage_json(&damage),
         });
         let text = serde_json::to_string_pretty(&doc).map_err(super::runtime("report"))?;
         std::fs::write(path, text + "\n").map_err(super::runtime("writing --report"))?;
@@ -226,6 +231,7 @@ pub fn run(a: ReplayArgs) -> CliResult<()> {
         }
     }
     print_summary(&monitor, &counts, &damage, read_error.as_deref());
+    warn_damage(&monitor, &damage, unverified, a.no_crc);
     if let (Some(r), Some(rate)) = (republished, a.rate) {
         println!(
             "republished {} messages on {} topics in {:.1} s (rate {rate}){}",
@@ -337,7 +343,68 @@ fn plot_passage(dir: &Path, r: &PassageResult) -> Result<(), String> {
     Ok(())
 }
 
-fn print_summary(m: &Monitor, c: &Counts, damage: &[String], read_error: Option<&str>) {
+/// Each damaged part as JSON for `--report`.
+fn damage_json(damage: &[FileDamage]) -> serde_json::Value {
+    damage
+        .iter()
+        .flat_map(|d| {
+            d.parts.iter().map(|p| {
+                serde_json::json!({
+                    "file": d.path.display().to_string(),
+                    "offset": p.offset,
+                    "length": p.length,
+                    "what": p.what,
+                    "messages_lost": p.lost.at_least,
+                    "messages_lost_exact": p.lost.exact,
+                    "log_time_ns": p.log_time_ns,
+                })
+            })
+        })
+        .collect()
+}
+
+/// One counted warning on stderr for damaged input, naming the passages evaluated after the
+/// first lost message (their verdicts may differ from the undamaged bag's: lost blocks, lost
+/// track state), and for data read without CRC check.
+fn warn_damage(m: &Monitor, damage: &[FileDamage], unverified: (u64, u64), no_crc: bool) {
+    let parts: usize = damage.iter().map(|d| d.parts.len()).sum();
+    if parts > 0 {
+        let lost: crate::bag::MessagesLost = damage.iter().map(|d| d.messages_lost()).sum();
+        let first_lost = damage
+            .iter()
+            .filter_map(|d| d.first_lost_log_time_ns())
+            .min();
+        let after: Vec<&str> = m
+            .results()
+            .iter()
+            .filter(|r| first_lost.is_some_and(|t| (t as i128) <= r.end_ns as i128))
+            .map(|r| r.passage_id.as_str())
+            .collect();
+        eprintln!(
+            "warning: damaged input: {parts} damaged parts in {} files skipped or repaired, {lost}{}",
+            damage.len(),
+            if after.is_empty() {
+                String::new()
+            } else {
+                format!(
+                    "; {} passages evaluated after lost data (verdicts may differ): {}",
+                    after.len(),
+                    after.join(", ")
+                )
+            }
+        );
+    }
+    if unverified.1 > 0 && (no_crc || parts > 0) {
+        eprintln!(
+            "warning: {} messages in {} blocks read without a CRC check{}",
+            unverified.1,
+            unverified.0,
+            if no_crc { " (--no-crc)" } else { "" }
+        );
+    }
+}
+
+fn print_summary(m: &Monitor, c: &Counts, damage: &[FileDamage], read_error: Option<&str>) {
     let s = m.summary();
     println!(
         "replayed {} messages ({} of other types), {} acceleration blocks accepted, sensors: {}",
@@ -347,7 +414,15 @@ fn print_summary(m: &Monitor, c: &Counts, damage: &[String], read_error: Option<
         m.config().sensors.join(", ")
     );
     for d in damage {
-        println!("damaged input: {d}");
+        println!(
+            "damaged input: {}: {} messages read, {}",
+            d.path.display(),
+            d.messages_read,
+            d.messages_lost()
+        );
+        for p in &d.parts {
+            println!("damaged input: {}: {p}", d.path.display());
+        }
     }
     if let Some(e) = read_error {
         println!("read stopped early: {e}");
@@ -423,7 +498,12 @@ fn republish_all(
             a.discovery_wait_s
         )));
     }
-    let reader = BagReader::open(&a.inputs).map_err(super::runtime("opening the bags"))?;
+    let opts = ReadOptions {
+        no_crc: a.no_crc,
+        ..Default::default()
+    };
+    let reader =
+        BagReader::open_with(&a.inputs, &opts).map_err(super::runtime("opening the bags"))?;
     let qos: std::collections::BTreeMap<String, crate::ros::QosProfile> = reader
         .channels()
         .iter()

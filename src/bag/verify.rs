@@ -1,0 +1,421 @@
+//! Verifying every block of a scanned file before any message is handed out.
+//!
+//! [`check_file`] scans the file ([`super::scan`]), then decodes every chunk once: a chunk is
+//! *readable* if it decodes completely and its CRC matches (when it records one and CRCs are
+//! checked). A chunk whose sizes the scan had to correct, or whose header and summary index
+//! disagree, is tried with each variant; whichever decodes with a matching CRC is used, so a
+//! repair can never let altered data through. Messages are counted, their channels and log
+//! times noted, and every part that cannot be read is reported with the messages it held
+//! (from the message index records that follow the chunk when present, else the messages
+//! the failed decode saw).
+//!
+//! What counts as verified: only the chunk CRC (CRC-32 of the uncompressed records) proves a
+//! chunk intact, and it covers the chunk as a whole, so a chunk whose CRC fails is dropped
+//! whole — no message of it can be told apart from an altered one (a flipped sample decodes
+//! fine). A chunk that records no CRC (0), or any chunk when CRCs are not checked, cannot be
+//! verified at all: it is read if it decodes, and if it fails part-way the records before the
+//! failure are kept (they decoded; nothing better is known). Records outside chunks have no
+//! CRC either. Both are counted as *unverified*.
+
+use std::collections::{BTreeMap, HashMap};
+use std::path::Path;
+
+use mcap::records::{Channel, Record, SchemaHeader, op};
+
+use super::chunk::{chunk_records, plain_records};
+use super::damage::{DamagedPart, MessagesLost};
+use super::error::BagError;
+use super::record_guard;
+use super::scan::{BlockKind, FileBytes, Layout, scan};
+
+/// How to check.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct CheckOptions {
+    /// Check chunk CRCs.
+    pub check_crc: bool,
+    /// Largest record or uncompressed chunk accepted (bytes).
+    pub limit: u64,
+}
+
+/// A block whose records can be read.
+#[derive(Clone, Debug)]
+pub(crate) struct Readable {
+    /// Index in [`Layout::blocks`].
+    pub block: usize,
+    /// Size variant that decoded (chunks).
+    pub sizes: usize,
+    /// Read only this many records (the decodable prefix of an unverified chunk).
+    pub take_records: Option<u64>,
+    /// Messages on known channels.
+    pub messages: u64,
+    /// Messages per channel id (all, known or not).
+    pub per_channel: BTreeMap<u16, u64>,
+    /// First and last log time of its messages (ns).
+    pub log_range: Option<(u64, u64)>,
+    /// Its CRC was checked and matched.
+    pub verified: bool,
+}
+
+/// A file after [`check_file`].
+#[derive(Clone, Debug)]
+pub(crate) struct Checked {
+    /// The scan.
+    pub layout: Layout,
+    /// Readable message blocks (chunks, records outside chunks), file order.
+    pub readable: Vec<Readable>,
+    /// Readable attachment and metadata blocks (indexes in [`Layout::blocks`]).
+    pub extras: Vec<usize>,
+    /// Schemas: from readable blocks, then the summary.
+    pub schemas: HashMap<u16, (SchemaHeader, Vec<u8>)>,
+    /// Channels: from readable blocks, then the summary.
+    pub channels: BTreeMap<u16, Channel>,
+    /// Every damaged part (scan and verification), file order.
+    pub parts: Vec<DamagedPart>,
+    /// Readable messages on known channels.
+    pub messages: u64,
+    /// Readable blocks that carry no checked CRC, and their messages.
+    pub unverified: (u64, u64),
+}
+
+/// What one decode saw.
+#[derive(Default)]
+struct Seen {
+    records: u64,
+    messages: u64,
+    per_channel: BTreeMap<u16, u64>,
+    log_range: Option<(u64, u64)>,
+    schemas: Vec<(SchemaHeader, Vec<u8>)>,
+    channels: Vec<Channel>,
+}
+
+impl Seen {
+    fn record(&mut self, opcode: u8, body: &[u8]) -> Result<(), String> {
+        match opcode {
+            op::MESSAGE | op::SCHEMA | op::CHANNEL => {}
+            _ => {
+                self.records += 1;
+                return Ok(());
+            }
+        }
+        match record_guard::parse(opcode, body)
+            .map_err(|e| format!("record {opcode:#04x} #{}: {e}", self.records))?
+        {
+            Record::Message { header, .. } => {
+                self.messages += 1;
+                *self.per_channel.entry(header.channel_id).or_default() += 1;
+                let t = header.log_time;
+                self.log_range = Some(self.log_range.map_or((t, t), |(a, b)| (a.min(t), b.max(t))));
+            }
+            Record::Schema { header, data } => self.schemas.push((header, data.into_owned())),
+            Record::Channel(c) => self.channels.push(c),
+            _ => {}
+        }
+        self.records += 1;
+        Ok(())
+    }
+}
+
+fn lost_of(indexed: Option<u64>, seen: u64, kept: u64) -> MessagesLost {
+    match indexed {
+        Some(n) if n >= kept => MessagesLost::exact(n - kept),
+        _ => MessagesLost::at_least(seen.saturating_sub(kept)),
+    }
+}
+
+/// Scans and verifies `path` (see the module doc).
+pub(crate) fn check_file(path: &Path, opts: CheckOptions) -> Result<Checked, BagError> {
+    let layout = scan(path, opts.limit)?;
+    let mut fb = FileBytes::open(path)?;
+    let mut parts = layout.parts.clone();
+    let mut readable = Vec::new();
+    let mut extras = Vec::new();
+    let mut schemas: HashMap<u16, (SchemaHeader, Vec<u8>)> = HashMap::new();
+    let mut channels: BTreeMap<u16, Channel> = BTreeMap::new();
+    let mut keep = |seen: &mut Seen| {
+        for (h, d) in seen.schemas.drain(..) {
+            schemas.entry(h.id).or_insert((h, d));
+        }
+        for c in seen.channels.drain(..) {
+            channels.entry(c.id).or_insert(c);
+        }
+    };
+    for (i, block) in layout.blocks.iter().enumerate() {
+        match &block.kind {
+            BlockKind::Chunk(loc) => {
+                let mut first: Option<(String, Seen)> = None;
+                let mut ok = None;
+                for (v, sizes) in loc.sizes.iter().enumerate() {
+                    let mut seen = Seen::default();
+                    let r = if sizes.uncompressed_size > opts.limit {
+                        Err(format!(
+                            "claims {} bytes uncompressed, over the {}-byte record limit",
+                            sizes.uncompressed_size, opts.limit
+                        ))
+                    } else if loc
+                        .data_offset
+                        .checked_add(sizes.compressed_size)
+                        .is_none_or(|e| e > layout.file_bytes)
+                    {
+                        Err(format!(
+                            "claims {} compressed bytes, past the end of the file",
+                            sizes.compressed_size
+                        ))
+                    } else {
+                        chunk_records(
+                            &mut fb,
+                            loc,
+                            sizes,
+                            opts.check_crc,
+                            opts.limit,
+                            &mut |o, b| seen.record(o, b),
+                        )
+                    };
+                    match r {
+                        Ok(()) => {
+                            ok = Some((v, seen));
+                            break;
+                        }
+                        Err(e) => {
+                            if first.is_none() {
+                                first = Some((format!("{e} ({} sizes)", sizes.source), seen));
+                            }
+                        }
+                    }
+                }
+                let claimed = (loc.log_time.0 <= loc.log_time.1).then_some(loc.log_time);
+                let verified = opts.check_crc && loc.crc != 0;
+                if let Some((v, mut seen)) = ok {
+                    let sizes = &loc.sizes[v];
+                    let note = match (&loc.repair_note, v) {
+                        (Some(n), 0) => Some(n.clone()),
+                        (_, 0) => None,
+                        (_, _) => Some(format!(
+                            "chunk header sizes (compressed {}, uncompressed {}) disagree with \
+                             the {}'s (compressed {}, uncompressed {}); read with the latter",
+                            loc.sizes[0].compressed_size,
+                            loc.sizes[0].uncompressed_size,
+                            sizes.source,
+                            sizes.compressed_size,
+                            sizes.uncompressed_size
+                        )),
+                    };
+                    if let Some(n) = note {
+                        parts.push(DamagedPart {
+                            offset: block.offset,
+                            length: None,
+                            what: format!(
+                                "{n}{}",
+                                if verified {
+                                    "; chunk CRC verified"
+                                } else {
+                                    "; chunk has no CRC (unverified)"
+                                }
+                            ),
+                            lost: MessagesLost::NONE,
+                            log_time_ns: claimed,
+                        });
+                    }
+                    keep(&mut seen);
+                    readable.push(Readable {
+                        block: i,
+                        sizes: v,
+                        take_records: None,
+                        messages: seen.messages,
+                        per_channel: seen.per_channel,
+                        log_range: seen.log_range,
+                        verified,
+                    });
+                    continue;
+                }
+                let (err, mut seen) =
+                    first.unwrap_or_else(|| ("no usable sizes".into(), Seen::default()));
+                let cut = loc.repair_note.as_deref().filter(|_| loc.cut_short);
+                let what = match cut {
+                    Some(c) => format!("{c}; skipped ({err})"),
+                    None => format!("chunk skipped: {err}"),
+                };
+                // An unverifiable chunk keeps the records it decoded before failing.
+                let salvage = !verified && seen.messages > 0;
+                let kept = if salvage { seen.messages } else { 0 };
+                parts.push(DamagedPart {
+                    offset: block.offset,
+                    length: Some(block.length),
+                    what: if salvage {
+                        format!(
+                            "{what}; the {kept} messages before the failure were kept (no CRC: unverified)"
+                        )
+                    } else {
+                        what
+                    },
+                    lost: lost_of(block.indexed_messages, seen.messages, kept),
+                    log_time_ns: claimed.or(seen.log_range),
+                });
+                if salvage {
+                    keep(&mut seen);
+                    readable.push(Readable {
+                        block: i,
+                        sizes: 0,
+                        take_records: Some(seen.records),
+                        messages: seen.messages,
+                        per_channel: seen.per_channel,
+                        log_range: seen.log_range,
+                        verified: false,
+                    });
+                }
+            }
+            BlockKind::Plain => {
+                let mut seen = Seen::default();
+                let r = plain_records(&mut fb, block.offset, block.length, &mut |o, b| {
+                    seen.record(o, b)
+                });
+                if let Err(e) = &r {
+                    parts.push(DamagedPart {
+                        offset: block.offset,
+                        length: Some(block.length),
+                        what: format!(
+                            "records outside chunks: {e}; the {} messages before it were kept",
+                            seen.messages
+                        ),
+                        lost: MessagesLost::UNKNOWN,
+                        log_time_ns: seen.log_range,
+                    });
+                }
+                keep(&mut seen);
+                readable.push(Readable {
+                    block: i,
+                    sizes: 0,
+                    take_records: r.is_err().then_some(seen.records),
+                    messages: seen.messages,
+                    per_channel: seen.per_channel,
+                    log_range: seen.log_range,
+                    verified: false,
+                });
+            }
+            BlockKind::Attachment | BlockKind::Metadata => {
+                let opcode = if matches!(block.kind, BlockKind::Attachment) {
+                    op::ATTACHMENT
+                } else {
+                    op::METADATA
+                };
+                let r = if block.length - 9 > opts.limit {
+                    Err(format!(
+                        "{} bytes, over the {}-byte record limit",
+                        block.length - 9,
+                        opts.limit
+                    ))
+                } else {
+                    fb.read_vec(block.offset + 9, block.length - 9)
+                        .map_err(|e| e.to_string())
+                        .and_then(|b| record_guard::parse(opcode, &b).map(|_| ()))
+                };
+                match r {
+                    Ok(()) => extras.push(i),
+                    Err(e) => parts.push(DamagedPart {
+                        offset: block.offset,
+                        length: Some(block.length),
+                        what: format!(
+                            "{} record skipped: {e}",
+                            if opcode == op::ATTACHMENT {
+                                "attachment"
+                            } else {
+                                "metadata"
+                            }
+                        ),
+                        lost: MessagesLost::NONE,
+                        log_time_ns: None,
+                    }),
+                }
+            }
+        }
+    }
+    if let Some(s) = &layout.summary {
+        for (id, sc) in &s.schemas {
+            schemas.entry(*id).or_insert_with(|| sc.clone());
+        }
+        for (id, c) in &s.channels {
+            channels.entry(*id).or_insert_with(|| c.clone());
+        }
+    }
+    // Messages whose channel record was lost cannot be attributed to a topic.
+    let mut orphans: BTreeMap<u16, (u64, u64)> = BTreeMap::new();
+    let mut messages = 0;
+    let mut unverified = (0, 0);
+    for r in &mut readable {
+        let known: u64 = r
+            .per_channel
+            .iter()
+            .filter(|(id, _)| channels.contains_key(id))
+            .map(|(_, n)| n)
+            .sum();
+        for (id, n) in r
+            .per_channel
+            .iter()
+            .filter(|(id, _)| !channels.contains_key(id))
+        {
+            let e = orphans
+                .entry(*id)
+                .or_insert((layout.blocks[r.block].offset, 0));
+            e.1 += n;
+        }
+        r.messages = known;
+        messages += known;
+        if !r.verified {
+            unverified.0 += 1;
+            unverified.1 += known;
+        }
+    }
+    for (id, (offset, n)) in orphans {
+        parts.push(DamagedPart {
+            offset,
+            length: None,
+            what: format!("messages on channel {id}, whose channel record is missing, skipped"),
+            lost: MessagesLost::exact(n),
+            log_time_ns: None,
+        });
+    }
+    for c in channels.values() {
+        if c.schema_id != 0 && !schemas.contains_key(&c.schema_id) {
+            parts.push(DamagedPart {
+                offset: 0,
+                length: None,
+                what: format!(
+                    "channel {} refers to schema {}, which is missing: its messages have no type",
+                    c.topic, c.schema_id
+                ),
+                lost: MessagesLost::NONE,
+                log_time_ns: None,
+            });
+        }
+    }
+    // The summary's statistics (when usable) say how many messages the file held: anything
+    // not read and not reported lost above is reported here, so no loss goes unmentioned.
+    if let Some(st) = layout.summary.as_ref().and_then(|s| s.statistics.as_ref()) {
+        let seen = messages;
+        let lost: MessagesLost = parts.iter().map(|p| p.lost).sum();
+        let accounted = seen.saturating_add(lost.at_least);
+        if st.message_count > accounted {
+            parts.push(DamagedPart {
+                offset: layout.file_bytes,
+                length: None,
+                what: format!(
+                    "the summary's statistics count {} messages; {seen} were found and {} are \
+                     reported lost above",
+                    st.message_count, lost.at_least
+                ),
+                lost: MessagesLost::at_least(st.message_count - accounted),
+                log_time_ns: None,
+            });
+        }
+    }
+    parts.sort_by_key(|p| p.offset);
+    Ok(Checked {
+        layout,
+        readable,
+        extras,
+        schemas,
+        channels,
+        parts,
+        messages,
+        unverified,
+    })
+}
