@@ -444,16 +444,12 @@ impl Walker<'_> {
             .header_len
             .checked_add(h.compressed_size)
             .filter(|n| *n <= room);
+        // If both ends look plausible, the record length wins: the records inside an
+        // uncompressed chunk look like records too, so a wrong compressed size can point at
+        // a plausible "next record" inside the chunk, while a wrong record length rarely
+        // lands on one by chance.
         let (record_len, cs_source, note) = if by_len.is_some() && by_len == by_header {
             (len, "header", None)
-        } else if let Some(n) = by_header
-            && self.plausible_next(pos + 9 + n, end)?
-        {
-            let note = format!(
-                "record length field ({len}) disagrees with the chunk header ({n}); \
-                 the header's sizes were used"
-            );
-            (n, "header", Some(note))
         } else if let Some(n) = by_len
             && self.plausible_next(pos + 9 + n, end)?
         {
@@ -464,6 +460,14 @@ impl Walker<'_> {
                 n - h.header_len
             );
             (n, "record length", Some(note))
+        } else if let Some(n) = by_header
+            && self.plausible_next(pos + 9 + n, end)?
+        {
+            let note = format!(
+                "record length field ({len}) disagrees with the chunk header ({n}); \
+                 the header's sizes were used"
+            );
+            (n, "header", Some(note))
         } else {
             return Ok(None);
         };

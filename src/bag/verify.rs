@@ -139,7 +139,13 @@ pub(crate) fn check_file(path: &Path, opts: CheckOptions) -> Result<Checked, Bag
             channels.entry(c.id).or_insert(c);
         }
     };
+    // End of the last chunk that decoded: blocks inside it are its own records misread as
+    // top-level ones (a wrong size field made the walk step into it) and are dropped.
+    let mut covered_until = 0u64;
     for (i, block) in layout.blocks.iter().enumerate() {
+        if block.offset < covered_until {
+            continue;
+        }
         match &block.kind {
             BlockKind::Chunk(loc) => {
                 let mut first: Option<(String, Seen)> = None;
@@ -186,6 +192,7 @@ pub(crate) fn check_file(path: &Path, opts: CheckOptions) -> Result<Checked, Bag
                 let verified = opts.check_crc && loc.crc != 0;
                 if let Some((v, mut seen)) = ok {
                     let sizes = &loc.sizes[v];
+                    covered_until = loc.data_offset.saturating_add(sizes.compressed_size);
                     let note = match (&loc.repair_note, v) {
                         (Some(n), 0) => Some(n.clone()),
                         (_, 0) => None,
