@@ -313,3 +313,441 @@ fn every_corpus_case_reads_what_is_intact_and_reports_the_rest() {
         std::fs::remove_file(&c.path).ok();
     }
 }
+
+/// Writes `bytes` as `name` in `dir`.
+fn put(dir: &Path, name: &str, bytes: &[u8]) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, bytes).unwrap();
+    p
+}
+
+fn text(o: &Output) -> (String, String) {
+    (
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+/// Messages an independent reader (Python `mcap`, indexed `make_reader` with
+/// `validate_crcs=True`) gets from `path`, if `SYMTRACK_PYTHON` is set.
+fn python_count(path: &Path) -> Option<u64> {
+    let py = std::env::var_os("SYMTRACK_PYTHON").filter(|p| !p.is_empty())?;
+    let script = "import sys\nfrom mcap.reader import make_reader\n\
+                  with open(sys.argv[1], 'rb') as f:\n    r = make_reader(f, validate_crcs=True)\n\
+                  \x20   print(sum(1 for _ in r.iter_messages()))\n";
+    let o = Command::new(py)
+        .args(["-c", script])
+        .arg(path)
+        .output()
+        .expect("run python");
+    assert!(
+        o.status.success(),
+        "python: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    Some(String::from_utf8_lossy(&o.stdout).trim().parse().unwrap())
+}
+
+fn replayed(stdout: &str) -> u64 {
+    let l = stdout
+        .lines()
+        .find(|l| l.starts_with("replayed "))
+        .unwrap_or_else(|| panic!("no 'replayed' line: {stdout}"));
+    l.split_whitespace().nth(1).unwrap().parse().unwrap()
+}
+
+/// One flipped bit in chunk 1 of the demo bag: the chunk still decodes (zstd frames carry no
+/// checksum) but one byte differs — exactly what the issue saw turn a healthy passage into
+/// +715.8 dB. The chunk CRC catches it: replay skips the chunk, names its offset, the CRC
+/// mismatch and the 492 messages its message index lists (the corpus parse), and warns on
+/// stderr; `--no-crc` reads all 1356 messages (one of them altered) with a warning; recover
+/// drops the chunk and writes none of its messages (the Python reader with CRC validation
+/// agrees on the count).
+#[test]
+fn crc_failed_chunk_is_skipped_and_reported_and_no_crc_reads_it() {
+    let bases = bases();
+    let demo = &bases[0];
+    let c1 = &demo.chunks[1];
+    let mut bytes = demo.bytes.clone();
+    bytes[c1.data_offset + 140_891] ^= 0x02;
+    let dir = fresh_dir("bag-damage-crc");
+    let bag = put(&dir, "flip.mcap", &bytes);
+
+    // The flip alters data without breaking decompression (so only a CRC can catch it).
+    let unchecked = ids(BagReader::open_with(
+        [&bag],
+        &ReadOptions {
+            no_crc: true,
+            ..Default::default()
+        },
+    )
+    .unwrap())
+    .unwrap();
+    assert_eq!(unchecked.len(), 1356);
+    assert!(
+        subset(&unchecked, &demo.messages()).is_err(),
+        "the flip changes a message"
+    );
+
+    let o = cli(&["replay".as_ref(), bag.as_os_str()]);
+    no_crash(&o, "replay").unwrap();
+    let (out, err) = text(&o);
+    assert!(o.status.success(), "{err}");
+    assert_eq!(replayed(&out), 1356 - c1.indexed);
+    assert_eq!(c1.indexed, 492);
+    let line = out
+        .lines()
+        .find(|l| l.contains(&format!("offset {}", c1.offset)))
+        .unwrap_or_else(|| panic!("no line for the chunk: {out}"));
+    assert!(
+        line.contains("CRC") && line.contains("492 messages lost"),
+        "{line}"
+    );
+    assert!(
+        err.contains("warning: damaged input") && err.contains("492 messages lost"),
+        "{err}"
+    );
+
+    let o = cli(&["replay".as_ref(), "--no-crc".as_ref(), bag.as_os_str()]);
+    let (out, err) = text(&o);
+    assert!(o.status.success(), "{err}");
+    assert_eq!(replayed(&out), 1356);
+    assert!(err.contains("read without a CRC check (--no-crc)"), "{err}");
+
+    let rec = dir.join("rec.mcap");
+    let o = cli(&[
+        "bag".as_ref(),
+        "recover".as_ref(),
+        bag.as_os_str(),
+        rec.as_os_str(),
+    ]);
+    let (out, err) = text(&o);
+    assert!(o.status.success(), "{err}");
+    assert!(
+        out.contains("saved 864 messages, 492 messages lost"),
+        "{out}"
+    );
+    let got: Vec<MsgId> = ids(BagReader::open([&rec]).unwrap()).unwrap();
+    let lost: Vec<MsgId> = c1.messages.clone();
+    let kept: Vec<MsgId> = demo.chunks[0]
+        .messages
+        .iter()
+        .chain(&demo.chunks[2].messages)
+        .cloned()
+        .collect();
+    assert_eq!(counts(&got), counts(&kept));
+    assert!(got.iter().all(|m| !lost.contains(m)));
+    if let Some(n) = python_count(&rec) {
+        assert_eq!(n, 864);
+    }
+}
+
+/// Zero size fields (the issue: a zero size made replay drop a chunk of 489 messages
+/// silently, and recover save 0 of 1356). Where another copy of the size exists (chunk
+/// header vs record length vs summary index), the chunk is read with it — accepted only
+/// because its CRC then matches — and the repair is reported; without one (the unfinished
+/// base has no summary), the chunk is skipped and reported with its message-index count.
+#[test]
+fn zero_size_chunk_fields_are_repaired_under_crc_or_reported() {
+    let bases = bases();
+    let demo = &bases[0];
+    let c = &demo.chunks[1];
+    let dir = fresh_dir("bag-damage-zero");
+    let fields = [
+        ("header-uncompressed", c.offset + 9 + 16, false),
+        ("header-compressed", c.data_offset - 8, false),
+        ("record-length", c.offset + 1, false),
+        (
+            "index-uncompressed",
+            demo.index_field(1, IndexField::UncompressedSize).unwrap(),
+            true,
+        ),
+        (
+            "index-compressed",
+            demo.index_field(1, IndexField::CompressedSize).unwrap(),
+            true,
+        ),
+    ];
+    for (what, at, fix) in fields {
+        let spec = CaseSpec {
+            name: what.into(),
+            class: "zero chunk size",
+            base: 0,
+            muts: [Mutation::SetU64 { at, value: 0 }]
+                .into_iter()
+                .chain(fix.then_some(Mutation::FixSummaryCrc))
+                .collect(),
+            expect: Expect::Read,
+        };
+        let bag = put(&dir, &format!("{what}.mcap"), &spec.bytes(&bases));
+        let o = cli(&["replay".as_ref(), bag.as_os_str()]);
+        let (out, err) = text(&o);
+        assert!(o.status.success(), "{what}: {err}");
+        assert_eq!(replayed(&out), 1356, "{what}: {out}");
+        assert!(
+            out.contains("passages: 6 received, 6 evaluated"),
+            "{what}: {out}"
+        );
+        assert!(
+            out.contains("disagree") && err.contains("warning: damaged input"),
+            "{what}: the repair is reported: {out}{err}"
+        );
+        let rec = dir.join(format!("{what}.rec.mcap"));
+        let o = cli(&[
+            "bag".as_ref(),
+            "recover".as_ref(),
+            bag.as_os_str(),
+            rec.as_os_str(),
+        ]);
+        assert!(
+            text(&o).0.contains("saved 1356 messages, no message lost"),
+            "{what}: {:?}",
+            text(&o)
+        );
+    }
+    // No second copy: skipped and counted.
+    let un = bases.iter().position(|b| b.name == "unfinished").unwrap();
+    let c0 = &bases[un].chunks[0];
+    let mut b = bases[un].bytes.clone();
+    b[c0.offset + 9 + 16..c0.offset + 9 + 24].copy_from_slice(&0u64.to_le_bytes());
+    let bag = put(&dir, "unfinished-zero.mcap", &b);
+    let r = BagReader::open([&bag]).unwrap();
+    let d = &r.damage()[0];
+    let part = d
+        .parts
+        .iter()
+        .find(|p| p.offset == c0.offset as u64)
+        .unwrap();
+    assert_eq!(part.lost, MessagesLost::exact(c0.indexed), "{part}");
+    assert!(part.what.contains("0 bytes uncompressed"), "{part}");
+}
+
+/// Damage in the middle of a 41-chunk bag (small-zstd base): a flipped bit in chunk k, 64
+/// bytes of garbage over the end of chunk k and the start of chunk k+1 (the walk loses its
+/// place and must search), an absurd record length on chunk k. Recover saves exactly the
+/// messages of every other chunk — those before and after the damage, counted against the
+/// intact original (corpus parse) — and the output reads clean in our reader (strict) and in
+/// the Python reader with CRC validation.
+#[test]
+fn recover_saves_every_intact_chunk_before_and_after_the_damage() {
+    let bases = bases();
+    let b = bases.iter().position(|b| b.name == "small-zstd").unwrap();
+    let base = &bases[b];
+    let k = base.chunks.len() / 2;
+    let (ck, ck1) = (&base.chunks[k], &base.chunks[k + 1]);
+    let garbage: Vec<Mutation> = (ck1.offset - 32..ck1.offset + 32)
+        .map(|at| Mutation::Xor { at, mask: 0x5a })
+        .collect();
+    let cases = [
+        (
+            "flip",
+            vec![Mutation::Xor {
+                at: ck.data_offset + 1000,
+                mask: 0x08,
+            }],
+        ),
+        ("garbage", garbage),
+        (
+            "length",
+            vec![Mutation::SetU64 {
+                at: ck.offset + 1,
+                value: 0x0123_4567_89ab_cdef,
+            }],
+        ),
+    ];
+    let dir = fresh_dir("bag-damage-recover");
+    for (what, muts) in cases {
+        let spec = CaseSpec {
+            name: what.into(),
+            class: "recover",
+            base: b,
+            muts,
+            expect: Expect::Read,
+        };
+        let intact = spec.intact_chunks(&bases);
+        let before = intact.iter().filter(|&&i| i < k).count();
+        let after = intact.iter().filter(|&&i| i > k).count();
+        assert!(before >= 10 && after >= 10, "{what}: {before} / {after}");
+        let want: Vec<MsgId> = intact
+            .iter()
+            .flat_map(|&i| base.chunks[i].messages.clone())
+            .collect();
+        let indexed: u64 = intact.iter().map(|&i| base.chunks[i].indexed).sum();
+        assert_eq!(want.len() as u64, indexed);
+        let bag = put(&dir, &format!("{what}.mcap"), &spec.bytes(&bases));
+        let rec = dir.join(format!("{what}.rec.mcap"));
+        let o = cli(&[
+            "bag".as_ref(),
+            "recover".as_ref(),
+            bag.as_os_str(),
+            rec.as_os_str(),
+        ]);
+        let (out, err) = text(&o);
+        assert!(o.status.success(), "{what}: {err}");
+        let got = ids(BagReader::open_with(
+            [&rec],
+            &ReadOptions {
+                strict: true,
+                ..Default::default()
+            },
+        )
+        .unwrap())
+        .unwrap();
+        // Every intact chunk, and (the repairable length field) possibly the damaged one.
+        subset(&want, &got).unwrap_or_else(|e| panic!("{what}: {e}\n{out}"));
+        subset(&got, &base.messages()).unwrap();
+        if what != "length" {
+            assert_eq!(got.len(), want.len(), "{what}: {out}");
+        }
+        assert!(
+            out.contains(&format!("saved {} messages", got.len())),
+            "{what}: {out}"
+        );
+        if let Some(n) = python_count(&rec) {
+            assert_eq!(n, got.len() as u64, "{what}: Python");
+        }
+    }
+}
+
+/// Nothing to save: a bag cut inside its first chunk, a header followed by garbage. `bag
+/// recover` exits 1 with one `error:` line and leaves no output file.
+#[test]
+fn recover_exits_nonzero_when_nothing_is_saved() {
+    let bases = bases();
+    let base = &bases[1];
+    let dir = fresh_dir("bag-damage-nothing");
+    let c0 = &base.chunks[0];
+    let mut garbage = base.bytes[..c0.offset].to_vec();
+    garbage.extend((0..5000u32).map(|i| (i.wrapping_mul(2_654_435_761) >> 13) as u8));
+    for (what, bytes) in [
+        ("cut-in-chunk0", base.bytes[..c0.data_offset + 100].to_vec()),
+        ("header-then-garbage", garbage),
+    ] {
+        let bag = put(&dir, &format!("{what}.mcap"), &bytes);
+        let rec = dir.join(format!("{what}.rec.mcap"));
+        let o = cli(&[
+            "bag".as_ref(),
+            "recover".as_ref(),
+            bag.as_os_str(),
+            rec.as_os_str(),
+        ]);
+        one_line_error(&o, "nothing could be saved", what).unwrap();
+        assert!(!rec.exists(), "{what}");
+        assert!(!dir.join(format!(".{what}.rec.mcap.recover-tmp")).exists());
+    }
+}
+
+/// Non-MCAP input (a rosbag2 SQLite bag, text, an ELF file, a 5-byte file) gets one line
+/// saying "not an MCAP file" (and what it looks like), from replay and from recover; a
+/// magic-only file says it holds only the magic.
+#[test]
+fn non_mcap_input_says_not_an_mcap_file() {
+    let dir = fresh_dir("bag-damage-notmcap");
+    let mut db3 = b"SQLite format 3\0".to_vec();
+    db3.resize(8192, 0);
+    let elf = std::fs::read(env!("CARGO_BIN_EXE_symtrack")).unwrap()[..4096].to_vec();
+    for (name, bytes, says) in [
+        ("bag.db3", db3, "SQLite"),
+        ("notes.txt", b"just some text\n".repeat(20), "(text)"),
+        ("prog.elf", elf, "ELF"),
+        (
+            "five.mcap",
+            b"\x89MCAP".to_vec(),
+            "shorter than the 8-byte MCAP magic",
+        ),
+        (
+            "magic.mcap",
+            mcap::MAGIC.to_vec(),
+            "only the 8-byte MCAP magic",
+        ),
+    ] {
+        let p = put(&dir, name, &bytes);
+        for args in [
+            vec!["replay".as_ref(), p.as_os_str()],
+            vec![
+                "bag".as_ref(),
+                "recover".as_ref(),
+                p.as_os_str(),
+                dir.join(format!("{name}.out")).into_os_string().leak() as &std::ffi::OsStr,
+            ],
+        ] {
+            let o = cli(&args);
+            let want = if name == "magic.mcap" {
+                "unreadable MCAP file"
+            } else {
+                "not an MCAP file"
+            };
+            one_line_error(&o, want, name).unwrap();
+            assert!(text(&o).1.contains(says), "{name}: {}", text(&o).1);
+        }
+    }
+}
+
+/// Sizes claimed by hostile files (a summary schema record of 1 TiB with a matching summary
+/// CRC, chunk and index sizes of 2^40 and 2^63, a message of length 2^64 − 1 inside a chunk
+/// whose CRC matches, a top-level schema of 1 TiB, magic + random bytes) are refused before
+/// anything is allocated: replay and recover run under `ulimit -v 400000` (400 MB of address
+/// space; the demo replay needs < 20 MB resident) and end normally. Control: under the same
+/// limit a 2 GiB allocation fails (Python `bytearray`), so the limit is in force.
+#[test]
+fn hostile_sizes_allocate_nothing_under_an_address_space_limit() {
+    let bases = bases();
+    let specs = corpus(&bases, 1, 0);
+    let pick = [
+        ("demo-summary-schema-1TiB-crc-fixed", ""),
+        ("demo-chunk", "-uncompressed-1099511627776"),
+        (
+            "demo-index",
+            "-UncompressedSize-9223372036854775808-crc-fixed",
+        ),
+        ("demo-index", "-CompressedSize-1099511627776-crc-fixed"),
+        (
+            "small-none-chunk",
+            "-message-len-18446744073709551615-crc-fixed",
+        ),
+        ("unchunked-schema-1TiB", ""),
+        ("magic-random-1048576", ""),
+    ];
+    let dir = fresh_dir("bag-damage-ulimit");
+    let limited = |args: &[&str]| -> Output {
+        Command::new("sh")
+            .arg("-c")
+            .arg("ulimit -v 400000 && exec \"$@\"")
+            .arg("sh")
+            .args(args)
+            .stdin(Stdio::null())
+            .output()
+            .unwrap()
+    };
+    let control = limited(&["python3", "-c", "bytearray(2 << 30)"]);
+    assert!(
+        !control.status.success(),
+        "the address-space limit is not enforced"
+    );
+    let exe = env!("CARGO_BIN_EXE_symtrack");
+    for (prefix, suffix) in pick {
+        let spec = specs
+            .iter()
+            .find(|s| s.name.starts_with(prefix) && s.name.ends_with(suffix))
+            .unwrap_or_else(|| panic!("no case {prefix}…{suffix}"));
+        let name = &spec.name;
+        let bag = put(&dir, &format!("{name}.mcap"), &spec.bytes(&bases));
+        let bag = bag.to_str().unwrap();
+        let out = dir.join(format!("{name}.rec.mcap"));
+        for (what, o) in [
+            ("replay", limited(&[exe, "replay", bag])),
+            (
+                "recover",
+                limited(&[exe, "bag", "recover", bag, out.to_str().unwrap()]),
+            ),
+        ] {
+            no_crash(&o, &format!("{name}: {what}")).unwrap();
+            let (_, err) = text(&o);
+            assert!(
+                o.status.success() || (o.status.code() == Some(1) && err.lines().count() == 1),
+                "{name}: {what}: {err}"
+            );
+            assert!(!err.contains("memory allocation"), "{name}: {what}: {err}");
+        }
+    }
+}

@@ -347,7 +347,7 @@ impl Walker<'_> {
             return Ok(None);
         }
         let room = end - x - 9;
-        let Some(h) = self.chunk_header(x, len.min(room))? else {
+        let Some(h) = self.chunk_header(x, room)? else {
             return Ok(None);
         };
         let known = matches!(h.compression.as_deref(), Ok("" | "zstd" | "lz4"));
@@ -361,6 +361,14 @@ impl Walker<'_> {
         }
         let by_header = h.header_len.checked_add(h.compressed_size);
         if by_header == Some(len) && len <= room && self.plausible_next(x + 9 + len, end)? {
+            return Ok(Some(len));
+        }
+        if len <= room
+            && h.header_len <= len
+            && self.plausible_next(x + 9 + len, end)?
+            && by_header.is_some_and(|n| n <= room)
+        {
+            // Only the compressed-size field disagrees: the record length decides.
             return Ok(Some(len));
         }
         if let Some(n) = by_header
@@ -422,12 +430,13 @@ impl Walker<'_> {
     /// a note saying so.
     fn chunk(&mut self, pos: u64, len: u64, end: u64) -> io::Result<Option<u64>> {
         let room = end - pos - 9;
-        let Some(h) = self.chunk_header(pos, len.min(room))? else {
+        // The header is read from what the file holds: the length field may be what is wrong.
+        let Some(h) = self.chunk_header(pos, room)? else {
             return Ok(None);
         };
         let compression = match h.compression {
             Ok(c) => c,
-            Err(hex) if len <= room => {
+            Err(hex) if len <= room && h.header_len <= len => {
                 let next = pos + 9 + len;
                 self.skip(
                     pos,
@@ -439,7 +448,7 @@ impl Walker<'_> {
             }
             Err(_) => return Ok(None),
         };
-        let by_len = (len <= room).then_some(len);
+        let by_len = (len <= room && h.header_len <= len).then_some(len);
         let by_header = h
             .header_len
             .checked_add(h.compressed_size)

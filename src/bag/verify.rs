@@ -157,6 +157,14 @@ pub(crate) fn check_file(path: &Path, opts: CheckOptions) -> Result<Checked, Bag
                             "claims {} bytes uncompressed, over the {}-byte record limit",
                             sizes.uncompressed_size, opts.limit
                         ))
+                    } else if sizes.uncompressed_size == 0
+                        && !sizes.compression.is_empty()
+                        && sizes.compressed_size > 64
+                    {
+                        Err(format!(
+                            "claims 0 bytes uncompressed for {} compressed bytes",
+                            sizes.compressed_size
+                        ))
                     } else if loc
                         .data_offset
                         .checked_add(sizes.compressed_size)
@@ -183,7 +191,12 @@ pub(crate) fn check_file(path: &Path, opts: CheckOptions) -> Result<Checked, Bag
                         }
                         Err(e) => {
                             if first.is_none() {
-                                first = Some((format!("{e} ({} sizes)", sizes.source), seen));
+                                let e = if loc.sizes.len() > 1 {
+                                    format!("{e} ({} sizes)", sizes.source)
+                                } else {
+                                    e
+                                };
+                                first = Some((e, seen));
                             }
                         }
                     }
@@ -193,19 +206,31 @@ pub(crate) fn check_file(path: &Path, opts: CheckOptions) -> Result<Checked, Bag
                 if let Some((v, mut seen)) = ok {
                     let sizes = &loc.sizes[v];
                     covered_until = loc.data_offset.saturating_add(sizes.compressed_size);
-                    let note = match (&loc.repair_note, v) {
-                        (Some(n), 0) => Some(n.clone()),
-                        (_, 0) => None,
-                        (_, _) => Some(format!(
-                            "chunk header sizes (compressed {}, uncompressed {}) disagree with \
-                             the {}'s (compressed {}, uncompressed {}); read with the latter",
-                            loc.sizes[0].compressed_size,
-                            loc.sizes[0].uncompressed_size,
-                            sizes.source,
-                            sizes.compressed_size,
-                            sizes.uncompressed_size
-                        )),
+                    // Size copies that disagree are reported even when the first one
+                    // worked: other readers may trust the wrong copy.
+                    let disagree = |a: &super::scan::ChunkSizes, b: &super::scan::ChunkSizes| {
+                        format!(
+                            "{} sizes (compressed {}, uncompressed {}) disagree with the {}'s \
+                             (compressed {}, uncompressed {}); read with the {}'s",
+                            a.source,
+                            a.compressed_size,
+                            a.uncompressed_size,
+                            b.source,
+                            b.compressed_size,
+                            b.uncompressed_size,
+                            sizes.source
+                        )
                     };
+                    let mut notes: Vec<String> = Vec::new();
+                    if v == 0
+                        && let Some(n) = &loc.repair_note
+                    {
+                        notes.push(n.clone());
+                    }
+                    if let Some(other) = loc.sizes.get(if v == 0 { 1 } else { 0 }) {
+                        notes.push(disagree(&loc.sizes[0], if v == 0 { other } else { sizes }));
+                    }
+                    let note = (!notes.is_empty()).then(|| notes.join("; "));
                     if let Some(n) = note {
                         parts.push(DamagedPart {
                             offset: block.offset,
