@@ -254,8 +254,8 @@ pub enum IndexField {
     UncompressedSize,
 }
 
-/// Writes `msgs` (from the mcap crate's reader) as a new bag.
-fn rewrite(
+/// The first `max_messages` messages of `src` (read by the mcap crate) written as a new bag.
+pub fn rewrite(
     src: &[u8],
     compression: Option<mcap::Compression>,
     chunk_size: Option<u64>,

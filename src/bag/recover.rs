@@ -121,10 +121,11 @@ impl std::fmt::Display for RecoverReport {
         }
         write!(
             f,
-            "\nsaved {} messages, {} ({} damaged parts)",
+            "\nsaved {} messages, {} ({} damaged part{})",
             self.messages,
             self.messages_lost,
-            self.damage.len()
+            self.damage.len(),
+            if self.damage.len() == 1 { "" } else { "s" }
         )?;
         if self.unverified_messages > 0 {
             write!(

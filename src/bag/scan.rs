@@ -118,6 +118,9 @@ pub(crate) struct Layout {
     pub blocks: Vec<Block>,
     /// Summary, if usable.
     pub summary: Option<SummaryData>,
+    /// A summary that parses but failed its CRC: its schema and channel records are a last
+    /// resort for channels defined nowhere else ([`super::verify`]).
+    pub unverified_summary: Option<SummaryData>,
     /// Footer and end magic present and consistent.
     pub finished: bool,
     /// Structural damage found (file order).
@@ -219,6 +222,8 @@ struct RawChunkHeader {
     compression: Result<String, String>,
     compressed_size: u64,
     header_len: u64,
+    /// A repaired field (see [`Walker::chunk_header`]).
+    note: Option<String>,
 }
 
 /// Human-readable description of the first bytes of a file that is not MCAP.
@@ -306,33 +311,62 @@ impl Walker<'_> {
 
     /// The chunk header of the chunk record at `pos` (record length `len`), if its fixed
     /// fields and compression string lie inside the record and the file.
-    fn chunk_header(&mut self, pos: u64, len: u64) -> io::Result<Option<RawChunkHeader>> {
-        if len < CHUNK_FIXED {
+    /// The header of the chunk record at `pos`, read from the `room` bytes the file holds
+    /// after the record's opcode and length. `len` is the record's length field: if the
+    /// compression-name length is impossible, the known names are tried, and one is accepted
+    /// if the sizes it implies add up to `len` exactly (the chunk CRC checks the rest).
+    fn chunk_header(
+        &mut self,
+        pos: u64,
+        room: u64,
+        len: u64,
+    ) -> io::Result<Option<RawChunkHeader>> {
+        if room < CHUNK_FIXED {
             return Ok(None);
         }
         let b = self.fb.get(pos + 9, CHUNK_FIXED as usize + 64)?;
         if b.len() < 32 {
             return Ok(None);
         }
-        let clen = u32_le(b, 28) as u64;
-        let header_len = CHUNK_FIXED + clen;
-        if header_len > len || clen > 64 || b.len() < header_len as usize {
-            return Ok(None);
-        }
-        let cbytes = &b[32..32 + clen as usize];
-        let compression = String::from_utf8(cbytes.to_vec()).map_err(|_| {
-            let hex: Vec<String> = cbytes.iter().map(|x| format!("{x:02x}")).collect();
-            hex.join(" ")
-        });
-        Ok(Some(RawChunkHeader {
+        let field = |b: &[u8], clen: usize| RawChunkHeader {
             start: u64_le(b, 0),
             end: u64_le(b, 8),
             uncompressed_size: u64_le(b, 16),
             crc: u32_le(b, 24),
-            compression,
-            compressed_size: u64_le(b, 32 + clen as usize),
-            header_len,
-        }))
+            compression: Ok(String::new()),
+            compressed_size: u64_le(b, 32 + clen),
+            header_len: CHUNK_FIXED + clen as u64,
+            note: None,
+        };
+        let clen = u32_le(b, 28) as u64;
+        let header_len = CHUNK_FIXED + clen;
+        if header_len <= room && clen <= 64 && b.len() >= header_len as usize {
+            let cbytes = &b[32..32 + clen as usize];
+            let compression = String::from_utf8(cbytes.to_vec()).map_err(|_| {
+                let hex: Vec<String> = cbytes.iter().map(|x| format!("{x:02x}")).collect();
+                hex.join(" ")
+            });
+            return Ok(Some(RawChunkHeader {
+                compression,
+                ..field(b, clen as usize)
+            }));
+        }
+        for name in ["zstd", "lz4", ""] {
+            let n = name.len();
+            if b.len() >= 40 + n && &b[32..32 + n] == name.as_bytes() {
+                let h = field(b, n);
+                if h.header_len.checked_add(h.compressed_size) == Some(len) {
+                    return Ok(Some(RawChunkHeader {
+                        compression: Ok(name.to_string()),
+                        note: Some(format!(
+                            "compression-name length field ({clen}) damaged; read as {name:?}"
+                        )),
+                        ..h
+                    }));
+                }
+            }
+        }
+        Ok(None)
     }
 
     /// Whether a chunk record that the walk did not reach in sequence starts at `x`: a known
@@ -347,7 +381,7 @@ impl Walker<'_> {
             return Ok(None);
         }
         let room = end - x - 9;
-        let Some(h) = self.chunk_header(x, room)? else {
+        let Some(h) = self.chunk_header(x, room, len)? else {
             return Ok(None);
         };
         let known = matches!(h.compression.as_deref(), Ok("" | "zstd" | "lz4"));
@@ -359,8 +393,11 @@ impl Walker<'_> {
         {
             return Ok(None);
         }
+        // A self-consistent chunk header is accepted as it is (random bytes pass these checks
+        // with odds near 2^-64; the record after it may be damaged too); one whose length
+        // and sizes disagree needs a plausible record right after it.
         let by_header = h.header_len.checked_add(h.compressed_size);
-        if by_header == Some(len) && len <= room && self.plausible_next(x + 9 + len, end)? {
+        if by_header == Some(len) && len <= room {
             return Ok(Some(len));
         }
         if len <= room
@@ -431,7 +468,7 @@ impl Walker<'_> {
     fn chunk(&mut self, pos: u64, len: u64, end: u64) -> io::Result<Option<u64>> {
         let room = end - pos - 9;
         // The header is read from what the file holds: the length field may be what is wrong.
-        let Some(h) = self.chunk_header(pos, room)? else {
+        let Some(h) = self.chunk_header(pos, room, len)? else {
             return Ok(None);
         };
         let compression = match h.compression {
@@ -480,6 +517,10 @@ impl Walker<'_> {
         } else {
             return Ok(None);
         };
+        let note = match (h.note, note) {
+            (Some(a), Some(b)) => Some(format!("{a}; {b}")),
+            (a, b) => a.or(b),
+        };
         let next = pos + 9 + record_len;
         self.add_block(Block {
             offset: pos,
@@ -506,7 +547,7 @@ impl Walker<'_> {
     /// verifier can count what it held, then the walk resyncs.
     fn cut_chunk(&mut self, pos: u64, end: u64) -> io::Result<bool> {
         let room = end - pos - 9;
-        let Some(h) = self.chunk_header(pos, room)? else {
+        let Some(h) = self.chunk_header(pos, room, u64::MAX)? else {
             return Ok(false);
         };
         let Ok(compression) = h.compression else {
@@ -524,7 +565,7 @@ impl Walker<'_> {
                     compression,
                     compressed_size: end - data_offset,
                     uncompressed_size: h.uncompressed_size,
-                    source: "header",
+                    source: "bytes left in the file",
                 }],
                 cut_short: true,
                 repair_note: None,
@@ -560,9 +601,11 @@ impl Walker<'_> {
             let fits = known_opcode(opcode) && len <= room;
             let next = if opcode == op::CHUNK {
                 let n = self.chunk(pos, len, end)?;
-                if n.is_some() {
-                    last_chunk = Some(self.blocks.len() - 1);
-                }
+                last_chunk = self
+                    .blocks
+                    .iter()
+                    .rposition(|b| b.offset == pos)
+                    .filter(|_| n.is_some());
                 n
             } else if fits {
                 Some(pos + 9 + len)
@@ -757,37 +800,44 @@ fn summary(
     footer_pos: u64,
     crc: u32,
     limit: u64,
-) -> io::Result<Result<SummaryData, String>> {
+) -> io::Result<Result<SummaryData, (String, Option<SummaryData>)>> {
     let n = footer_pos - start;
     if n > limit {
-        return Ok(Err(format!(
-            "summary section of {n} bytes exceeds the {limit}-byte record limit"
+        return Ok(Err((
+            format!("summary section of {n} bytes exceeds the {limit}-byte record limit"),
+            None,
         )));
     }
     // The summary CRC covers the summary section and the footer up to its CRC field.
     let bytes = fb.read_vec(start, n + 9 + 16)?;
+    let parsed = summary_records(&bytes[..n as usize]);
     if crc != 0 {
         let got = crc32fast::hash(&bytes);
         if got != crc {
-            return Ok(Err(format!(
-                "summary section CRC mismatch (recorded {crc:08x}, computed {got:08x})"
+            return Ok(Err((
+                format!("summary section CRC mismatch (recorded {crc:08x}, computed {got:08x})"),
+                parsed.ok(),
             )));
         }
     }
-    let body = &bytes[..n as usize];
+    Ok(parsed.map_err(|e| (e, None)))
+}
+
+/// The records of a summary section.
+fn summary_records(body: &[u8]) -> Result<SummaryData, String> {
     let mut s = SummaryData::default();
     let mut at = 0usize;
     while at < body.len() {
         if body.len() - at < 9 {
-            return Ok(Err("summary section ends inside a record header".into()));
+            return Err("summary section ends inside a record header".into());
         }
         let opcode = body[at];
         let len = u64_le(body, at + 1);
         let room = (body.len() - at - 9) as u64;
         if len > room {
-            return Ok(Err(format!(
+            return Err(format!(
                 "summary record (opcode {opcode:#04x}) claims {len} bytes, {room} remain"
-            )));
+            ));
         }
         let rec = &body[at + 9..at + 9 + len as usize];
         match opcode {
@@ -802,20 +852,20 @@ fn summary(
                     Ok(Record::ChunkIndex(c)) => s.chunk_indexes.push(c),
                     Ok(Record::Statistics(st)) => s.statistics = Some(st),
                     Ok(_) => {}
-                    Err(e) => return Ok(Err(format!("summary record {opcode:#04x}: {e}"))),
+                    Err(e) => return Err(format!("summary record {opcode:#04x}: {e}")),
                 }
             }
             op::ATTACHMENT_INDEX | op::METADATA_INDEX | op::SUMMARY_OFFSET => {}
             x if x >= 0x80 => {}
             x => {
-                return Ok(Err(format!(
+                return Err(format!(
                     "record with opcode {x:#04x} does not belong in a summary section"
-                )));
+                ));
             }
         }
         at += 9 + len as usize;
     }
-    Ok(Ok(s))
+    Ok(s)
 }
 
 /// Maps `path` (see the module doc). Errors: the file cannot be read, is not MCAP at all, or
@@ -873,6 +923,7 @@ fn scan_bytes(fb: &mut FileBytes, limit: u64) -> Result<Layout, BagError> {
     let foot = footer(fb).map_err(io)?;
     let mut finished = false;
     let mut summary_data = None;
+    let mut unverified_summary = None;
     let mut walk_end = len;
     match foot {
         FooterState::Summary {
@@ -887,13 +938,16 @@ fn scan_bytes(fb: &mut FileBytes, limit: u64) -> Result<Layout, BagError> {
                     walk_end = summary_start;
                     summary_data = Some(s);
                 }
-                Err(why) => parts.push(DamagedPart {
-                    offset: summary_start,
-                    length: Some(footer_pos - summary_start),
-                    what: format!("{why}; summary not used (the data section is read instead)"),
-                    lost: MessagesLost::NONE,
-                    log_time_ns: None,
-                }),
+                Err((why, parsed)) => {
+                    unverified_summary = parsed;
+                    parts.push(DamagedPart {
+                        offset: summary_start,
+                        length: Some(footer_pos - summary_start),
+                        what: format!("{why}; summary not used (the data section is read instead)"),
+                        lost: MessagesLost::NONE,
+                        log_time_ns: None,
+                    })
+                }
             }
         }
         FooterState::NoSummary { footer_pos } => {
@@ -913,8 +967,9 @@ fn scan_bytes(fb: &mut FileBytes, limit: u64) -> Result<Layout, BagError> {
         FooterState::Missing => parts.push(DamagedPart {
             offset: len,
             length: None,
-            what: "file not finished: no footer (a recording cut short?)".into(),
-            lost: MessagesLost::NONE,
+            what: "file not finished: no footer (a recording cut short: what came after is lost)"
+                .into(),
+            lost: MessagesLost::UNKNOWN,
             log_time_ns: None,
         }),
     }
@@ -968,6 +1023,7 @@ fn scan_bytes(fb: &mut FileBytes, limit: u64) -> Result<Layout, BagError> {
         header: w.header,
         blocks: w.blocks,
         summary: summary_data,
+        unverified_summary,
         finished,
         parts: w.parts,
     })
@@ -997,7 +1053,13 @@ impl Walker<'_> {
                         ..alt.clone()
                     })
                 {
-                    c.sizes.push(alt);
+                    // A chunk cut short has no size of its own that fits: the index's
+                    // (which also gives its true extent) is tried first.
+                    if c.cut_short {
+                        c.sizes.insert(0, alt);
+                    } else {
+                        c.sizes.push(alt);
+                    }
                 }
                 continue;
             }

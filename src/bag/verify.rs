@@ -115,10 +115,19 @@ impl Seen {
     }
 }
 
+/// Messages lost in a chunk that failed, `kept` of which were salvaged: the failed decode saw
+/// `seen` messages, its message index records (not CRC-protected) list `indexed`. The count is
+/// exact only when the index lists at least what the decode saw; otherwise (no index, or an
+/// index that cannot be right) it is a lower bound: a decode that stopped early, or one that
+/// reached the CRC check over a wrong uncompressed size, saw only part of the chunk.
 fn lost_of(indexed: Option<u64>, seen: u64, kept: u64) -> MessagesLost {
-    match indexed {
-        Some(n) if n >= kept => MessagesLost::exact(n - kept),
-        _ => MessagesLost::at_least(seen.saturating_sub(kept)),
+    let n = match indexed {
+        Some(n) if n >= seen => MessagesLost::exact(n),
+        _ => MessagesLost::at_least(seen),
+    };
+    MessagesLost {
+        at_least: n.at_least.saturating_sub(kept),
+        ..n
     }
 }
 
@@ -131,6 +140,8 @@ pub(crate) fn check_file(path: &Path, opts: CheckOptions) -> Result<Checked, Bag
     let mut extras = Vec::new();
     let mut schemas: HashMap<u16, (SchemaHeader, Vec<u8>)> = HashMap::new();
     let mut channels: BTreeMap<u16, Channel> = BTreeMap::new();
+    // Definitions parsed from chunks that failed their CRC: a last resort (see below).
+    let mut fallback: Vec<(u64, Vec<(SchemaHeader, Vec<u8>)>, Vec<Channel>)> = Vec::new();
     let mut keep = |seen: &mut Seen| {
         for (h, d) in seen.schemas.drain(..) {
             schemas.entry(h.id).or_insert((h, d));
@@ -152,7 +163,7 @@ pub(crate) fn check_file(path: &Path, opts: CheckOptions) -> Result<Checked, Bag
                 let mut ok = None;
                 for (v, sizes) in loc.sizes.iter().enumerate() {
                     let mut seen = Seen::default();
-                    let r = if sizes.uncompressed_size > opts.limit {
+                    let r: Result<(), String> = if sizes.uncompressed_size > opts.limit {
                         Err(format!(
                             "claims {} bytes uncompressed, over the {}-byte record limit",
                             sizes.uncompressed_size, opts.limit
@@ -191,12 +202,12 @@ pub(crate) fn check_file(path: &Path, opts: CheckOptions) -> Result<Checked, Bag
                         }
                         Err(e) => {
                             if first.is_none() {
-                                let e = if loc.sizes.len() > 1 {
+                                let m = if loc.sizes.len() > 1 {
                                     format!("{e} ({} sizes)", sizes.source)
                                 } else {
                                     e
                                 };
-                                first = Some((e, seen));
+                                first = Some((m, seen));
                             }
                         }
                     }
@@ -205,7 +216,10 @@ pub(crate) fn check_file(path: &Path, opts: CheckOptions) -> Result<Checked, Bag
                 let verified = opts.check_crc && loc.crc != 0;
                 if let Some((v, mut seen)) = ok {
                     let sizes = &loc.sizes[v];
-                    covered_until = loc.data_offset.saturating_add(sizes.compressed_size);
+                    // (A chunk cut short read with "all the bytes left" has no known end.)
+                    if sizes.source != "bytes left in the file" {
+                        covered_until = loc.data_offset.saturating_add(sizes.compressed_size);
+                    }
                     // Size copies that disagree are reported even when the first one
                     // worked: other readers may trust the wrong copy.
                     let disagree = |a: &super::scan::ChunkSizes, b: &super::scan::ChunkSizes| {
@@ -266,6 +280,13 @@ pub(crate) fn check_file(path: &Path, opts: CheckOptions) -> Result<Checked, Bag
                     Some(c) => format!("{c}; skipped ({err})"),
                     None => format!("chunk skipped: {err}"),
                 };
+                if verified && (!seen.schemas.is_empty() || !seen.channels.is_empty()) {
+                    fallback.push((
+                        block.offset,
+                        std::mem::take(&mut seen.schemas),
+                        std::mem::take(&mut seen.channels),
+                    ));
+                }
                 // An unverifiable chunk keeps the records it decoded before failing.
                 let salvage = !verified && seen.messages > 0;
                 let kept = if salvage { seen.messages } else { 0 };
@@ -368,6 +389,56 @@ pub(crate) fn check_file(path: &Path, opts: CheckOptions) -> Result<Checked, Bag
             channels.entry(*id).or_insert_with(|| c.clone());
         }
     }
+    // Messages of intact chunks whose channel is defined only in a damaged place (a chunk that
+    // failed its CRC — typically the first one, which holds every definition — or a summary
+    // that failed its CRC) would otherwise all be lost. The definition is used, reported, and
+    // the messages on it count as unverified (the topic or type could be the altered bytes).
+    let used: std::collections::BTreeSet<u16> = readable
+        .iter()
+        .flat_map(|r| r.per_channel.keys().copied())
+        .collect();
+    let mut unverified_channels: std::collections::BTreeSet<u16> = Default::default();
+    let sources = fallback
+        .iter()
+        .map(|(o, s, c)| (Some(*o), s.clone(), c.clone()))
+        .chain(layout.unverified_summary.iter().map(|s| {
+            (
+                None,
+                s.schemas.values().cloned().collect(),
+                s.channels.values().cloned().collect(),
+            )
+        }));
+    for (offset, fschemas, fchannels) in sources {
+        for c in fchannels {
+            if !used.contains(&c.id) || channels.contains_key(&c.id) {
+                continue;
+            }
+            let schema = (c.schema_id != 0 && !schemas.contains_key(&c.schema_id))
+                .then(|| fschemas.iter().find(|(h, _)| h.id == c.schema_id))
+                .flatten();
+            if let Some((h, d)) = schema {
+                schemas.insert(h.id, (h.clone(), d.clone()));
+            }
+            parts.push(DamagedPart {
+                offset: offset.unwrap_or(layout.file_bytes),
+                length: None,
+                what: format!(
+                    "channel {} ({}) is defined only in {}: that definition is used, its \
+                     messages are unverified",
+                    c.id,
+                    c.topic,
+                    match offset {
+                        Some(o) => format!("the damaged chunk at offset {o}"),
+                        None => "the summary that failed its CRC".into(),
+                    }
+                ),
+                lost: MessagesLost::NONE,
+                log_time_ns: None,
+            });
+            unverified_channels.insert(c.id);
+            channels.insert(c.id, c);
+        }
+    }
     // Messages whose channel record was lost cannot be attributed to a topic.
     let mut orphans: BTreeMap<u16, (u64, u64)> = BTreeMap::new();
     let mut messages = 0;
@@ -391,9 +462,17 @@ pub(crate) fn check_file(path: &Path, opts: CheckOptions) -> Result<Checked, Bag
         }
         r.messages = known;
         messages += known;
+        let on_unverified: u64 = r
+            .per_channel
+            .iter()
+            .filter(|(id, _)| unverified_channels.contains(id))
+            .map(|(_, n)| n)
+            .sum();
         if !r.verified {
             unverified.0 += 1;
             unverified.1 += known;
+        } else {
+            unverified.1 += on_unverified;
         }
     }
     for (id, (offset, n)) in orphans {
@@ -434,7 +513,8 @@ pub(crate) fn check_file(path: &Path, opts: CheckOptions) -> Result<Checked, Bag
                      reported lost above",
                     st.message_count, lost.at_least
                 ),
-                lost: MessagesLost::at_least(st.message_count - accounted),
+                // The statistics are not CRC-protected on their own: the count is in the text.
+                lost: MessagesLost::UNKNOWN,
                 log_time_ns: None,
             });
         }

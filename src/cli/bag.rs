@@ -48,10 +48,11 @@ pub fn run(a: BagArgs) -> CliResult<()> {
             }
             println!("{report}");
             if !report.damage.is_empty() {
+                let n = report.damage.len();
                 eprintln!(
-                    "warning: {}: {} damaged parts, {}; saved {} messages to {}",
+                    "warning: {}: {n} damaged part{}, {}; saved {} messages to {}",
                     input.display(),
-                    report.damage.len(),
+                    if n == 1 { "" } else { "s" },
                     report.messages_lost,
                     report.messages,
                     output.display()

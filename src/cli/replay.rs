@@ -380,9 +380,12 @@ fn warn_damage(m: &Monitor, damage: &[FileDamage], unverified: (u64, u64), no_cr
             .filter(|r| first_lost.is_some_and(|t| (t as i128) <= r.end_ns as i128))
             .map(|r| r.passage_id.as_str())
             .collect();
+        let s = |n: usize| if n == 1 { "" } else { "s" };
         eprintln!(
-            "warning: damaged input: {parts} damaged parts in {} files skipped or repaired, {lost}{}",
+            "warning: damaged input: {parts} damaged part{} in {} file{} skipped or repaired, {lost}{}",
+            s(parts),
             damage.len(),
+            s(damage.len()),
             if after.is_empty() {
                 String::new()
             } else {
