@@ -441,7 +441,29 @@ fn run_case(spec: &CaseSpec, bases: &[RawBag], dir: &Path) -> Verdict {
     };
     let damage: Vec<FileDamage> = r.damage().to_vec();
     let unverified = r.unverified().1;
-    let read = match ids(r) {
+    // As replay uses it: the messages of the types it reads are decoded too (a payload is
+    // altered only in unverified or hostile cases; decoding must not panic either).
+    let r: Vec<Result<BagMessage, BagError>> = r.collect();
+    for m in r.iter().flatten() {
+        let _ = m.decode::<symtrack::ros::AccelerationBlock>();
+        let _ = m.decode::<symtrack::ros::TrainPassage>();
+        let _ = m.decode::<symtrack::ros::TrackState>();
+    }
+    let read = match r
+        .into_iter()
+        .map(|m| {
+            m.map(|m| {
+                (
+                    m.topic().to_string(),
+                    m.log_time_ns,
+                    m.publish_time_ns,
+                    m.sequence,
+                    m.data,
+                )
+            })
+        })
+        .collect::<Result<Vec<Id>, BagError>>()
+    {
         Ok(v) => v,
         Err(e) => return Violation(format!("read error: {e}")),
     };
