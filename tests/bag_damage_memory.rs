@@ -132,3 +132,78 @@ fn reading_and_recovering_need_memory_for_a_chunk_not_for_the_file() {
     }
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// A record of `opcode` with `body`.
+fn record(opcode: u8, body: &[u8]) -> Vec<u8> {
+    let mut r = vec![opcode];
+    r.extend((body.len() as u64).to_le_bytes());
+    r.extend(body);
+    r
+}
+
+fn string(s: &str) -> Vec<u8> {
+    let mut v = (s.len() as u32).to_le_bytes().to_vec();
+    v.extend(s.as_bytes());
+    v
+}
+
+/// A zstd frame holding `content` in one raw block (RFC 8878: magic, a single-segment frame
+/// header with a 1-byte content size, a last raw block).
+fn zstd_raw(content: &[u8]) -> Vec<u8> {
+    assert!(content.len() < 256);
+    let mut f = vec![0x28, 0xb5, 0x2f, 0xfd, 0x20, content.len() as u8];
+    let block = 1u32 | ((content.len() as u32) << 3);
+    f.extend(&block.to_le_bytes()[..3]);
+    f.extend(content);
+    f
+}
+
+/// A 173-byte file whose one zstd chunk claims 250 MiB uncompressed and whose first record
+/// inside claims 200 MiB: the claim is refused (more than zstd's densest encoding, 32768:1,
+/// can expand 40 bytes to) before the decoder reserves anything — opening and reading it
+/// peaks below 1 MiB of heap (the bound is the reader's own buffers; before the expansion
+/// check it reserved the 200 MiB the record claims).
+#[test]
+fn a_few_hostile_bytes_cannot_make_the_reader_reserve_the_record_limit() {
+    let mut inner = vec![mcap::records::op::MESSAGE];
+    inner.extend((200u64 << 20).to_le_bytes());
+    inner.extend([0u8; 22]);
+    let data = zstd_raw(&inner);
+    let mut chunk = Vec::new();
+    chunk.extend(0u64.to_le_bytes());
+    chunk.extend(0u64.to_le_bytes());
+    chunk.extend((250u64 << 20).to_le_bytes());
+    chunk.extend(0x1234_5678u32.to_le_bytes());
+    chunk.extend(string("zstd"));
+    chunk.extend((data.len() as u64).to_le_bytes());
+    chunk.extend(&data);
+    let mut file = mcap::MAGIC.to_vec();
+    let mut header = string("ros2");
+    header.extend(string("x"));
+    file.extend(record(mcap::records::op::HEADER, &header));
+    file.extend(record(mcap::records::op::CHUNK, &chunk));
+    file.extend(record(mcap::records::op::DATA_END, &0u32.to_le_bytes()));
+    let mut footer = 0u64.to_le_bytes().to_vec();
+    footer.extend(0u64.to_le_bytes());
+    footer.extend(0u32.to_le_bytes());
+    file.extend(record(mcap::records::op::FOOTER, &footer));
+    file.extend(mcap::MAGIC);
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR"));
+    let p = dir.join(format!("hostile-expansion-{}.mcap", std::process::id()));
+    std::fs::write(&p, &file).unwrap();
+    let ((n, damage), peak) = peak_of(|| {
+        let r = BagReader::open([&p]).unwrap();
+        let d = r.damage().to_vec();
+        (r.count(), d)
+    });
+    eprintln!("{} bytes: peak {peak} B; {}", file.len(), damage[0].error);
+    assert_eq!(n, 0);
+    assert!(
+        damage[0]
+            .error
+            .contains("more than any zstd data expands to"),
+        "{damage:?}"
+    );
+    assert!(peak < 1 << 20, "peak heap {peak} bytes");
+    std::fs::remove_file(&p).ok();
+}

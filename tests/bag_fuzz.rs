@@ -702,6 +702,13 @@ fn drive(seed: u64, start: u64, end: u64, dir: &Path, t: &mut Totals) {
                         }
                         current = None;
                         next = i + 1;
+                        if (i + 1 - start) % 100_000 == 0 {
+                            eprintln!(
+                                "fuzz: cases {start}..{} of this worker done, {} failures so far",
+                                i + 1,
+                                t.violation + t.panic + t.crash + t.hang
+                            );
+                        }
                     }
                 }
                 Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {

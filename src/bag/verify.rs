@@ -28,6 +28,12 @@ use super::error::BagError;
 use super::record_guard;
 use super::scan::{BlockKind, FileBytes, Layout, scan};
 
+/// Largest expansion of compressed chunk data (uncompressed / compressed bytes): zstd's
+/// densest block is an RLE block, 4 bytes for 128 KiB (32768:1); LZ4 stays below 256:1. A
+/// chunk claiming more cannot be right, and the claim bounds what its decoder may buffer, so
+/// a few hostile bytes cannot make it reserve up to the record limit.
+const MAX_EXPANSION: u64 = 32768;
+
 /// How to check.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct CheckOptions {
@@ -167,6 +173,18 @@ pub(crate) fn check_file(path: &Path, opts: CheckOptions) -> Result<Checked, Bag
                         Err(format!(
                             "claims {} bytes uncompressed, over the {}-byte record limit",
                             sizes.uncompressed_size, opts.limit
+                        ))
+                    } else if !sizes.compression.is_empty()
+                        && sizes.uncompressed_size
+                            > sizes
+                                .compressed_size
+                                .saturating_mul(MAX_EXPANSION)
+                                .max(4096)
+                    {
+                        Err(format!(
+                            "claims {} bytes uncompressed from {} compressed bytes, more than \
+                             any {} data expands to",
+                            sizes.uncompressed_size, sizes.compressed_size, sizes.compression
                         ))
                     } else if sizes.uncompressed_size == 0
                         && !sizes.compression.is_empty()
