@@ -445,9 +445,9 @@ fn run_case(spec: &CaseSpec, bases: &[RawBag], dir: &Path) -> Verdict {
     // altered only in unverified or hostile cases; decoding must not panic either).
     let r: Vec<Result<BagMessage, BagError>> = r.collect();
     for m in r.iter().flatten() {
-        let _ = m.decode::<symtrack::ros::AccelerationBlock>();
-        let _ = m.decode::<symtrack::ros::TrainPassage>();
-        let _ = m.decode::<symtrack::ros::TrackState>();
+        let _ = m.decode::<symtrack::msgs::AccelerationBlock>();
+        let _ = m.decode::<symtrack::msgs::TrainPassage>();
+        let _ = m.decode::<symtrack::msgs::TrackState>();
     }
     let read = match r
         .into_iter()

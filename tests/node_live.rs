@@ -14,6 +14,7 @@
 //!   bands, measured bands and deviations, and identical diagnostics up to the last input;
 //! * the bag holds every message sent (recording went on through the bad messages), the bad
 //!   messages are counted per cause in /diagnostics, the node exits 0 on SIGINT.
+#![cfg(feature = "node")]
 
 mod netns;
 mod node_process;
@@ -28,12 +29,12 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 use symtrack::bag::{BagReader, now_ns};
 use symtrack::config::LoadedParams;
-use symtrack::monitor::demo::{BandFault, DemoPassage, DemoSpec, demo_messages};
-use symtrack::monitor::{Monitor, MonitorConfig, Output, Pipeline, decode_event};
-use symtrack::ros::{
+use symtrack::monitor::{Monitor, Output, Pipeline, decode_event};
+use symtrack::msgs::{
     AccelerationBlock, DiagnosticArray, Header, PsdBands, RosMessage, SpectrumDeviation, Time,
     TrackState, TrainPassage,
 };
+use symtrack::simulation::demo::{BandFault, DemoPassage, DemoSpec, demo_messages};
 
 const NAMESPACE: &str = "/e2e";
 
@@ -56,8 +57,9 @@ fn loaded() -> LoadedParams {
 
 fn pipeline(loaded: &LoadedParams) -> Pipeline {
     let node = &loaded.params.node;
-    let cfg = MonitorConfig::from_params(loaded, node.all_sensor_ids());
-    let monitor = Monitor::new(loaded.clone(), loaded.params.monitoring.clone(), cfg).unwrap();
+    let cfg = loaded.monitor_config(node.all_sensor_ids());
+    let monitor =
+        Monitor::new(loaded.track_model(), loaded.params.monitoring.clone(), cfg).unwrap();
     Pipeline::new(monitor, node.pipeline.tick_s, &node.imu_sensors()).unwrap()
 }
 
@@ -97,7 +99,7 @@ fn scenario(loaded: &LoadedParams, t0_ns: i64) -> (u64, Vec<ToSend>) {
         t0_ns,
     };
     let topics = &loaded.params.node.topics;
-    let demo = demo_messages(loaded, &spec).unwrap();
+    let demo = demo_messages(&loaded.track_model(), &spec).unwrap();
     let base = demo
         .iter()
         .map(|m| m.log_time_ns)
@@ -523,10 +525,10 @@ fn live_node_end_to_end() {
 
     // What the node said on /rosout is recorded too: each bad-input cause logged exactly once,
     // the faulty passage's deviations logged as errors.
-    let logs: Vec<symtrack::ros::Log> = msgs
+    let logs: Vec<symtrack::msgs::Log> = msgs
         .iter()
         .filter(|m| m.topic() == "/rosout")
-        .map(|m| m.decode::<symtrack::ros::Log>().expect("Log"))
+        .map(|m| m.decode::<symtrack::msgs::Log>().expect("Log"))
         .collect();
     for cause in [
         "non_finite_samples",
@@ -549,7 +551,7 @@ fn live_node_end_to_end() {
     }
     let flagged = logs
         .iter()
-        .filter(|l| l.level == symtrack::ros::Log::ERROR && l.msg.starts_with("passage demo-002"))
+        .filter(|l| l.level == symtrack::msgs::Log::ERROR && l.msg.starts_with("passage demo-002"))
         .count();
     assert_eq!(flagged, 2, "one error log per sensor of the faulty passage");
     assert!(logs.iter().all(|l| l.name == "symtrack"));

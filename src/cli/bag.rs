@@ -34,7 +34,7 @@ pub fn run(a: BagArgs) -> CliResult<()> {
                 )));
             }
             let report =
-                crate::bag::recover(&input, &output).map_err(super::runtime("bag recover"))?;
+                symtrack::bag::recover(&input, &output).map_err(super::runtime("bag recover"))?;
             if report.messages == 0 && report.attachments == 0 && report.metadata == 0 {
                 let _ = std::fs::remove_file(&output);
                 return Err(super::CliError::Runtime(format!(

@@ -1,23 +1,25 @@
-//! Command-line front end: thin layer over [`crate::config`], [`crate::predict`] and
-//! [`crate::model::modes`]. Exit status: 0 success, 2 bad input (configuration or usage),
+//! Command-line front end: thin layer over [`symtrack::config`], [`symtrack::predict`] and
+//! [`symtrack::model::modes`]. Exit status: 0 success, 2 bad input (configuration or usage),
 //! 1 any other failure.
 
 mod bag;
 mod check;
 mod compare;
+#[cfg(feature = "node")]
 mod node;
 pub mod plot;
 mod replay;
+mod ros_args;
 mod simulate;
 mod tables;
 
-use crate::config::{self, ConfigError, LoadedParams};
-use crate::model::modes::natural_frequencies;
-use crate::predict::{FrequencyGrid, OUTPUTS, Prediction, predict};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use symtrack::config::{self, ConfigError, LoadedParams};
+use symtrack::model::modes::natural_frequencies;
+use symtrack::predict::{FrequencyGrid, Prediction, RESPONSES, predict};
 
 #[derive(Parser, Debug)]
 #[command(
@@ -55,6 +57,7 @@ enum Command {
     /// Run the live ROS 2 monitoring node (parameters, topics and QoS from the parameter
     /// file's node: section; records everything to MCAP; SIGINT/SIGTERM stop it cleanly).
     /// Accepts a trailing `--ros-args` section as `ros2 run` / `ros2 launch` pass it.
+    #[cfg(feature = "node")]
     Node(node::NodeArgs),
 }
 
@@ -190,13 +193,24 @@ impl std::fmt::Display for CliError {
 
 pub(crate) type CliResult<T> = Result<T, CliError>;
 
+/// A node start-up failure: bad settings exit 2, the rest 1.
+#[cfg(feature = "node")]
+pub(crate) fn node_error(e: symtrack::node::NodeError) -> CliError {
+    match e {
+        symtrack::node::NodeError::Invalid { .. } | symtrack::node::NodeError::Monitor(_) => {
+            CliError::Usage(e.to_string())
+        }
+        other => CliError::Runtime(other.to_string()),
+    }
+}
+
 pub(crate) fn runtime<E: std::fmt::Display>(what: &str) -> impl FnOnce(E) -> CliError + '_ {
     move |e| CliError::Runtime(format!("{what}: {e}"))
 }
 
 /// Entry point used by `main`.
 pub fn main() -> ExitCode {
-    let cli = Cli::parse_from(node::translate_ros_args(std::env::args().collect()));
+    let cli = Cli::parse_from(ros_args::translate_ros_args(std::env::args().collect()));
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
@@ -219,6 +233,7 @@ fn run(cli: Cli) -> CliResult<()> {
         Command::Replay(a) => replay::run(a),
         Command::Bag(a) => bag::run(a),
         Command::Simulate(a) => simulate::run(a),
+        #[cfg(feature = "node")]
         Command::Node(a) => node::run(a),
     }
 }
@@ -405,7 +420,7 @@ fn predict_sweep(a: &PredictArgs, base: &[String], speeds: &[String]) -> CliResu
 
 fn write_csv(dir: &Path, pred: &Prediction) -> CliResult<()> {
     std::fs::create_dir_all(dir).map_err(runtime("cannot create the CSV directory"))?;
-    for o in &OUTPUTS {
+    for o in &RESPONSES {
         let psd = pred.psd_of(o.name).unwrap_or(&[]);
         let mut text = format!(
             "frequency_hz,psd_{}\n",

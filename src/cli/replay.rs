@@ -1,18 +1,16 @@
-//! `symtrack replay`: recorded bags through the monitoring pipeline ([`crate::monitor`]).
+//! `symtrack replay`: recorded bags through the monitoring pipeline ([`symtrack::monitor`]).
 
 use super::plot::{Highlight, Panel, Series, plot_panels};
 use super::{CliError, CliResult, ParamArgs};
-use crate::bag::{BagReader, FileDamage, ReadOptions};
-use crate::monitor::demo::write_bag;
-use crate::monitor::{
-    Emitted, Monitor, MonitorConfig, PassageResult, Pipeline, output_cdr, severity_name,
-};
-use crate::ros::{AccelerationBlock, RosMessage};
-use crate::spectra::{DeviationFlag, Severity};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
+use symtrack::bag::{BagReader, FileDamage, ReadOptions};
+use symtrack::monitor::{Emitted, Monitor, PassageResult, Pipeline, output_cdr};
+use symtrack::msgs::{AccelerationBlock, RosMessage};
+use symtrack::simulation::demo::write_bag;
+use symtrack::spectra::{DeviationFlag, Severity};
 
 #[derive(Args, Debug)]
 pub struct ReplayArgs {
@@ -126,18 +124,18 @@ pub fn run(a: ReplayArgs) -> CliResult<()> {
     }
     let spectra = loaded.params.monitoring.clone();
     let node = loaded.params.node.clone();
-    let cfg = MonitorConfig::from_params(&loaded, sensors);
-    let monitor = Monitor::new(loaded, spectra, cfg).map_err(CliError::Runtime)?;
+    let cfg = loaded.monitor_config(sensors);
+    let monitor = Monitor::new(loaded.track_model(), spectra, cfg).map_err(monitor_error)?;
     let tick_s = a.tick_s.unwrap_or(node.pipeline.tick_s);
     let mut pipeline =
-        Pipeline::new(monitor, tick_s, &node.imu_sensors()).map_err(CliError::Runtime)?;
+        Pipeline::new(monitor, tick_s, &node.imu_sensors()).map_err(monitor_error)?;
 
     let bar = ProgressBar::new(total);
     bar.set_style(
         ProgressStyle::with_template("{bar:40} {pos}/{len} messages {elapsed_precise} ETA {eta}")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
-    let mut written: Vec<(String, crate::ros::TypeInfo, u64, u64, Vec<u8>)> = Vec::new();
+    let mut written: Vec<(String, symtrack::msgs::TypeInfo, u64, u64, Vec<u8>)> = Vec::new();
     let keep = a.out.is_some() || a.rate.is_some();
     let topics = &node.topics;
     // A bag recorded by the node already holds derived topics: --out and --rate carry the
@@ -232,18 +230,8 @@ pub fn run(a: ReplayArgs) -> CliResult<()> {
     }
     print_summary(&monitor, &counts, &damage, read_error.as_deref());
     warn_damage(&monitor, &damage, unverified, a.no_crc);
-    if let (Some(r), Some(rate)) = (republished, a.rate) {
-        println!(
-            "republished {} messages on {} topics in {:.1} s (rate {rate}){}",
-            r.sent,
-            r.topics,
-            r.wall_s,
-            if r.skipped > 0 {
-                format!(", {} skipped (not little-endian CDR)", r.skipped)
-            } else {
-                String::new()
-            }
-        );
+    if let Some(line) = republished {
+        println!("{line}");
     }
     Ok(())
 }
@@ -296,7 +284,7 @@ fn plot_passage(dir: &Path, r: &PassageResult) -> Result<(), String> {
                 r.passage_id,
                 s.sensor_id,
                 r.speed_mps,
-                severity_name(s.verdict),
+                s.verdict.name(),
                 s.n_flagged,
                 s.n_tested
             ),
@@ -369,7 +357,7 @@ fn damage_json(damage: &[FileDamage]) -> serde_json::Value {
 fn warn_damage(m: &Monitor, damage: &[FileDamage], unverified: (u64, u64), no_crc: bool) {
     let parts: usize = damage.iter().map(|d| d.parts.len()).sum();
     if parts > 0 {
-        let lost: crate::bag::MessagesLost = damage.iter().map(|d| d.messages_lost()).sum();
+        let lost: symtrack::bag::MessagesLost = damage.iter().map(|d| d.messages_lost()).sum();
         let first_lost = damage
             .iter()
             .filter_map(|d| d.first_lost_log_time_ns())
@@ -453,7 +441,7 @@ fn print_summary(m: &Monitor, c: &Counts, damage: &[FileDamage], read_error: Opt
             r.passage_id,
             r.speed_mps,
             if r.track.generator { "on" } else { "off" },
-            severity_name(r.verdict),
+            r.verdict.name(),
             if top.is_empty() {
                 "-".to_string()
             } else {
@@ -489,12 +477,13 @@ fn print_summary(m: &Monitor, c: &Counts, damage: &[FileDamage], read_error: Opt
 
 /// `--rate`: the original messages (with their recorded QoS) and the derived topics, in
 /// log-time order, to ROS 2.
+#[cfg(feature = "node")]
 fn republish_all(
     a: &ReplayArgs,
-    written: &[(String, crate::ros::TypeInfo, u64, u64, Vec<u8>)],
+    written: &[(String, symtrack::msgs::TypeInfo, u64, u64, Vec<u8>)],
     rate: f64,
-) -> CliResult<crate::ros::republish::RepublishReport> {
-    use crate::ros::republish::{Outgoing, republish};
+) -> CliResult<String> {
+    use symtrack::node::republish::{Outgoing, republish};
     if !(a.discovery_wait_s.is_finite() && (0.0..=600.0).contains(&a.discovery_wait_s)) {
         return Err(CliError::Usage(format!(
             "--discovery-wait-s {}: must be 0..=600 s",
@@ -507,7 +496,7 @@ fn republish_all(
     };
     let reader =
         BagReader::open_with(&a.inputs, &opts).map_err(super::runtime("opening the bags"))?;
-    let qos: std::collections::BTreeMap<String, crate::ros::QosProfile> = reader
+    let qos: std::collections::BTreeMap<String, symtrack::msgs::QosProfile> = reader
         .channels()
         .iter()
         .filter_map(|c| Some((c.topic.clone(), c.offered_qos().ok()?.into_iter().next()?)))
@@ -523,13 +512,42 @@ fn republish_all(
         })
         .collect();
     msgs.sort_by_key(|m| m.log_time_ns);
-    let (domain, localhost) = crate::ros::node::dds_environment().map_err(CliError::Usage)?;
+    let (domain, localhost) = symtrack::node::dds_environment().map_err(super::node_error)?;
     let rt = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
         .enable_all()
         .build()
         .map_err(super::runtime("starting the async runtime"))?;
     let wait = std::time::Duration::from_secs_f64(a.discovery_wait_s);
-    rt.block_on(republish(msgs, rate, domain, localhost, wait))
-        .map_err(CliError::Runtime)
+    let r = rt
+        .block_on(republish(msgs, rate, domain, localhost, wait))
+        .map_err(super::node_error)?;
+    Ok(format!(
+        "republished {} messages on {} topics in {:.1} s (rate {rate}){}",
+        r.sent,
+        r.topics,
+        r.wall_s,
+        if r.skipped > 0 {
+            format!(", {} skipped (not little-endian CDR)", r.skipped)
+        } else {
+            String::new()
+        }
+    ))
+}
+
+/// Without the DDS stack there is nothing to republish to.
+#[cfg(not(feature = "node"))]
+fn republish_all(
+    _a: &ReplayArgs,
+    _written: &[(String, symtrack::msgs::TypeInfo, u64, u64, Vec<u8>)],
+    _rate: f64,
+) -> CliResult<String> {
+    Err(CliError::Usage(
+        "replay --rate: this symtrack was built without the `node` feature (no DDS)".into(),
+    ))
+}
+
+/// A monitor that cannot be built from the parameter file is a usage error (exit 2).
+fn monitor_error(e: symtrack::monitor::MonitorError) -> CliError {
+    CliError::Usage(format!("replay: {e}"))
 }

@@ -1,12 +1,12 @@
 //! Plain-text tables printed by the subcommands.
 
-use crate::config::EngineInputs;
-use crate::model::modes::ModesResult;
-use crate::predict::{OUTPUTS, Prediction};
 use std::fmt::Write;
 use std::path::PathBuf;
+use symtrack::model::modes::ModesResult;
+use symtrack::predict::EngineInputs;
+use symtrack::predict::{Prediction, RESPONSES};
 
-fn peak_cell(p: Option<&crate::predict::Peak>) -> String {
+fn peak_cell(p: Option<&symtrack::predict::Peak>) -> String {
     match p {
         Some(p) => format!("{:>8.2} Hz {:>9.3e}", p.frequency_hz, p.psd),
         None => format!("{:>21}", "—"),
@@ -34,7 +34,7 @@ pub fn prediction_table(p: &Prediction) -> String {
         "\n{:<24} {:<15} {:>21} {:>21} {:>11}",
         "response", "PSD unit", "highest peak", "second peak", "rms"
     );
-    for o in &OUTPUTS {
+    for o in &RESPONSES {
         let peaks = p.peaks.get(o.name).map(Vec::as_slice).unwrap_or(&[]);
         let rms = p.rms.get(o.name).copied().unwrap_or(f64::NAN);
         let _ = writeln!(
