@@ -6,10 +6,9 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
-use symtrack::bag::{BagReader, FileDamage, ReadOptions};
+use symtrack::bag::{BagCompression, BagReader, FileDamage, ReadOptions, Recorder, RecorderConfig};
 use symtrack::monitor::{Emitted, Monitor, PassageResult, Pipeline, output_cdr};
 use symtrack::msgs::{AccelerationBlock, RosMessage};
-use symtrack::simulation::demo::write_bag;
 use symtrack::spectra::{DeviationFlag, Severity};
 
 #[derive(Args, Debug)]
@@ -48,6 +47,43 @@ pub struct ReplayArgs {
     no_crc: bool,
 }
 
+/// Slowest and fastest `--rate` (× recorded speed).
+const MIN_RATE: f64 = 1e-3;
+const MAX_RATE: f64 = 1e6;
+
+/// Writes the `--out` bag (one file at `path`, chunks compressed with `compression`, no
+/// wall-clock flushes), the acceleration topic first with the sensor-data QoS.
+fn write_out_bag(
+    path: &Path,
+    compression: BagCompression,
+    msgs: Vec<(String, symtrack::msgs::TypeInfo, u64, u64, Vec<u8>)>,
+) -> Result<(), symtrack::bag::BagError> {
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .map_or(PathBuf::from("."), Path::to_path_buf);
+    let mut cfg = RecorderConfig::new(&dir, format!(".tmp-{}", std::process::id()));
+    cfg.flush_interval = None;
+    cfg.compression = compression;
+    let mut rec = Recorder::new(cfg)?;
+    rec.add_topic(
+        symtrack::monitor::topics::ACCELERATION,
+        AccelerationBlock::type_info(),
+        &[symtrack::msgs::QosProfile::sensor_data()],
+    )?;
+    for (topic, info, log, publish, data) in msgs {
+        rec.write(&topic, &info, log, publish, &data)?;
+    }
+    let summary = rec.finish()?;
+    if let Some(f) = summary.files.first() {
+        std::fs::rename(&f.path, path).map_err(|source| symtrack::bag::BagError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+    }
+    Ok(())
+}
+
 /// Totals printed at the end.
 struct Counts {
     messages: u64,
@@ -55,11 +91,13 @@ struct Counts {
 }
 
 pub fn run(a: ReplayArgs) -> CliResult<()> {
+    // The bounds keep every republishing delay (log-time span / rate, at most 2^64 ns / 1e-3)
+    // a representable Duration: `--rate 1e-300` would overflow it.
     if let Some(r) = a.rate
-        && !(r.is_finite() && r > 0.0)
+        && !(r.is_finite() && (MIN_RATE..=MAX_RATE).contains(&r))
     {
         return Err(CliError::Usage(format!(
-            "--rate {r}: must be > 0 (1 = recorded speed)"
+            "--rate {r}: must be > 0, in [{MIN_RATE}, {MAX_RATE}] (1 = recorded speed)"
         )));
     }
     if let Some(t) = a.tick_s
@@ -76,6 +114,14 @@ pub fn run(a: ReplayArgs) -> CliResult<()> {
         }
     }
     let loaded = super::load(&a.params, &[])?;
+    // The chunk compression of `--out` (validated with the parameter file).
+    let compression: BagCompression = loaded
+        .params
+        .node
+        .recording
+        .compression
+        .parse()
+        .map_err(|e: String| CliError::Usage(format!("node.recording.compression: {e}")))?;
     let read_opts = ReadOptions {
         no_crc: a.no_crc,
         ..Default::default()
@@ -206,7 +252,7 @@ pub fn run(a: ReplayArgs) -> CliResult<()> {
             std::fs::remove_file(out).map_err(super::runtime("replacing --out"))?;
         }
         written.sort_by_key(|w| w.2);
-        write_bag(out, written).map_err(super::runtime("writing --out"))?;
+        write_out_bag(out, compression, written).map_err(super::runtime("writing --out"))?;
     }
     let results = monitor.results();
     if let Some(path) = &a.report {

@@ -59,6 +59,7 @@ pub fn load_str(
         path: "(file)".into(),
         message: e.to_string(),
     })?;
+    reject_tags(&root, "")?;
     for o in overrides {
         apply_override(&mut root, o)?;
     }
@@ -74,7 +75,7 @@ pub fn load_str(
         }
     })?;
     let params = file.symtrack.ros__parameters;
-    params.validate()?;
+    params.validate().map_err(shorten_value)?;
     let table = match &params.irregularity.table {
         Some(t) if params.irregularity.spectrum == SpectrumKind::Table => {
             Some(read_irregularity_table(t, base_dir)?)
@@ -86,6 +87,75 @@ pub fn load_str(
         base_dir: base_dir.to_path_buf(),
         table,
     })
+}
+
+/// Refuses YAML tags (`!custom 5`, `!!binary …`): a ROS 2 parameter file has none, and
+/// serde would otherwise read the tagged value as if the tag were not there. The error names
+/// the key path (relative to `ros__parameters` when inside it) and the tag (at most 64
+/// characters of it).
+fn reject_tags(v: &Value, path: &str) -> Result<(), ConfigError> {
+    let child = |k: &str| {
+        if path.is_empty() {
+            k.to_string()
+        } else {
+            format!("{path}.{k}")
+        }
+    };
+    match v {
+        Value::Tagged(t) => {
+            let shown = path
+                .strip_prefix(&format!("{NODE_KEY}.ros__parameters."))
+                .unwrap_or(path);
+            let tag: String = t.tag.to_string().chars().take(64).collect();
+            Err(ConfigError::Parse {
+                path: if shown.is_empty() {
+                    "(file)".into()
+                } else {
+                    shown.into()
+                },
+                message: format!("YAML tag {tag} is not allowed in a parameter file"),
+            })
+        }
+        Value::Sequence(items) => items
+            .iter()
+            .enumerate()
+            .try_for_each(|(i, x)| reject_tags(x, &child(&i.to_string()))),
+        Value::Mapping(m) => m.iter().try_for_each(|(k, x)| {
+            reject_tags(k, path)?;
+            let key: String = match k {
+                Value::String(s) => s.chars().take(64).collect(),
+                _ => "?".into(),
+            };
+            reject_tags(x, &child(&key))
+        }),
+        _ => Ok(()),
+    }
+}
+
+/// Longest value an error message quotes (characters); longer ones are cut and their size
+/// given, so a hostile value (a 50 MiB `node.name`) still gives a one-line error.
+const MAX_SHOWN_VALUE_CHARS: usize = 80;
+
+fn shorten_value(e: ConfigError) -> ConfigError {
+    match e {
+        ConfigError::Invalid {
+            path,
+            value,
+            allowed,
+        } if value.chars().nth(MAX_SHOWN_VALUE_CHARS).is_some() => ConfigError::Invalid {
+            path,
+            value: format!(
+                "{}… ({} bytes)",
+                value
+                    .chars()
+                    .take(MAX_SHOWN_VALUE_CHARS)
+                    .collect::<String>(),
+                value.len()
+            ),
+            allowed,
+        },
+        other => other,
+    }
 }
 
 fn clean_serde_message(m: &str) -> String {

@@ -60,6 +60,9 @@ pub struct MonitorConfig {
     pub finalize_delay_s: f64,
     /// Blocks older than this (s, log time) and not needed by a pending passage are dropped.
     pub retention_s: f64,
+    /// Input limits: what counts as an implausible block or passage, and how many passages
+    /// may wait.
+    pub limits: InputLimits,
     /// How measured spectra are compared with the prediction (model band, noise floor).
     pub comparison: ComparisonConfig,
 }
@@ -92,6 +95,12 @@ impl MonitorConfig {
             stale_timeout_s: pipeline.stale_timeout_s,
             finalize_delay_s: pipeline.finalize_delay_s,
             retention_s: pipeline.retention_s,
+            limits: InputLimits {
+                max_stamp_skew_s: pipeline.max_stamp_skew_s,
+                max_block_s: pipeline.max_block_s,
+                max_passage_s: pipeline.max_passage_s,
+                max_pending_passages: pipeline.max_pending_passages,
+            },
             comparison: ComparisonConfig {
                 model_fmin_hz: model_band_hz.0,
                 model_fmax_hz: model_band_hz.1,
@@ -100,6 +109,28 @@ impl MonitorConfig {
             },
         }
     }
+}
+
+/// Bounds on what the monitor accepts and keeps; each violation is counted as a
+/// [`BadCause`](super::BadCause) and the input dropped, so one hostile message can neither pin
+/// memory nor silently displace real data.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct InputLimits {
+    /// A block whose first stamp, or a passage whose start or end, lies more than this from
+    /// the message's log time is [`StampOutOfRange`](super::BadCause::StampOutOfRange)
+    /// (s). The log time is the recorder's clock, so the rule holds for live input and for
+    /// any bag; a sensor clock at 1970 or a year ahead fails it, a few seconds of transport
+    /// delay or clock offset do not.
+    pub max_stamp_skew_s: f64,
+    /// A block spanning more than this (samples / rate, s) is
+    /// [`BlockTooLong`](super::BadCause::BlockTooLong).
+    pub max_block_s: f64,
+    /// A passage lasting longer than this (end − start, s) is
+    /// [`PassageTooLong`](super::BadCause::PassageTooLong).
+    pub max_passage_s: f64,
+    /// At most this many passages wait for evaluation; a further one is
+    /// [`TooManyPendingPassages`](super::BadCause::TooManyPendingPassages).
+    pub max_pending_passages: usize,
 }
 
 /// The monitoring pipeline's settings as the parameter file holds them (`node.pipeline`).
@@ -122,6 +153,17 @@ pub struct PipelineConfig {
     pub finalize_delay_s: f64,
     /// Keep unused blocks this long (s, default 60).
     pub retention_s: f64,
+    /// Largest accepted |stamp − log time| of a block or passage (s, default 600: ten
+    /// minutes of clock offset or delay; see [`InputLimits::max_stamp_skew_s`]).
+    pub max_stamp_skew_s: f64,
+    /// Longest accepted block (s, default 10; sensors send blocks of milliseconds).
+    pub max_block_s: f64,
+    /// Longest accepted passage (s, default 1800: a 1.5 km freight train at 1 m/s lasts
+    /// 1500 s).
+    pub max_passage_s: f64,
+    /// Most passages waiting for evaluation (default 64; a passage waits its own duration
+    /// plus `finalize_delay_s`).
+    pub max_pending_passages: usize,
     /// White noise floor of the sensors ((m/s²)²/Hz, default 1e-6), added to every predicted
     /// band (see [`super::compare`]).
     pub noise_floor_psd: f64,
@@ -141,11 +183,18 @@ impl Default for PipelineConfig {
             stale_timeout_s: 5.0,
             finalize_delay_s: 1.0,
             retention_s: 60.0,
+            max_stamp_skew_s: 600.0,
+            max_block_s: 10.0,
+            max_passage_s: 1800.0,
+            max_pending_passages: 64,
             noise_floor_psd: DEFAULT_NOISE_FLOOR_PSD,
             max_noise_fraction: 0.5,
         }
     }
 }
+
+/// Longest duration setting accepted (s): ten years.
+const MAX_DURATION_S: f64 = 3.15e8;
 
 impl PipelineConfig {
     /// Checks every field; the error names it, its value and the allowed range.
@@ -168,6 +217,28 @@ impl PipelineConfig {
         pos("tick_s", self.tick_s)?;
         pos("stale_timeout_s", self.stale_timeout_s)?;
         pos("retention_s", self.retention_s)?;
+        pos("max_stamp_skew_s", self.max_stamp_skew_s)?;
+        pos("max_block_s", self.max_block_s)?;
+        pos("max_passage_s", self.max_passage_s)?;
+        // Bounds that keep the ns arithmetic far from i64 overflow (2^63 ns ≈ 292 years).
+        for (k, v) in [
+            ("max_stamp_skew_s", self.max_stamp_skew_s),
+            ("max_block_s", self.max_block_s),
+            ("max_passage_s", self.max_passage_s),
+            ("retention_s", self.retention_s),
+            ("finalize_delay_s", self.finalize_delay_s),
+        ] {
+            if v > MAX_DURATION_S {
+                return Err(MonitorError::invalid(k, v, "≤ 3.15e8 s (10 years)"));
+            }
+        }
+        if !(1..=100_000).contains(&self.max_pending_passages) {
+            return Err(MonitorError::invalid(
+                "max_pending_passages",
+                self.max_pending_passages,
+                "1..=100000",
+            ));
+        }
         if !(self.fmax_hz.is_finite() && self.fmax_hz > self.fmin_hz) {
             return Err(MonitorError::invalid(
                 "fmax_hz",

@@ -41,6 +41,23 @@ pub enum BadCause {
     NoUsableData,
     /// Sample (e.g. `sensor_msgs/Imu`) whose stamp is not later than the previous one.
     NonIncreasingStamp,
+    /// Message whose log time is ≥ 2^63 ns (past year 2262): outside the signed stamp range
+    /// every comparison uses; dropped before it can move the pipeline's clock.
+    BadLogTime,
+    /// Block or passage stamped more than `max_stamp_skew_s` away from its log time (a clock
+    /// at 1970, a year in the future).
+    StampOutOfRange,
+    /// Block spanning more than `max_block_s` (samples / rate) or holding more than
+    /// [`MAX_BLOCK_SAMPLES`](super::imu::MAX_BLOCK_SAMPLES) samples (2^20, 4 MiB of `f32`).
+    BlockTooLong,
+    /// Passage lasting longer than `max_passage_s`.
+    PassageTooLong,
+    /// Passage dropped because `max_pending_passages` passages were already waiting.
+    TooManyPendingPassages,
+    /// Buffered block the passage's Welch stream refused (it starts before the previous one
+    /// ends, or repeats / goes back in sequence number): counted once per passage evaluation
+    /// that meets it.
+    BlockOutOfOrder,
 }
 
 impl BadCause {
@@ -57,12 +74,21 @@ impl BadCause {
             BadCause::UnknownIrregularityClass => "unknown_irregularity_class",
             BadCause::NoUsableData => "no_usable_data",
             BadCause::NonIncreasingStamp => "non_increasing_stamp",
+            BadCause::BadLogTime => "bad_log_time",
+            BadCause::StampOutOfRange => "stamp_out_of_range",
+            BadCause::BlockTooLong => "block_too_long",
+            BadCause::PassageTooLong => "passage_too_long",
+            BadCause::TooManyPendingPassages => "too_many_pending_passages",
+            BadCause::BlockOutOfOrder => "block_out_of_order",
         }
     }
 }
 
 /// Maximum accepted passage speed (m/s).
 pub const MAX_SPEED_MPS: f64 = 150.0;
+
+/// Log times at or above this (2^63 ns, year 2262) are rejected ([`BadCause::BadLogTime`]).
+pub const MAX_LOG_TIME_NS: u64 = 1 << 63;
 
 /// Decodes a bag message on a known type into an [`Event`]; `Ok(None)` for other types.
 pub fn decode_event(type_name: &str, data: &[u8]) -> Result<Option<Event>, MsgError> {

@@ -19,7 +19,11 @@
 //! * A stamp must exceed the latest accepted stamp, also across blocks, so emitted blocks never
 //!   overlap in time (the `WelchStream` rejects a block that starts before the previous one
 //!   ends). After a clock step backwards, messages are rejected until their stamps pass the
-//!   latest accepted one again.
+//!   latest accepted one again, or until [`RESYNC_SAMPLES`] rejected messages in a row form
+//!   a contiguous stream of their own (each stamp later than the previous rejected one by at
+//!   most [`GAP_PERIODS`] periods): then the latest accepted stamp was the odd one out (one
+//!   sample stamped in the future) and the assembler resynchronises on the new stream,
+//!   starting a new block (a sequence break) with the message that completed the run.
 //!
 //! Deterministic (depends only on the message sequence) and never panics.
 
@@ -35,6 +39,11 @@ pub const MIN_BLOCK_SAMPLES: usize = 8;
 
 /// A stamp step above this many nominal sample periods is a gap (≥ 1 message missing).
 pub const GAP_PERIODS: f64 = 1.5;
+
+/// Rejected (non-increasing) messages in a row, themselves contiguous, after which the
+/// assembler resynchronises on them (see the module docs): 64 samples, 64 ms at 1 kHz — far
+/// more than a burst of reordered messages, far less than waiting for a clock a year ahead.
+pub const RESYNC_SAMPLES: usize = 64;
 
 /// Largest accepted [`ImuSensorConfig::block_samples`] (2^20): bounds the buffer per sensor.
 pub const MAX_BLOCK_SAMPLES: usize = 1 << 20;
@@ -278,6 +287,9 @@ pub struct ImuAssembler {
     next_seq: u64,
     /// The sequence has skipped since the last accepted sample (one skip per break).
     skipped: bool,
+    /// Rejected messages in a row forming a contiguous stream, and the last one's stamp (ns).
+    rejected_run: usize,
+    last_rejected_ns: i64,
 }
 
 impl ImuAssembler {
@@ -293,6 +305,8 @@ impl ImuAssembler {
             last_accepted_ns: None,
             next_seq: 0,
             skipped: false,
+            rejected_run: 0,
+            last_rejected_ns: 0,
         })
     }
 
@@ -319,14 +333,23 @@ impl ImuAssembler {
         let t = imu.header.stamp.to_nanos();
         if let Some(last) = self.last_accepted_ns {
             if t <= last {
-                out.reject(BadCause::NonIncreasingStamp);
+                let step = t as i128 - self.last_rejected_ns as i128;
+                let coherent = self.rejected_run > 0 && step > 0 && step as f64 <= self.max_step_ns;
+                self.rejected_run = if coherent { self.rejected_run + 1 } else { 1 };
+                self.last_rejected_ns = t;
+                if self.rejected_run < RESYNC_SAMPLES {
+                    out.reject(BadCause::NonIncreasingStamp);
+                    self.break_contiguity(&mut out);
+                    return out;
+                }
+                // Resynchronise: accept this message as the start of a new block.
                 self.break_contiguity(&mut out);
-                return out;
-            }
-            if (t - last) as f64 > self.max_step_ns {
+                self.last_accepted_ns = None;
+            } else if (t - last) as f64 > self.max_step_ns {
                 self.break_contiguity(&mut out);
             }
         }
+        self.rejected_run = 0;
         if self.samples.is_empty() {
             self.first = imu.header.clone();
         }

@@ -4,7 +4,8 @@
 use super::compare::{compare_spectrum, predict_band};
 use super::config::{MonitorConfig, TrackModel};
 use super::error::MonitorError;
-use super::events::{BadCause, Event, MAX_SPEED_MPS};
+use super::events::{BadCause, Event, MAX_LOG_TIME_NS, MAX_SPEED_MPS};
+use super::imu::MAX_BLOCK_SAMPLES;
 use super::outputs::{
     Output, SensorBands, SensorHealth, diagnostics, passage_end_messages, predicted_bands,
 };
@@ -33,6 +34,11 @@ struct Pending {
 #[derive(Default)]
 struct SensorState {
     blocks: VecDeque<AccelerationBlock>,
+    /// End (ns, f64) of the latest-ending buffered block, and whether some block ends before
+    /// a block buffered earlier (out-of-order stamps): then pruning scans the whole queue,
+    /// not only its front.
+    latest_end_ns: f64,
+    unordered: bool,
     last_log_ns: Option<u64>,
     last_verdict: Option<Severity>,
     bad: BTreeMap<BadCause, u64>,
@@ -125,7 +131,18 @@ impl Monitor {
 
     /// Processes one event received at `log_time_ns` (ns since the Unix epoch; should not
     /// decrease — a decreasing log time is treated as the previous one).
+    ///
+    /// A log time ≥ [`MAX_LOG_TIME_NS`] (2^63 ns) is counted as [`BadCause::BadLogTime`] and
+    /// the event dropped: every time below is then < 2^63 and fits the signed stamps.
     pub fn handle(&mut self, event: Event, log_time_ns: u64) -> Vec<Output> {
+        if log_time_ns >= MAX_LOG_TIME_NS {
+            let sensor = match &event {
+                Event::Block(b) => Some(b.sensor_id.clone()),
+                _ => None,
+            };
+            self.count_bad(BadCause::BadLogTime, sensor.as_deref());
+            return Vec::new();
+        }
         self.now_ns = self.now_ns.max(log_time_ns);
         self.summary.events += 1;
         let mut out = Vec::new();
@@ -146,6 +163,17 @@ impl Monitor {
         self.finalize_due(true, &mut out);
         out.push(Output::Diagnostics(self.diagnostics()));
         out
+    }
+
+    /// Blocks buffered over all sensors (bounded by `retention_s`, the pending passages and
+    /// the stamp limits).
+    pub fn buffered_blocks(&self) -> usize {
+        self.sensors.values().map(|s| s.blocks.len()).sum()
+    }
+
+    /// Passages waiting for evaluation (at most `limits.max_pending_passages`).
+    pub fn pending_passages(&self) -> usize {
+        self.pending.len()
     }
 
     /// Evaluated passages so far.
@@ -206,6 +234,17 @@ impl Monitor {
             Some(BadCause::BadSampleRate)
         } else if b.samples_mps2.is_empty() {
             Some(BadCause::EmptyBlock)
+        } else if b.samples_mps2.len() > MAX_BLOCK_SAMPLES
+            || b.samples_mps2.len() as f64 / b.sample_rate_hz > self.cfg.limits.max_block_s
+        {
+            Some(BadCause::BlockTooLong)
+        } else if !within_skew(
+            b.header.stamp.to_nanos(),
+            b.header.stamp.to_nanos(),
+            self.now_ns,
+            self.cfg.limits.max_stamp_skew_s,
+        ) {
+            Some(BadCause::StampOutOfRange)
         } else if b.samples_mps2.iter().any(|x| !x.is_finite()) {
             Some(BadCause::NonFiniteSamples)
         } else {
@@ -218,6 +257,11 @@ impl Monitor {
         }
         self.summary.blocks += 1;
         state.last_rate_hz = Some(b.sample_rate_hz);
+        let end = block_end_ns(&b);
+        if end < state.latest_end_ns {
+            state.unordered = true;
+        }
+        state.latest_end_ns = state.latest_end_ns.max(end);
         state.blocks.push_back(b);
     }
 
@@ -248,8 +292,22 @@ impl Monitor {
             self.count_bad(BadCause::BadSpeed, None);
             return;
         }
-        if p.passage_end.to_nanos() < p.passage_start.to_nanos() {
+        let (start, end) = (p.passage_start.to_nanos(), p.passage_end.to_nanos());
+        if end < start {
             self.count_bad(BadCause::EndBeforeStart, None);
+            return;
+        }
+        let lim = &self.cfg.limits;
+        if !within_skew(start, end, self.now_ns, lim.max_stamp_skew_s) {
+            self.count_bad(BadCause::StampOutOfRange, None);
+            return;
+        }
+        if (end - start) as f64 > lim.max_passage_s * 1e9 {
+            self.count_bad(BadCause::PassageTooLong, None);
+            return;
+        }
+        if self.pending.len() >= lim.max_pending_passages {
+            self.count_bad(BadCause::TooManyPendingPassages, None);
             return;
         }
         self.prepare();
@@ -354,7 +412,11 @@ impl Monitor {
         let mut missing = Vec::new();
         let ids: Vec<String> = self.sensors.keys().cloned().collect();
         for id in ids {
-            match self.evaluate_sensor(&id, t0, t1, &p.freq, &p.psd) {
+            let (evaluated, refused) = self.evaluate_sensor(&id, t0, t1, &p.freq, &p.psd);
+            for _ in 0..refused {
+                self.count_bad(BadCause::BlockOutOfOrder, Some(&id));
+            }
+            match evaluated {
                 Some((ch, sr)) => {
                     channels.push(ch);
                     sensors.push(sr);
@@ -448,8 +510,23 @@ impl Monitor {
         t1: i64,
         freq: &[f64],
         psd: &[f64],
+    ) -> (Option<(ChannelReport, SensorResult)>, u64) {
+        let Some((s, fs, refused)) =
+            passage_stream(&self.sensors[id].blocks, t0, t1, &self.spectra)
+        else {
+            return (None, 0);
+        };
+        (self.sensor_result(id, &s, fs, freq, psd), refused)
+    }
+
+    fn sensor_result(
+        &self,
+        id: &str,
+        s: &crate::spectra::WelchStream,
+        fs: f64,
+        freq: &[f64],
+        psd: &[f64],
     ) -> Option<(ChannelReport, SensorResult)> {
-        let (s, fs) = passage_stream(&self.sensors[id].blocks, t0, t1, &self.spectra)?;
         let est = s.estimate().ok()?;
         let c =
             compare_spectrum(id, &est, fs, freq, psd, &self.spectra, &self.cfg.comparison).ok()?;
@@ -478,21 +555,37 @@ impl Monitor {
         Some((ch, sr))
     }
 
+    /// Drops the blocks that end before the horizon: `retention_s` before now, or the start
+    /// of the earliest pending passage if that is earlier. Blocks arrive roughly in stamp
+    /// order, so normally only the queue's front is looked at; once a block ended before one
+    /// buffered earlier (a future stamp, a reordered sensor) the whole queue is scanned until
+    /// it is in order again, so one odd stamp cannot stop pruning.
     fn prune(&mut self) {
         let keep_ns = (self.cfg.retention_s * 1e9) as i64;
-        let mut horizon = self.now_ns as i64 - keep_ns;
+        // now_ns < 2^63 and keep_ns ≥ 0: no overflow; pending starts are within the stamp
+        // limits of now.
+        let mut horizon = (self.now_ns as i64).saturating_sub(keep_ns);
         for p in &self.pending {
             horizon = horizon.min(p.msg.passage_start.to_nanos());
         }
+        let horizon = horizon as f64;
         for st in self.sensors.values_mut() {
-            while let Some(b) = st.blocks.front() {
-                let end = b.header.stamp.to_nanos() as f64
-                    + b.samples_mps2.len() as f64 * 1e9 / b.sample_rate_hz;
-                if end < horizon as f64 {
-                    st.blocks.pop_front();
-                } else {
-                    break;
+            while st.blocks.front().is_some_and(|b| block_end_ns(b) < horizon) {
+                st.blocks.pop_front();
+            }
+            if st.unordered {
+                st.blocks.retain(|b| block_end_ns(b) >= horizon);
+                let mut latest = f64::NEG_INFINITY;
+                st.unordered = false;
+                for b in &st.blocks {
+                    let end = block_end_ns(b);
+                    st.unordered |= end < latest;
+                    latest = latest.max(end);
                 }
+                st.latest_end_ns = latest;
+            }
+            if st.blocks.is_empty() {
+                st.latest_end_ns = f64::NEG_INFINITY;
             }
         }
     }
@@ -514,4 +607,17 @@ impl Monitor {
             &self.bad,
         )
     }
+}
+
+/// End of a block's time base (ns since the epoch, f64): first stamp + samples / rate.
+fn block_end_ns(b: &AccelerationBlock) -> f64 {
+    b.header.stamp.to_nanos() as f64 + b.samples_mps2.len() as f64 * 1e9 / b.sample_rate_hz
+}
+
+/// The stamp interval `[start_ns, end_ns]` comes within `skew_s` of the log time `now_ns`
+/// (start ≤ now + skew and end ≥ now − skew). i128: no overflow whatever the stamps.
+fn within_skew(start_ns: i64, end_ns: i64, now_ns: u64, skew_s: f64) -> bool {
+    let skew = (skew_s * 1e9) as i128;
+    let now = now_ns as i128;
+    start_ns as i128 <= now + skew && end_ns as i128 >= now - skew
 }

@@ -42,9 +42,9 @@ pub use compare::{
     BandComparison, ComparisonConfig, DEFAULT_NOISE_FLOOR_PSD, SpectrumComparison,
     compare_spectrum, predict_band,
 };
-pub use config::{MonitorConfig, PipelineConfig, TopicsConfig, TrackModel, topics};
+pub use config::{InputLimits, MonitorConfig, PipelineConfig, TopicsConfig, TrackModel, topics};
 pub use error::MonitorError;
-pub use events::{BadCause, Event, MAX_SPEED_MPS, decode_event};
+pub use events::{BadCause, Event, MAX_LOG_TIME_NS, MAX_SPEED_MPS, decode_event};
 pub use machine::Monitor;
 pub use outputs::Output;
 pub use pipeline::{Emitted, MessageKind, Pipeline, output_cdr};

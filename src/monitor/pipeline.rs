@@ -9,7 +9,7 @@
 //! outputs up to the last recorded input.
 
 use super::error::MonitorError;
-use super::events::{BadCause, Event, decode_event};
+use super::events::{BadCause, Event, MAX_LOG_TIME_NS, decode_event};
 use super::machine::Monitor;
 use super::outputs::Output;
 use crate::msgs::{AccelerationBlock, Imu, RosMessage, TrackState, TrainPassage, TypeInfo};
@@ -38,6 +38,9 @@ pub enum MessageKind {
     Other,
     /// Could not be decoded; counted as [`BadCause::Undecodable`].
     Undecodable,
+    /// Log time ≥ [`MAX_LOG_TIME_NS`]: dropped unread, counted as [`BadCause::BadLogTime`];
+    /// the pipeline's clock does not move.
+    BadLogTime,
 }
 
 /// Monitor + tick scheduling + Imu assembly.
@@ -110,6 +113,12 @@ impl Pipeline {
         data: &[u8],
         log_time_ns: u64,
     ) -> (MessageKind, Vec<Emitted>) {
+        if log_time_ns >= MAX_LOG_TIME_NS {
+            let sensor = self.imu.get(topic).map(|a| a.config().sensor_id.clone());
+            self.monitor
+                .count_bad(BadCause::BadLogTime, sensor.as_deref());
+            return (MessageKind::BadLogTime, Vec::new());
+        }
         let t = self.log_time(log_time_ns);
         self.last_log_ns = t;
         let mut out = Vec::new();
@@ -125,7 +134,8 @@ impl Pipeline {
             }
         };
         if input && self.next_tick_ns.is_none() {
-            self.next_tick_ns = Some(t.div_ceil(self.tick_ns) * self.tick_ns);
+            // t < 2^63 and tick_ns ≤ 2^63 / 1e9 · 1e9: the product cannot overflow u64.
+            self.next_tick_ns = t.div_ceil(self.tick_ns).checked_mul(self.tick_ns);
         }
         self.ticks_until(t, &mut out);
         let kind = if type_name == Imu::TYPE_NAME {
@@ -176,8 +186,10 @@ impl Pipeline {
         MessageKind::Input
     }
 
-    /// Emits the ticks due up to `now_ns` (live timer). Does nothing before the first message.
+    /// Emits the ticks due up to `now_ns` (live timer). Does nothing before the first message;
+    /// a time ≥ [`MAX_LOG_TIME_NS`] is treated as the last one below it.
     pub fn advance(&mut self, now_ns: u64) -> Vec<Emitted> {
+        let now_ns = now_ns.min(MAX_LOG_TIME_NS - 1);
         let mut out = Vec::new();
         self.ticks_until(now_ns, &mut out);
         if let Some(nt) = self.next_tick_ns {
@@ -191,24 +203,37 @@ impl Pipeline {
     /// The ticks due up to `t`. A jump of more than [`MAX_TICKS_AT_ONCE`] periods (a bag with
     /// a bogus log time, hours of silence) skips to the last due grid point instead of
     /// emitting every tick, identically live and in replay.
+    ///
+    /// Checked arithmetic: `t` < [`MAX_LOG_TIME_NS`] = 2^63 and every grid point is ≤ `t` +
+    /// one period, so nothing here overflows; should a step overflow anyway the grid stops
+    /// (no more ticks) instead of wrapping to the epoch and ticking forever.
     fn ticks_until(&mut self, t: u64, out: &mut Vec<Emitted>) {
-        let Some(nt) = self.next_tick_ns.as_mut() else {
+        let Some(mut nt) = self.next_tick_ns else {
             return;
         };
-        if *nt <= t && (t - *nt) / self.tick_ns >= MAX_TICKS_AT_ONCE {
-            *nt += (t - *nt) / self.tick_ns * self.tick_ns;
+        if nt <= t && (t - nt) / self.tick_ns >= MAX_TICKS_AT_ONCE {
+            // (t − nt) / tick · tick ≤ t − nt: no overflow.
+            nt += (t - nt) / self.tick_ns * self.tick_ns;
         }
-        while *nt <= t {
-            let at = *nt;
-            *nt += self.tick_ns;
+        while nt <= t {
+            let at = nt;
+            match nt.checked_add(self.tick_ns) {
+                Some(next) => nt = next,
+                None => {
+                    self.next_tick_ns = None;
+                    emit(out, at, self.monitor.handle(Event::Tick, at));
+                    return;
+                }
+            }
             emit(out, at, self.monitor.handle(Event::Tick, at));
         }
+        self.next_tick_ns = Some(nt);
     }
 
     /// End of input at `now_ns` (the live node passes the wall clock; a replay passes 0 to
     /// finish at its last log time): partial Imu blocks, pending passages, final diagnostics.
     pub fn finish(&mut self, now_ns: u64) -> Vec<Emitted> {
-        self.last_log_ns = self.last_log_ns.max(now_ns);
+        self.last_log_ns = self.last_log_ns.max(now_ns.min(MAX_LOG_TIME_NS - 1));
         let t = self.last_log_ns;
         let mut out = Vec::new();
         let partial: Vec<AccelerationBlock> = self

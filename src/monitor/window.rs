@@ -14,15 +14,18 @@ use std::collections::VecDeque;
 pub const SAME_RATE_TOLERANCE: f64 = 1e-3;
 
 /// Streams the samples of `blocks` inside `[t0_ns, t1_ns]` (stamps, ns since the epoch)
-/// through a [`WelchStream`] with the settings of `spectra`. Returns the stream and its
-/// sample rate (Hz), or `None` when no block overlaps the interval.
+/// through a [`WelchStream`] with the settings of `spectra`. Returns the stream, its
+/// sample rate (Hz) and how many overlapping blocks the stream refused (one that starts before
+/// the previous one ends, or does not advance the sequence number: the caller counts them),
+/// or `None` when no block overlaps the interval.
 pub(super) fn passage_stream(
     blocks: &VecDeque<AccelerationBlock>,
     t0_ns: i64,
     t1_ns: i64,
     spectra: &SpectraConfig,
-) -> Option<(WelchStream, f64)> {
+) -> Option<(WelchStream, f64, u64)> {
     let mut stream: Option<(WelchStream, f64)> = None;
+    let mut refused = 0u64;
     for b in blocks {
         let fs = b.sample_rate_hz;
         let b0 = b.header.stamp.to_nanos();
@@ -54,13 +57,17 @@ pub(super) fn passage_stream(
         let start_s = ((b0 - t0_ns) as f64 + k0 as f64 * dt_ns) * 1e-9;
         // Sequence numbers are only consistent for whole blocks: pass them only then.
         let seq = (k0 == 0).then_some(b.sequence);
-        let _ = s.push_block(
+        if s.push_block(
             &samples,
             BlockMeta {
                 seq,
                 start_time_s: Some(start_s),
             },
-        );
+        )
+        .is_err()
+        {
+            refused += 1;
+        }
     }
-    stream
+    stream.map(|(s, fs)| (s, fs, refused))
 }
