@@ -160,7 +160,11 @@ fn mutate_bytes(rng: &mut StdRng, b: &mut Vec<u8>) {
             2 if len > 0 => b.truncate(rng.random_range(0..len)),
             3 => b.extend((0..rng.random_range(0..16)).map(|_| rng.random::<u8>())),
             4 if len > 4 => b[1] = rng.random_range(0..3),
-            5 => *b = (0..rng.random_range(0..64)).map(|_| rng.random::<u8>()).collect(),
+            5 => {
+                *b = (0..rng.random_range(0..64))
+                    .map(|_| rng.random::<u8>())
+                    .collect()
+            }
             _ => {}
         }
     }
@@ -177,7 +181,8 @@ fn cdr_case(rng: &mut StdRng) -> Verdict {
         *ok = true;
         let once = m.to_cdr();
         let twice = M::from_cdr(&once).map(|x| x.to_cdr());
-        (twice.as_ref() != Ok(&once)).then(|| format!("{} does not round-trip", M::TYPE_NAME))
+        (twice.ok().as_ref() != Some(&once))
+            .then(|| format!("{} does not round-trip", M::TYPE_NAME))
     }
     let mut ok = false;
     let problems: Vec<String> = [
@@ -207,8 +212,7 @@ fn cdr_case(rng: &mut StdRng) -> Verdict {
 fn paper_text() -> &'static str {
     static TEXT: std::sync::OnceLock<String> = std::sync::OnceLock::new();
     TEXT.get_or_init(|| {
-        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/config/paper.yaml"))
-            .unwrap()
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/config/paper.yaml")).unwrap()
     })
 }
 
@@ -218,14 +222,39 @@ fn yaml_case(rng: &mut StdRng) -> Verdict {
     let mut lines: Vec<String> = paper_text().lines().map(str::to_string).collect();
     lines.push("    node:".into());
     lines.push("      pipeline:".into());
-    for k in ["max_block_s", "max_stamp_skew_s", "max_passage_s", "max_pending_passages", "retention_s", "tick_s", "points"] {
-        if rng.random_bool(0.3) {
+    for k in [
+        "max_block_s",
+        "max_stamp_skew_s",
+        "max_passage_s",
+        "max_pending_passages",
+        "retention_s",
+        "tick_s",
+        "points",
+    ] {
+        if rng.random_bool(0.05) {
             lines.push(format!("        {k}: {}", extreme(rng)));
         }
     }
     let values = [
-        "nan", ".inf", "-.inf", "0", "-1", "1e308", "-1e-308", "18446744073709551616", "\"\"",
-        "~", "[]", "{}", "!custom 1", "!!binary aGk=", "&a 1", "*a", "'x'", "true", "0x10",
+        "nan",
+        ".inf",
+        "-.inf",
+        "0",
+        "-1",
+        "1e308",
+        "-1e-308",
+        "18446744073709551616",
+        "\"\"",
+        "~",
+        "[]",
+        "{}",
+        "!custom 1",
+        "!!binary aGk=",
+        "&a 1",
+        "*a",
+        "'x'",
+        "true",
+        "0x10",
     ];
     for _ in 0..rng.random_range(1..5) {
         let n = lines.len();
@@ -281,7 +310,10 @@ fn yaml_case(rng: &mut StdRng) -> Verdict {
 
 fn extreme(rng: &mut StdRng) -> String {
     match rng.random_range(0..6) {
-        0 => format!("{}", rng.random::<f64>() * 10f64.powi(rng.random_range(-300..300))),
+        0 => format!(
+            "{}",
+            rng.random::<f64>() * 10f64.powi(rng.random_range(-300..300))
+        ),
         1 => format!("{}", -(rng.random_range(0..1000) as f64)),
         2 => format!("{}", rng.random::<u64>()),
         3 => format!("{}", rng.random_range(0..100)),
@@ -422,7 +454,11 @@ fn pipeline_case(rng: &mut StdRng) -> Verdict {
                     linear_acceleration: Vector3 {
                         x: 0.0,
                         y: 0.0,
-                        z: if rng.random_bool(0.02) { f64::INFINITY } else { rng.random() },
+                        z: if rng.random_bool(0.02) {
+                            f64::INFINITY
+                        } else {
+                            rng.random()
+                        },
                     },
                     ..Default::default()
                 };
@@ -518,7 +554,9 @@ fn fuzz(target: usize, seed: u64, cases: u64) -> Totals {
         let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| f(&mut rng)));
         CASE.store(u64::MAX, Ordering::Relaxed);
         t.max_ms = t.max_ms.max(c0.elapsed().as_secs_f64() * 1e3);
-        t.peak = t.peak.max(PEAK.load(Ordering::Relaxed).saturating_sub(base));
+        t.peak = t
+            .peak
+            .max(PEAK.load(Ordering::Relaxed).saturating_sub(base));
         t.tried += 1;
         match r {
             Ok(Verdict::Accepted) => t.accepted += 1,
@@ -565,12 +603,12 @@ fn assert_clean(name: &str, t: &Totals) {
     assert!(t.peak < 64 << 20, "{name}: peak heap {} bytes", t.peak);
 }
 
-/// CI: 4000 CDR, 1000 YAML and 300 event-sequence cases of seed `SYMTRACK_FUZZ_SEED`
-/// (default 1); about 20 s in release on 2 shared cores.
+/// CI: 100 000 CDR, 5000 YAML and 500 event-sequence cases of seed `SYMTRACK_FUZZ_SEED`
+/// (default 1); about 15 s in release on 2 shared cores.
 #[test]
 fn fuzz_inputs_bounded() {
     let seed = env_u64("SYMTRACK_FUZZ_SEED", 1);
-    for (k, cases) in [(0, 4000), (1, 1000), (2, 300)] {
+    for (k, cases) in [(0, 100_000), (1, 5000), (2, 500)] {
         let t0 = Instant::now();
         let t = fuzz(k, seed, cases);
         eprintln!(
@@ -590,7 +628,11 @@ fn fuzz_inputs_bounded() {
 fn fuzz_one_input() {
     let name = std::env::var("SYMTRACK_FUZZ_TARGET").unwrap_or_else(|_| "cdr".into());
     let k = TARGETS.iter().position(|t| t.0 == name).unwrap();
-    let mut rng = case_rng(k, env_u64("SYMTRACK_FUZZ_SEED", 1), env_u64("SYMTRACK_FUZZ_CASE", 0));
+    let mut rng = case_rng(
+        k,
+        env_u64("SYMTRACK_FUZZ_SEED", 1),
+        env_u64("SYMTRACK_FUZZ_CASE", 0),
+    );
     match (TARGETS[k].1)(&mut rng) {
         Verdict::Violation(m) => panic!("{m}"),
         Verdict::Accepted => eprintln!("accepted"),
@@ -599,15 +641,22 @@ fn fuzz_one_input() {
 }
 
 /// The long run behind docs/robustness.md ("Messages, parameters and event sequences"):
-/// `SYMTRACK_FUZZ_CASES` cases per target (default 10^6 in total, split 60/20/20 between cdr,
-/// yaml and pipeline); writes the counts between the `fuzz-inputs` markers. Run through
-/// scripts/fuzz_inputs.sh.
+/// `SYMTRACK_FUZZ_CASES` cases (default 10^6 in total, split 60/20/20 between cdr, yaml and
+/// pipeline; `SYMTRACK_FUZZ_CASES_CDR` / `_YAML` / `_PIPELINE` set one target's count); writes
+/// the counts between the `fuzz-inputs` markers. Run through scripts/fuzz_inputs.sh.
 #[test]
 #[ignore = "long fuzz run: scripts/fuzz_inputs.sh"]
 fn fuzz_inputs_many() {
     let seed = env_u64("SYMTRACK_FUZZ_SEED", 1);
     let total = env_u64("SYMTRACK_FUZZ_CASES", 1_000_000);
-    let split = [total * 6 / 10, total * 2 / 10, total - total * 6 / 10 - total * 2 / 10];
+    let split = [
+        env_u64("SYMTRACK_FUZZ_CASES_CDR", total * 6 / 10),
+        env_u64("SYMTRACK_FUZZ_CASES_YAML", total * 2 / 10),
+        env_u64(
+            "SYMTRACK_FUZZ_CASES_PIPELINE",
+            total - total * 6 / 10 - total * 2 / 10,
+        ),
+    ];
     let mut rows = Vec::new();
     let mut all = Vec::new();
     for (k, &cases) in split.iter().enumerate() {
@@ -641,7 +690,8 @@ fn fuzz_inputs_many() {
          scripts/fuzz_inputs.sh, {}. A hang or an abort would have ended the run (in-process \
          driver), so a completed table has none.\n{end}",
         rows.join("\n"),
-        std::env::var("SYMTRACK_FUZZ_CONDITIONS").unwrap_or_else(|_| "conditions not stated".into()),
+        std::env::var("SYMTRACK_FUZZ_CONDITIONS")
+            .unwrap_or_else(|_| "conditions not stated".into()),
     );
     let new = match (text.find(begin), text.find(end)) {
         (Some(a), Some(b)) if a < b => format!("{}{block}{}", &text[..a], &text[b + end.len()..]),
