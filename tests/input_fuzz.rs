@@ -522,24 +522,36 @@ fn case_rng(target: usize, seed: u64, i: u64) -> StdRng {
 static STARTED_MS: AtomicU64 = AtomicU64::new(0);
 static CASE: AtomicU64 = AtomicU64::new(u64::MAX);
 
-/// A thread that ends the process when one case runs longer than 10 s (a hang), naming it.
-fn watchdog(start: Instant) {
-    std::thread::spawn(move || {
-        loop {
-            std::thread::sleep(Duration::from_millis(500));
-            let case = CASE.load(Ordering::Relaxed);
-            let since = start.elapsed().as_millis() as u64 - STARTED_MS.load(Ordering::Relaxed);
-            if case != u64::MAX && since > 10_000 {
-                eprintln!("HANG: case {case} has run for {since} ms");
-                std::process::exit(101);
+/// The clock of the watchdog and of `STARTED_MS` (one for the whole process).
+fn epoch() -> Instant {
+    static E: std::sync::OnceLock<Instant> = std::sync::OnceLock::new();
+    *E.get_or_init(Instant::now)
+}
+
+/// Starts (once per process) a thread that ends the process when one case runs longer than
+/// 10 s (a hang), naming it.
+fn watchdog() {
+    static STARTED: std::sync::Once = std::sync::Once::new();
+    STARTED.call_once(|| {
+        let start = epoch();
+        std::thread::spawn(move || {
+            loop {
+                std::thread::sleep(Duration::from_millis(500));
+                let case = CASE.load(Ordering::Relaxed);
+                let since = (start.elapsed().as_millis() as u64)
+                    .saturating_sub(STARTED_MS.load(Ordering::Relaxed));
+                if case != u64::MAX && since > 10_000 {
+                    eprintln!("HANG: case {case} has run for {since} ms");
+                    std::process::exit(101);
+                }
             }
-        }
+        });
     });
 }
 
 fn fuzz(target: usize, seed: u64, cases: u64) -> Totals {
-    let start = Instant::now();
-    watchdog(start);
+    let start = epoch();
+    watchdog();
     let hook = std::panic::take_hook();
     std::panic::set_hook(Box::new(|_| {}));
     let mut t = Totals::default();

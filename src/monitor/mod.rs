@@ -18,7 +18,11 @@
 //!   diagnostics ticks on a fixed log-time grid.
 //!
 //! Bad input is counted per [`BadCause`], reported in diagnostics and [`Monitor::summary`],
-//! and never panics. Outputs depend only on the event sequence and log times (no wall clock,
+//! and never panics. Valid-looking input with absurd times or sizes is bounded by
+//! [`InputLimits`] (stamps within `max_stamp_skew_s` of the log time, blocks ≤ `max_block_s`,
+//! passages ≤ `max_passage_s`, ≤ `max_pending_passages` waiting; log times < 2^63 ns), so one
+//! hostile message can neither hang the pipeline nor pin its memory nor silently displace
+//! real data. Outputs depend only on the event sequence and log times (no wall clock,
 //! no hash-map order, no threads), so identical input gives bit-identical output.
 //!
 //! Files: [`compare`] (the one comparison of a measured spectrum with the prediction, also
