@@ -30,6 +30,7 @@ fn track() -> Track {
         generator: None,
         spacing_m: SPACING_M,
         elements_per_span: 7,
+        span_model: symtrack::model::track::SpanModel::Elements,
         pad: Pad {
             k0_n_per_m: 1.6e7,
             f0_hz: 4.0,

@@ -6,10 +6,9 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
-use symtrack::bag::BagReader;
+use symtrack::bag::{BagCompression, BagReader, FileDamage, ReadOptions, Recorder, RecorderConfig};
 use symtrack::monitor::{Emitted, Monitor, PassageResult, Pipeline, output_cdr};
 use symtrack::msgs::{AccelerationBlock, RosMessage};
-use symtrack::simulation::demo::write_bag;
 use symtrack::spectra::{DeviationFlag, Severity};
 
 #[derive(Args, Debug)]
@@ -42,6 +41,47 @@ pub struct ReplayArgs {
     /// With --rate: wait this long for subscribers to match before the first message (s).
     #[arg(long, value_name = "S", default_value_t = 2.0)]
     discovery_wait_s: f64,
+    /// Read chunks whose CRC does not match instead of skipping them (their data may be
+    /// altered; a warning counts them).
+    #[arg(long)]
+    no_crc: bool,
+}
+
+/// Slowest and fastest `--rate` (× recorded speed).
+const MIN_RATE: f64 = 1e-3;
+const MAX_RATE: f64 = 1e6;
+
+/// Writes the `--out` bag (one file at `path`, chunks compressed with `compression`, no
+/// wall-clock flushes), the acceleration topic first with the sensor-data QoS.
+fn write_out_bag(
+    path: &Path,
+    compression: BagCompression,
+    msgs: Vec<(String, symtrack::msgs::TypeInfo, u64, u64, Vec<u8>)>,
+) -> Result<(), symtrack::bag::BagError> {
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .map_or(PathBuf::from("."), Path::to_path_buf);
+    let mut cfg = RecorderConfig::new(&dir, format!(".tmp-{}", std::process::id()));
+    cfg.flush_interval = None;
+    cfg.compression = compression;
+    let mut rec = Recorder::new(cfg)?;
+    rec.add_topic(
+        symtrack::monitor::topics::ACCELERATION,
+        AccelerationBlock::type_info(),
+        &[symtrack::msgs::QosProfile::sensor_data()],
+    )?;
+    for (topic, info, log, publish, data) in msgs {
+        rec.write(&topic, &info, log, publish, &data)?;
+    }
+    let summary = rec.finish()?;
+    if let Some(f) = summary.files.first() {
+        std::fs::rename(&f.path, path).map_err(|source| symtrack::bag::BagError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+    }
+    Ok(())
 }
 
 /// Totals printed at the end.
@@ -51,11 +91,13 @@ struct Counts {
 }
 
 pub fn run(a: ReplayArgs) -> CliResult<()> {
+    // The bounds keep every republishing delay (log-time span / rate, at most 2^64 ns / 1e-3)
+    // a representable Duration: `--rate 1e-300` would overflow it.
     if let Some(r) = a.rate
-        && !(r.is_finite() && r > 0.0)
+        && !(r.is_finite() && (MIN_RATE..=MAX_RATE).contains(&r))
     {
         return Err(CliError::Usage(format!(
-            "--rate {r}: must be > 0 (1 = recorded speed)"
+            "--rate {r}: must be > 0, in [{MIN_RATE}, {MAX_RATE}] (1 = recorded speed)"
         )));
     }
     if let Some(t) = a.tick_s
@@ -72,7 +114,20 @@ pub fn run(a: ReplayArgs) -> CliResult<()> {
         }
     }
     let loaded = super::load(&a.params, &[])?;
-    let open = || BagReader::open(&a.inputs).map_err(super::runtime("opening the bags"));
+    // The chunk compression of `--out` (validated with the parameter file).
+    let compression: BagCompression = loaded
+        .params
+        .node
+        .recording
+        .compression
+        .parse()
+        .map_err(|e: String| CliError::Usage(format!("node.recording.compression: {e}")))?;
+    let read_opts = ReadOptions {
+        no_crc: a.no_crc,
+        ..Default::default()
+    };
+    let open =
+        || BagReader::open_with(&a.inputs, &read_opts).map_err(super::runtime("opening the bags"));
 
     // Pass 1: message count (progress) and sensor ids.
     let mut total = 0u64;
@@ -104,9 +159,14 @@ pub fn run(a: ReplayArgs) -> CliResult<()> {
         }
     }
     if sensors.is_empty() {
-        return Err(CliError::Runtime(
-            "replay: no AccelerationBlock messages in the bags and no sensors in node.sensors / node.imu".into(),
-        ));
+        let damaged = open()?.damage().to_vec();
+        return Err(CliError::Runtime(format!(
+            "replay: no AccelerationBlock messages in the bags and no sensors in node.sensors / node.imu{}",
+            damaged
+                .iter()
+                .map(|d| format!("; {} is damaged: {}", d.path.display(), d.error))
+                .collect::<String>()
+        )));
     }
     let spectra = loaded.params.monitoring.clone();
     let node = loaded.params.node.clone();
@@ -153,18 +213,8 @@ pub fn run(a: ReplayArgs) -> CliResult<()> {
     };
     let mut read_error = None;
     let reader = open()?;
-    let damage: Vec<String> = reader
-        .damage()
-        .iter()
-        .map(|d| {
-            format!(
-                "{}: {} ({} messages read)",
-                d.path.display(),
-                d.error,
-                d.messages_read
-            )
-        })
-        .collect();
+    let damage: Vec<FileDamage> = reader.damage().to_vec();
+    let unverified = reader.unverified();
     for m in reader {
         let m = match m {
             Ok(m) => m,
@@ -202,7 +252,7 @@ pub fn run(a: ReplayArgs) -> CliResult<()> {
             std::fs::remove_file(out).map_err(super::runtime("replacing --out"))?;
         }
         written.sort_by_key(|w| w.2);
-        write_bag(out, written).map_err(super::runtime("writing --out"))?;
+        write_out_bag(out, compression, written).map_err(super::runtime("writing --out"))?;
     }
     let results = monitor.results();
     if let Some(path) = &a.report {
@@ -213,6 +263,7 @@ pub fn run(a: ReplayArgs) -> CliResult<()> {
             "config": monitor.config(),
             "summary": monitor.summary(),
             "passages": results,
+            "damage": damage_json(&damage),
         });
         let text = serde_json::to_string_pretty(&doc).map_err(super::runtime("report"))?;
         std::fs::write(path, text + "\n").map_err(super::runtime("writing --report"))?;
@@ -224,6 +275,7 @@ pub fn run(a: ReplayArgs) -> CliResult<()> {
         }
     }
     print_summary(&monitor, &counts, &damage, read_error.as_deref());
+    warn_damage(&monitor, &damage, unverified, a.no_crc);
     if let Some(line) = republished {
         println!("{line}");
     }
@@ -325,7 +377,71 @@ fn plot_passage(dir: &Path, r: &PassageResult) -> Result<(), String> {
     Ok(())
 }
 
-fn print_summary(m: &Monitor, c: &Counts, damage: &[String], read_error: Option<&str>) {
+/// Each damaged part as JSON for `--report`.
+fn damage_json(damage: &[FileDamage]) -> serde_json::Value {
+    damage
+        .iter()
+        .flat_map(|d| {
+            d.parts.iter().map(|p| {
+                serde_json::json!({
+                    "file": d.path.display().to_string(),
+                    "offset": p.offset,
+                    "length": p.length,
+                    "what": p.what,
+                    "messages_lost": p.lost.at_least,
+                    "messages_lost_exact": p.lost.exact,
+                    "log_time_ns": p.log_time_ns,
+                })
+            })
+        })
+        .collect()
+}
+
+/// One counted warning on stderr for damaged input, naming the passages evaluated after the
+/// first lost message (their verdicts may differ from the undamaged bag's: lost blocks, lost
+/// track state), and for data read without CRC check.
+fn warn_damage(m: &Monitor, damage: &[FileDamage], unverified: (u64, u64), no_crc: bool) {
+    let parts: usize = damage.iter().map(|d| d.parts.len()).sum();
+    if parts > 0 {
+        let lost: symtrack::bag::MessagesLost = damage.iter().map(|d| d.messages_lost()).sum();
+        let first_lost = damage
+            .iter()
+            .filter_map(|d| d.first_lost_log_time_ns())
+            .min();
+        let after: Vec<&str> = m
+            .results()
+            .iter()
+            .filter(|r| first_lost.is_some_and(|t| (t as i128) <= r.end_ns as i128))
+            .map(|r| r.passage_id.as_str())
+            .collect();
+        let s = |n: usize| if n == 1 { "" } else { "s" };
+        eprintln!(
+            "warning: damaged input: {parts} damaged part{} in {} file{} skipped or repaired, {lost}{}",
+            s(parts),
+            damage.len(),
+            s(damage.len()),
+            if after.is_empty() {
+                String::new()
+            } else {
+                format!(
+                    "; {} passages evaluated after lost data (verdicts may differ): {}",
+                    after.len(),
+                    after.join(", ")
+                )
+            }
+        );
+    }
+    if unverified.1 > 0 && (no_crc || parts > 0) {
+        eprintln!(
+            "warning: {} messages in {} blocks read without a CRC check{}",
+            unverified.1,
+            unverified.0,
+            if no_crc { " (--no-crc)" } else { "" }
+        );
+    }
+}
+
+fn print_summary(m: &Monitor, c: &Counts, damage: &[FileDamage], read_error: Option<&str>) {
     let s = m.summary();
     println!(
         "replayed {} messages ({} of other types), {} acceleration blocks accepted, sensors: {}",
@@ -335,7 +451,15 @@ fn print_summary(m: &Monitor, c: &Counts, damage: &[String], read_error: Option<
         m.config().sensors.join(", ")
     );
     for d in damage {
-        println!("damaged input: {d}");
+        println!(
+            "damaged input: {}: {} messages read, {}",
+            d.path.display(),
+            d.messages_read,
+            d.messages_lost()
+        );
+        for p in &d.parts {
+            println!("damaged input: {}: {p}", d.path.display());
+        }
     }
     if let Some(e) = read_error {
         println!("read stopped early: {e}");
@@ -412,7 +536,12 @@ fn republish_all(
             a.discovery_wait_s
         )));
     }
-    let reader = BagReader::open(&a.inputs).map_err(super::runtime("opening the bags"))?;
+    let opts = ReadOptions {
+        no_crc: a.no_crc,
+        ..Default::default()
+    };
+    let reader =
+        BagReader::open_with(&a.inputs, &opts).map_err(super::runtime("opening the bags"))?;
     let qos: std::collections::BTreeMap<String, symtrack::msgs::QosProfile> = reader
         .channels()
         .iter()

@@ -344,6 +344,7 @@ mod tests {
             generator: None,
             spacing_m: 0.6,
             elements_per_span: 4,
+            span_model: crate::model::track::SpanModel::Elements,
             pad: Pad::constant(
                 2e7,
                 PadDamping::ViscousHysteretic {
