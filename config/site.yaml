@@ -10,14 +10,14 @@ symtrack:
         youngs_modulus_pa: 2.059e11          # Pa; assumed: Zhai's standard CHN60 rail values
         second_moment_m4: 3.217e-5           # m^4; assumed: same source (CHN60)
         mass_per_length_kg_per_m: 60.64      # kg/m; assumed: same source (CHN60)
-        loss_factor: 0.0                     # dimensionless; assumed: no rail damping (physics.md 12.1)
+        loss_factor: 0.0                     # dimensionless; assumed: no rail damping (docs/model.md, "Track parameters")
       support_spacing_m: 0.4284              # m; assumed: calibrated so that K0 gives 124.9 Hz (see calibration)
       elements_per_span: 7                   # count; assumed: paper's "16 DOFs per substructure" = 7 Hermite elements
       pad:
         k0_n_per_m: 1.6e7                    # N/m per rail seat; stated in paper (GJ-III pad, 16 kN/mm at 3-5 Hz)
         f0_hz: 4.0                           # Hz; assumed: midpoint of the paper's 3-5 Hz
         exponent: 0.131                      # dimensionless log-log slope; stated in paper (20 degC)
-        damping_model: viscous               # assumed: reproduces the paper's PSD magnitudes (physics.md 2.2)
+        damping_model: viscous               # assumed: reproduces the paper's PSD magnitudes (docs/model.md, "Pad damping models")
         viscous_damping_n_s_per_m: 5.0e4     # N*s/m per rail seat; assumed: typical Zhai-type value
         loss_factor: 0.0                     # dimensionless; not used by the viscous model
         valid_max_hz: 1000.0                 # Hz; stated in paper (pad measured up to 1000 Hz)
@@ -64,7 +64,7 @@ symtrack:
       contact_phase_fraction: 0.5            # wheel 1 at mid-span; assumed (paper does not say)
       sensor_offset_m: 0.0                   # m; rail output at wheel 1's contact; assumed
     modes:
-      spans: 40                              # assumed: physics.md 6.1 (paper: >= 200 DOFs)
+      spans: 40                              # assumed: docs/model.md, "Natural frequencies with frequency-dependent pads" (paper: >= 200 DOFs)
       elements_per_span: 4
       boundary: free_overhang                # assumed: half-span overhang beyond end supports
       count: 20                              # paper Fig. 7: first 20 modes

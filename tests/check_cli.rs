@@ -220,7 +220,7 @@ fn a_csv_record_is_judged_like_the_synthetic_passage_it_came_from() {
         assert_eq!(x["flag"], y["flag"]);
     }
     // The whole record (ramps and quiet included) reads low: that is why the passage
-    // interval must be given (physics.md §9.3).
+    // interval must be given (docs/model.md, "The fixed-vehicle, moving-irregularity model").
     let whole = run(&["--record", csv.to_str().unwrap(), "--json"]);
     let w: serde_json::Value = serde_json::from_slice(&whole.stdout).unwrap();
     let ratios: Vec<f64> = bands(&w)

@@ -17,7 +17,7 @@ fn uniform_mode_closed_form_and_fixed_point() {
     );
     assert!((fc - 124.9).abs() < 0.05, "{fc}");
     // The acceptance: f_const = 124.9 Hz, f0 = 4 Hz, k = 0.131 ⇒ 159 ± 1 Hz
-    // (physics.md §6.3 hand arithmetic gives 158.97 Hz).
+    // (docs/model.md, "The uniform mode in closed form" hand arithmetic gives 158.97 Hz).
     let fstar = uniform_fixed_point_hz(124.9, 4.0, 0.131);
     assert!((fstar - 159.0).abs() < 1.0, "{fstar}");
     assert!((fstar - 158.97).abs() < 0.01, "{fstar}");
@@ -37,7 +37,7 @@ fn finite_rail_fixed_point_reproduces_table_2() {
     let normal = natural_frequencies(&paper_track(PAPER_SPACING_M, false), &s).unwrap();
     let gen_ = natural_frequencies(&paper_track(PAPER_SPACING_M, true), &s).unwrap();
     // FE first mode is ≈0.1 % below the Rayleigh value (rail bends between supports);
-    // physics.md §14.6 asks within 0.2 %.
+    // acceptance 0.2 %, twice that expected gap.
     assert!((normal.constant_hz[0] / normal.uniform_mode_hz - 1.0).abs() < 2e-3);
     assert!(normal.constant_hz[0] < normal.uniform_mode_hz);
     // Paper Table 2: 158.7 Hz with K(f); prototype FE 158.66 (±0.1 Hz: the iteration's own

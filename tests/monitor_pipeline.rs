@@ -466,3 +466,29 @@ fn persistent_deviation_escalates_in_deviation_and_diagnostics() {
     assert!(r[2].report.persistent.iter().all(|p| p.flagged_in == 3));
     assert!(!r[2].report.persistent.is_empty() && r[3].report.persistent.is_empty());
 }
+
+/// `max_retained_results` bounds what the monitor keeps (the live node's memory) without
+/// changing anything it outputs: with a limit of 1 only the last passage is kept, equal to
+/// the last of an unbounded run, and the published outputs are identical.
+#[test]
+fn retained_results_are_bounded_without_changing_outputs() {
+    let loaded = paper();
+    let dir = tmp("retained");
+    let bag = dir.join("two.mcap");
+    write_demo_bag(&loaded.track_model(), &small_spec(&loaded), &bag).unwrap();
+    let mut all = monitor(&loaded, &["rail_z_1", "rail_z_2"]);
+    let out_all = replay(&bag, &mut all);
+    let mut cfg = loaded.monitor_config(vec!["rail_z_1".into(), "rail_z_2".into()]);
+    cfg.max_retained_results = Some(1);
+    let mut one =
+        Monitor::new(loaded.track_model(), loaded.params.monitoring.clone(), cfg).unwrap();
+    let out_one = replay(&bag, &mut one);
+    assert_eq!(all.results().len(), 2);
+    assert_eq!(one.results().len(), 1);
+    assert_eq!(
+        serde_json::to_string(&one.results()[0]).unwrap(),
+        serde_json::to_string(&all.results()[1]).unwrap()
+    );
+    assert_eq!(format!("{out_one:?}"), format!("{out_all:?}"));
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -38,7 +38,7 @@ fn rel(a: C64, b: C64) -> f64 {
     (a - b).norm() / b.norm()
 }
 
-/// physics.md §9.2 sign checks: immovable wheels on a rigid rail give P = −k_h r (a dip
+/// docs/model.md, "Coupling equations" sign checks: immovable wheels on a rigid rail give P = −k_h r (a dip
 /// unloads the wheel); an infinitely stiff contact makes the wheel follow the profile.
 #[test]
 fn sign_checks_on_a_rigid_rail() {
@@ -331,7 +331,7 @@ fn pem_matches_time_domain_monte_carlo() {
 }
 
 /// The condensed 4×4 solve used in production equals the 14×14 block system of
-/// physics.md §9.2 solved directly (round-off level, 0.5 Hz – 2 kHz).
+/// docs/model.md, "Coupling equations" solved directly (round-off level, 0.5 Hz – 2 kHz).
 #[test]
 fn condensed_solve_equals_block_system() {
     let m = model(

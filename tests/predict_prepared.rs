@@ -186,7 +186,7 @@ fn mismatched_preparation_falls_back_to_predict() {
 }
 
 /// Independent reference for the prepared path: the rail-sensor and wheelset PSDs at a
-/// few grid frequencies recomputed from the full 14×14 block system of physics.md §9.2
+/// few grid frequencies recomputed from the full 14×14 block system of docs/model.md, "Coupling equations"
 /// ([`CoupledModel::solve_block`], no condensation, no caching) with receptances from a
 /// model built at the passage speed. Tolerance 1e-8 relative on the PSD: the two solves
 /// differ only by round-off (tests/pem.rs bounds the amplitudes at 1e-9, PSD ≈ 2×).

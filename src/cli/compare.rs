@@ -1,4 +1,4 @@
-//! `symtrack compare`: the paper-reproduction table (physics.md §13) — each headline number
+//! `symtrack compare`: the paper-reproduction table (docs/model.md, "Reproduction of the headline results") — each headline number
 //! of the seed paper beside ours, generator off and on, printed as Markdown.
 
 use super::{CliError, CliResult, runtime};

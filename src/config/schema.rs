@@ -162,7 +162,7 @@ pub enum CalibrationMethod {
     None,
 }
 
-/// Record of how the track was calibrated to a target frequency (physics.md §12.3). The
+/// Record of how the track was calibrated to a target frequency (docs/model.md, "Calibration of the support spacing"). The
 /// derived value is recomputed on load and must agree to 0.1 %.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -1,4 +1,4 @@
-//! Linearised Hertz wheel–rail contact (physics.md §8): P = (δ/G)^{3/2} linearised about
+//! Linearised Hertz wheel–rail contact (docs/model.md, "Wheel-rail contact"): P = (δ/G)^{3/2} linearised about
 //! the static wheel load P0 gives k_h = (3/2) P0^{1/3} / G.
 
 /// Wheel tread profile, which sets Zhai's contact constant G(R).
@@ -28,7 +28,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn worked_values_of_physics_md_8() {
+    fn worked_values() {
         // k_h = 1.189e9 (conical) and 1.449e9 N/m (worn) at R = 0.42 m, P0 = 70 kN; given
         // to 4 significant figures, so ±0.05 %.
         let kc = hertz_stiffness(Tread::Conical, 0.42, 70e3);

@@ -1,4 +1,4 @@
-//! Finite-length finite-element track (banded complex solve), physics.md §5.2: the
+//! Finite-length finite-element track (banded complex solve), docs/model.md, "Finite-element track (cross-check)": the
 //! independent cross-check of the symplectic solver. Same rail, supports and Hermite mesh,
 //! but a plain finite rail of `n_spans` spans solved directly, so its only error against
 //! the infinite track is the reflection from its free ends, which decays with length.

@@ -255,7 +255,7 @@ mod tests {
     }
 
     #[test]
-    fn aar_grade5_test_values_of_physics_md_10_2() {
+    fn aar_grade5_test_values() {
         let irr = Irregularity {
             spectrum: Spectrum::Aar { grade: 5 },
             extrapolate: Extrapolate::Formula,
@@ -282,7 +282,7 @@ mod tests {
 
     #[test]
     fn aar_rms_over_valid_band() {
-        // physics.md: grade 1 37.6 mm, grade 5 15.6 mm, grade 6 6.3 mm (to 0.1 mm).
+        // docs/model.md: grade 1 37.6 mm, grade 5 15.6 mm, grade 6 6.3 mm (to 0.1 mm).
         for (grade, rms_mm) in [(1u8, 37.6), (5, 15.6), (6, 6.3)] {
             let s = Spectrum::Aar { grade };
             let (n0, n1): (f64, f64) = (1.0 / 304.8, 1.0 / 1.524);
@@ -321,7 +321,7 @@ mod tests {
                 "{n}"
             );
         }
-        // Segments continuous to ≈0.4 % at the breakpoints (stated in physics.md; 0.5 % bound).
+        // Segments continuous to ≈0.4 % at the breakpoints (stated in docs/model.md; 0.5 % bound).
         for (nb, _, _) in CHINESE_SEGMENTS.iter().take(3) {
             let lo = Spectrum::ChineseBallastless.spatial_psd_per_cycle(nb * (1.0 - 1e-9));
             let hi = Spectrum::ChineseBallastless.spatial_psd_per_cycle(nb * (1.0 + 1e-9));

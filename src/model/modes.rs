@@ -1,5 +1,5 @@
 //! Natural frequencies of a finite rail on discrete supports with the frequency-dependent
-//! pad stiffness, found by fixed-point iteration (physics.md §6).
+//! pad stiffness, found by fixed-point iteration (docs/model.md, "Natural frequencies with frequency-dependent pads").
 //!
 //! The undamped eigenproblem (K_FE + K·S) φ = ω² M φ is banded, so eigenvalue i is found
 //! by bisection on Sturm counts: the number of negative pivots of the banded LDLᵀ of
@@ -189,7 +189,7 @@ impl FiniteRail {
     }
 }
 
-/// Natural frequencies with constant K0 and with the K(f) fixed point (physics.md §6.2).
+/// Natural frequencies with constant K0 and with the K(f) fixed point (docs/model.md, "Natural frequencies with frequency-dependent pads").
 pub fn natural_frequencies(track: &Track, s: &ModeSettings) -> Result<ModesResult, ModesError> {
     let rail = FiniteRail::new(track, s);
     if rail.dof_count() < s.count {

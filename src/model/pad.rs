@@ -1,4 +1,4 @@
-//! Rail pad (fastener) stiffness and damping per rail seat, physics.md §2.
+//! Rail pad (fastener) stiffness and damping per rail seat, docs/model.md, "Rail pad".
 //!
 //! Storage stiffness follows the log–log law `K(f) = K0 · (max(f, f0)/f0)^k`, clamped at
 //! `K0` below `f0` so that the static stiffness stays finite. Damping turns it into the
@@ -266,7 +266,7 @@ pub fn storage_law(k0_n_per_m: f64, f0_hz: f64, exponent: f64, freq_hz: f64) -> 
 }
 
 /// Sleeper (mass per rail seat) on a foundation spring–dashpot, condensed in series with
-/// the pad: `k_eff = k_s (k_b − ω²M_s) / (k_s + k_b − ω²M_s)` (physics.md §2.4).
+/// the pad: `k_eff = k_s (k_b − ω²M_s) / (k_s + k_b − ω²M_s)` (docs/model.md, "Sleeper layer").
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SleeperLayer {
     /// Sleeper mass carried by one rail seat (kg).
@@ -307,7 +307,7 @@ mod tests {
     }
 
     #[test]
-    fn power_law_checks_of_physics_md_14() {
+    fn power_law_checks() {
         let p = gj3();
         assert_eq!(p.storage_stiffness(2.0), 1.6e7, "clamped below f0");
         assert_eq!(p.storage_stiffness(4.0), 1.6e7);
@@ -328,7 +328,7 @@ mod tests {
             ..gj3()
         };
         let kc = causal.complex_stiffness(100.0);
-        // tan(0.131π/2) = 0.2087 (physics.md §2.2).
+        // tan(0.131π/2) = 0.2087 (docs/model.md, "Pad damping models").
         assert!((kc.im / kc.re - 0.2087).abs() < 1e-4);
     }
 

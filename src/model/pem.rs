@@ -1,4 +1,4 @@
-//! Coupled vehicle–track pseudo-excitation solve (physics.md §9).
+//! Coupled vehicle–track pseudo-excitation solve (docs/model.md, "Coupled pseudo-excitation solve").
 //!
 //! The vehicle stands still over the track while the irregularity is drawn under the
 //! wheels at speed v, so each wheel sees the same random profile delayed by t_j. For a

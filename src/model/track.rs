@@ -1,5 +1,5 @@
 //! Rail, supports and the Hermite beam element shared by both track solvers
-//! (physics.md §3). DOFs per node are `[z, θ̂]` with the scaled rotation θ̂ = l_ref·θ
+//! (docs/model.md, "Rail and generator"). DOFs per node are `[z, θ̂]` with the scaled rotation θ̂ = l_ref·θ
 //! (l_ref = support spacing), which keeps z- and θ-blocks of similar size (§4.8).
 
 use super::linalg::{C64, M2, TwoPort};
@@ -214,7 +214,7 @@ mod tests {
     }
 
     #[test]
-    fn characteristic_frequencies_of_physics_md_5_3() {
+    fn characteristic_frequencies() {
         let track = |l: f64, dm: f64| Track {
             rail: Rail {
                 youngs_modulus_pa: 2.059e11,

@@ -1,4 +1,4 @@
-//! 10-DOF vertical vehicle per rail (physics.md §7): car body bounce/pitch, two bogies
+//! 10-DOF vertical vehicle per rail (docs/model.md, "Vehicle"): car body bounce/pitch, two bogies
 //! bounce/pitch, four wheels. z positive down, pitch positive nose down.
 
 use super::lanes::{Cx, Mask, Mat2, Real};
@@ -77,7 +77,7 @@ impl Vehicle {
             v
         };
         use dof::*;
-        // Deflections (positive = compression), physics.md §7.3; bool = secondary.
+        // Deflections (positive = compression), docs/model.md, "Mass, stiffness and damping matrices"; bool = secondary.
         [
             (
                 d(&[(CAR_BOUNCE, 1.0), (CAR_PITCH, lc), (BOGIE1_BOUNCE, -1.0)]),
@@ -303,7 +303,7 @@ mod tests {
     }
 
     #[test]
-    fn stiffness_matrix_matches_the_typed_table_of_physics_md_7_3() {
+    fn stiffness_matrix_matches_the_typed_table() {
         let v = Vehicle::from_full(&metro_full());
         let (k, _, _) = v.matrices();
         let (ks, kp, lc, lt) = (0.35e6, 1.5e6, 6.3, 1.1);
@@ -337,7 +337,7 @@ mod tests {
     }
 
     #[test]
-    fn clamped_wheel_frequencies_match_physics_md_7_4() {
+    fn clamped_wheel_frequencies_match() {
         // Sanity values with wheels clamped: body 0.91/0.95 Hz, bogies 7.5 and 9.6 Hz.
         let v = Vehicle::from_full(&metro_full());
         let (k, _, m) = v.matrices();
@@ -352,7 +352,7 @@ mod tests {
             .map(|l| l.sqrt() / (2.0 * std::f64::consts::PI))
             .collect();
         f.sort_by(f64::total_cmp);
-        // Stated to 2 significant figures in physics.md, so ±0.01 / ±0.1 Hz.
+        // Stated to 2 significant figures in docs/model.md, so ±0.01 / ±0.1 Hz.
         assert!(
             (f[0] - 0.91).abs() < 0.01 && (f[1] - 0.95).abs() < 0.01,
             "{f:?}"
@@ -415,7 +415,7 @@ mod tests {
                 && (t[2] - 12.6 / 20.0).abs() < 1e-12
                 && (t[3] - 14.8 / 20.0).abs() < 1e-12
         );
-        // Full vehicle 38 t + 2×3 t + 4×1.5 t = 50 t ⇒ 61.3 kN per wheel (physics.md §12.2).
+        // Full vehicle 38 t + 2×3 t + 4×1.5 t = 50 t ⇒ 61.3 kN per wheel (docs/model.md, "Vehicle and operating parameters").
         assert!((Vehicle::from_full(&v).static_wheel_load_n() - 61.3e3).abs() < 50.0);
     }
 }

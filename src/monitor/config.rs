@@ -65,6 +65,11 @@ pub struct MonitorConfig {
     pub limits: InputLimits,
     /// How measured spectra are compared with the prediction (model band, noise floor).
     pub comparison: ComparisonConfig,
+    /// How many evaluated passages [`Monitor::results`](super::Monitor::results) keeps, the
+    /// oldest dropped first; `None` keeps all (replay, which reports them all). Each result
+    /// holds the measured and predicted spectra of every sensor (≈ 0.4 MiB for 8 sensors at
+    /// 25.6 kHz), so a long-running consumer such as the live node bounds it.
+    pub max_retained_results: Option<usize>,
 }
 
 impl MonitorConfig {
@@ -107,6 +112,7 @@ impl MonitorConfig {
                 noise_floor_psd: pipeline.noise_floor_psd,
                 max_noise_fraction: pipeline.max_noise_fraction,
             },
+            max_retained_results: None,
         }
     }
 }

@@ -500,6 +500,10 @@ impl Monitor {
             predicted_freq_hz: p.freq,
             predicted_psd: p.psd,
         });
+        if let Some(max) = self.cfg.max_retained_results {
+            let excess = self.results.len().saturating_sub(max);
+            self.results.drain(..excess);
+        }
         out.push(Output::Diagnostics(self.diagnostics()));
     }
 

@@ -29,6 +29,9 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 use tokio::sync::mpsc;
 
+/// Evaluated passages the node's monitor keeps (see `MonitorConfig::max_retained_results`).
+const RETAINED_RESULTS: usize = 4;
+
 /// Logs on `/rosout` and records the same `rcl_interfaces/Log` (the node records what it says).
 macro_rules! say {
     ($node:expr, $rec:expr, $lvl:expr, $($arg:tt)+) => {{
@@ -295,7 +298,10 @@ pub async fn run(opts: NodeRunOptions) -> Result<NodeReport, NodeError> {
         ));
     }
     let spectra = loaded.params.monitoring.clone();
-    let mcfg = loaded.monitor_config(sensors.clone());
+    let mut mcfg = loaded.monitor_config(sensors.clone());
+    // The node publishes each result as it is made and never reads them back: keep only the
+    // latest few, so memory does not grow with the number of passages (docs/robustness.md).
+    mcfg.max_retained_results = Some(RETAINED_RESULTS);
     let params = crate::node::params::ros_parameters(&loaded.params);
     let monitor = Monitor::new(loaded.track_model(), spectra, mcfg)?;
     let mut pipeline = Pipeline::new(monitor, nc.pipeline.tick_s, &nc.imu_sensors())?;

@@ -9,7 +9,7 @@ use crate::model::irregularity::Spectrum;
 use crate::model::track::Generator;
 use crate::predict::EngineInputs;
 
-/// The paper's rail-borne generator (Δm = 15 kg/m, ΔI = 145.4 cm⁴, physics.md §3.2), used
+/// The paper's rail-borne generator (Δm = 15 kg/m, ΔI = 145.4 cm⁴, docs/model.md, "Rail-borne generator"), used
 /// by [`FaultPreset::GeneratorAdded`] when no configured generator is given.
 pub const PAPER_GENERATOR: Generator = Generator {
     added_mass_kg_per_m: 15.0,

@@ -23,7 +23,7 @@
 //! one-sided PSD interpolated log–log from a fine prediction grid ([`ModelSpectrum`]); the
 //! inverse FFT gives a stationary Gaussian process with exactly that PSD (DC and Nyquist
 //! bins are zero). Consequently the record contains nothing the frequency-domain model does
-//! not (physics.md §9.3): no sleeper-passing lines `v/l` and harmonics (parametric
+//! not (docs/model.md, "The fixed-vehicle, moving-irregularity model"): no sleeper-passing lines `v/l` and harmonics (parametric
 //! excitation), no moving-load/Doppler effects, no contact non-linearity or loss of
 //! contact, no wheel-by-wheel pass-by transient, no wheel flats or rail defects. Content
 //! below [`SYNTHESIS_FMIN_HZ`] is omitted (AC-coupled accelerometers; the predicted rail
@@ -40,7 +40,7 @@
 //! (noise only), the train approaching, the vehicles over the sensor, the train leaving,
 //! quiet. The model's output is the stationary response under the vehicle, so the
 //! comparison must use only the interval when the vehicle is over the sensor
-//! (physics.md §9.3 item 4). [`PassageEnvelope`] makes that explicit: amplitude gain 0 for
+//! (docs/model.md, "The fixed-vehicle, moving-irregularity model" item 4). [`PassageEnvelope`] makes that explicit: amplitude gain 0 for
 //! `quiet_s`, a raised-cosine ramp 0 → 1 over `ramp_s`, a plateau of 1 for `duration_s` —
 //! the **passage interval** [`PassageInterval`] — then the mirror image. The model part of
 //! the record is `gain(t) · s(t)`; the noise floor and the hum are present throughout (they

@@ -4,7 +4,7 @@
 //! Mid-band frequencies are the *exact* base-10 values
 //! (`f_m = 1000·10^(x/10)` Hz for one-third octaves, `f_m = 1000·10^(3x/10)` Hz
 //! for octaves, `x` integer); band edges are `f_m·10^(∓1/20)` and
-//! `f_m·10^(∓3/20)` respectively (physics.md §11.4). Exact values are used for
+//! `f_m·10^(∓3/20)` respectively (docs/model.md, "One-third-octave bands"). Exact values are used for
 //! all computation; the nominal values ("1.25", "31.5", "1k", …) are only used
 //! for labels.
 
@@ -235,7 +235,7 @@ mod tests {
 
     #[test]
     fn exact_centres_match_iec_table() {
-        // physics.md §11.4: exact 1.000, 1.259, 1.585, 1.995, 2.512, 3.162, 3.981,
+        // docs/model.md, "One-third-octave bands": exact 1.000, 1.259, 1.585, 1.995, 2.512, 3.162, 3.981,
         // 5.012, 6.310, 7.943, 10.00 (given to 4 significant digits, hence 5e-4 abs).
         let exact = [
             1.000, 1.259, 1.585, 1.995, 2.512, 3.162, 3.981, 5.012, 6.310, 7.943, 10.00,

@@ -1,4 +1,4 @@
-//! Chi-square confidence intervals for PSD estimates (physics.md §11.3).
+//! Chi-square confidence intervals for PSD estimates (docs/model.md, "Chi-square bounds").
 //!
 //! A PSD estimate `Ŝ` with `ν` equivalent degrees of freedom satisfies
 //! `ν Ŝ / S ~ χ²_ν` (approximately; `ν` need not be an integer). The two-sided
@@ -79,7 +79,7 @@ mod tests {
 
     #[test]
     fn physics_table_90_percent() {
-        // physics.md §11.3 gives the factors to 3 decimals: tolerance 6e-4.
+        // docs/model.md, "Chi-square bounds" gives the factors to 3 decimals: tolerance 6e-4.
         let cases = [
             (10.0, 0.546, 2.538),
             (20.0, 0.637, 1.843),

@@ -1,4 +1,4 @@
-//! Judging measured band spectra against predicted ones (physics.md §11.5).
+//! Judging measured band spectra against predicted ones (docs/model.md, "Deviation rule").
 //!
 //! Per channel and band `b`: `R_b = P_meas / P_pred`, `R_dB = 10 log10 R_b`.
 //! If the prediction were exact, `ν_b R_b ~ χ²_{ν_b}`. The band is accepted

@@ -1,4 +1,4 @@
-//! Equivalent degrees of freedom (EDOF) of Welch estimates (physics.md §11.2).
+//! Equivalent degrees of freedom (EDOF) of Welch estimates (docs/model.md, "Equivalent degrees of freedom").
 //!
 //! For a locally flat spectrum, a Welch bin averaged over `K` segments of one
 //! contiguous run has (Welch 1967)
@@ -21,7 +21,7 @@
 //! apart in segments `j` hops apart. The quadratic form `Σ_{k,l} c_k c_l C_j(k−l)`
 //! is summed directly for narrow bands and evaluated as a circulant form with
 //! FFTs for wide ones. This exact value replaces the rule of thumb
-//! `ν_b ≈ ν·n_bins/2` of physics.md §11.4 ([`band_edof_rule_of_thumb`]), which
+//! `ν_b ≈ ν·n_bins/2` of docs/model.md, "One-third-octave bands" ([`band_edof_rule_of_thumb`]), which
 //! for Hann 50 % bands of 5–50 whole bins the rule is conservative by 1–12 %
 //! (exact/(ν·n_bins) = 0.561, 0.529, 0.514, 0.506 for 5, 10, 20, 50 bins).
 //! Band estimates floor the exact value at the bin EDOF `ν`. The correlation between a bin
@@ -88,7 +88,7 @@ pub fn hann50_edof(k: usize) -> f64 {
     36.0 * k * k / (19.0 * k - 1.0)
 }
 
-/// Rule-of-thumb band EDOF for Hann with 50 % overlap (physics.md §11.4):
+/// Rule-of-thumb band EDOF for Hann with 50 % overlap (docs/model.md, "One-third-octave bands"):
 /// `max(ν · n_bins / 2, ν)`. Kept for reference and comparison;
 /// [`BandEdofModel`] gives the exact value for a flat spectrum.
 pub fn band_edof_rule_of_thumb(bin_edof: f64, n_bins: f64) -> f64 {
@@ -238,7 +238,7 @@ mod tests {
             let nu = welch_edof(&rho, &[k]);
             assert!((nu - hann50_edof(k)).abs() < 1e-12 * nu, "K={k}");
         }
-        // physics.md §11.2 check value: K = 40 → 75.9.
+        // docs/model.md, "Equivalent degrees of freedom" check value: K = 40 → 75.9.
         assert!((hann50_edof(40) - 75.9).abs() < 0.05);
         // No overlap: ν = 2K for any window.
         assert!(overlap_correlation(&w, 256).is_empty());
@@ -301,7 +301,7 @@ mod tests {
 
     #[test]
     fn rule_of_thumb_brackets_exact_hann50() {
-        // physics.md §11.4: exact/(ν·n_bins) is 0.46–0.57 for n_bins = 5–50 in
+        // docs/model.md, "One-third-octave bands": exact/(ν·n_bins) is 0.46–0.57 for n_bins = 5–50 in
         // the prototype; here 0.561 … 0.506 (printed), so [0.50, 0.57] must hold.
         let w = WindowKind::Hann.samples(512);
         let model = BandEdofModel::new(&w, 256).unwrap();

@@ -1,4 +1,4 @@
-//! Measurement statistics for wayside accelerometer records (physics.md §11).
+//! Measurement statistics for wayside accelerometer records (docs/model.md, "Measurement side").
 //!
 //! Pure computation: no I/O, no ROS. The pieces, in the order a passage is
 //! processed:

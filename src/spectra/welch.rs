@@ -1,4 +1,4 @@
-//! Welch PSD estimate (physics.md §11.1), with exactly the scaling of
+//! Welch PSD estimate (docs/model.md, "Welch estimate"), with exactly the scaling of
 //! `scipy.signal.welch(x, fs, window, nperseg, noverlap, detrend, scaling="density")`.
 //!
 //! Per segment of `N` samples: detrend, multiply by the window `w`, DFT `X_k`,

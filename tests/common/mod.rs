@@ -1,4 +1,4 @@
-//! Parameter sets shared by the integration tests (physics.md §12 reconstruction set).
+//! Parameter sets shared by the integration tests (docs/model.md, "Paper-reconstruction parameter set" reconstruction set).
 #![allow(dead_code)]
 
 use symtrack::model::irregularity::{Extrapolate, Irregularity, Spectrum};

@@ -304,7 +304,7 @@ mod tests {
     }
 
     #[test]
-    fn regression_values_of_physics_md_5_1() {
+    fn regression_values() {
         // Discrete columns of the §5.1 table (prototype, l = 0.6 m, n_e = 8, c = 5e4);
         // the table is printed to 4 decimals in nm/N, so compare to 1e-4 nm/N (+ rounding).
         let t = track(0.6, 5e4, 0.0);
@@ -330,7 +330,7 @@ mod tests {
     }
 
     #[test]
-    fn invariants_of_physics_md_4_9_over_a_sweep() {
+    fn invariants_over_a_sweep() {
         for (l, c, eta, model) in [
             (0.6, 5e4, 0.0, SpanModel::Elements),
             (0.4284, 5e4, 0.0, SpanModel::Elements),
@@ -343,8 +343,8 @@ mod tests {
         ] {
             let t = track_with(l, c, eta, model);
             let it = InfiniteTrack::new(&t, &[0.13, 0.13 - 2.2, 0.13 - 12.6, 0.13 - 14.8, 0.05]);
-            // physics.md §4.9 asks 1e-10 of a damped track. Undamped pads leave the rail-bounce
-            // (uniform translation) cut-on with only the 1e-8 limiting absorption — rail loss
+            // 1e-10 for a damped track (docs/model.md, "Invariants checked by the tests").
+            // Undamped pads leave the rail-bounce (uniform translation) cut-on with only the 1e-8 limiting absorption — rail loss
             // η_r acts on bending alone — so there the chain solve has a condition number ~1e8
             // and round-off alone is ~1e8·ε ≈ 2e-8 (also for the Riccati and mirror checks,
             // whose doubling then needs ~34 steps).
