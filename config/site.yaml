@@ -110,10 +110,6 @@ symtrack:
         max_file_bytes: 268435456            # bytes; rotate after this size (256 MiB, the default; 0 = never)
         max_file_duration_s: 900.0           # s; rotate every 15 min (the default; 0 = never)
         flush_interval_s: 2.0                # s; a crash loses at most this much
-      queues:
-        ingress_messages: 20000              # count; received, not yet processed (full: dropped, counted)
-        ingress_bytes: 67108864              # bytes; their payload (64 MiB)
-        recorder_bytes: 268435456            # bytes; waiting for the disk (256 MiB; full: not recorded, counted)
     wayside:                                 # fixed rail sensors for the pass-by prediction (predict --wayside ID)
       sensors:
         rail_z_1: {chainage_m: 1234.5, span_fraction: 0.5, sample_rate_hz: 12800.0, lead_m: 4.0, trail_m: 4.0}   # mid-span
