@@ -98,7 +98,10 @@ impl LoadedParams {
             }),
             spacing_m: t.support_spacing_m,
             elements_per_span: t.elements_per_span,
-            span_model: crate::model::track::SpanModel::Elements,
+            span_model: match t.span_model {
+                SpanModelKind::Elements => crate::model::track::SpanModel::Elements,
+                SpanModelKind::Exact => crate::model::track::SpanModel::Exact,
+            },
             pad: Pad {
                 k0_n_per_m: t.pad.k0_n_per_m,
                 f0_hz: t.pad.f0_hz,

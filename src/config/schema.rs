@@ -52,6 +52,11 @@ pub struct TrackConfig {
     /// Hermite elements per span (default 7 = the paper's 16 DOFs per substructure).
     #[serde(default = "default_elements")]
     pub elements_per_span: usize,
+    /// How the infinite-track solver represents the rail within a span: `elements` (chains of
+    /// `elements_per_span` Hermite elements, the paper's substructure; default) or `exact`
+    /// (closed-form Euler–Bernoulli span, the elements' converged limit, ≈ 2.5× faster).
+    #[serde(default)]
+    pub span_model: SpanModelKind,
     pub pad: PadConfig,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sleeper: Option<SleeperConfig>,
@@ -62,6 +67,15 @@ pub struct TrackConfig {
 
 fn default_elements() -> usize {
     7
+}
+
+/// Rail representation within a span (see [`TrackConfig::span_model`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SpanModelKind {
+    #[default]
+    Elements,
+    Exact,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -149,3 +149,42 @@ fn table_spectrum_loads_wavelength_csv_and_rejects_bad_rows() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `track.span_model` selects the rail representation within a span (default: the paper's
+/// element chain), and the exact span agrees with the 7-element chain on the paper set: every
+/// PSD within 1e-3 relative over 1–1200 Hz. The two are independent discretisations of the
+/// same beam (closed-form dynamic stiffness vs Hermite elements); the element chain's error
+/// at 1.2 kHz with 61 mm elements is expected below 1e-3 (measured worst 5.3e-4, car body
+/// bounce; rail 4.3e-5).
+#[test]
+fn span_model_is_selectable_and_exact_spans_agree_with_the_element_chain() {
+    use crate::model::track::SpanModel;
+    use crate::predict::{FrequencyGrid, predict};
+    let el = load_str(&paper(), &[], Path::new(".")).unwrap().build(None);
+    let o = vec!["track.span_model=exact".to_string()];
+    let ex = load_str(&paper(), &o, Path::new(".")).unwrap().build(None);
+    assert_eq!(el.track.span_model, SpanModel::Elements);
+    assert_eq!(ex.track.span_model, SpanModel::Exact);
+    let grid = FrequencyGrid {
+        fmin_hz: 1.0,
+        fmax_hz: 1200.0,
+        points: 400,
+        log: true,
+    };
+    let a = predict(&el, el.speed_mps, &grid, 2000.0).unwrap();
+    let b = predict(&ex, ex.speed_mps, &grid, 2000.0).unwrap();
+    for (name, x) in &a.psd.0 {
+        let y = b.psd.get(name).unwrap();
+        let worst = x
+            .iter()
+            .zip(y)
+            .map(|(u, v)| (u / v - 1.0).abs())
+            .fold(0.0, f64::max);
+        assert!(worst < 1e-3, "{name}: {worst:e}");
+    }
+    assert!(
+        err(&["track.span_model=spectral"])
+            .to_string()
+            .contains("track.span_model")
+    );
+}
