@@ -35,6 +35,10 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static ALLOC: Counting = Counting;
 
+/// The counter is process-wide, so the tests of this file run one at a time: another test's
+/// allocations would otherwise count in the measured peak.
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 /// Peak heap (bytes above the level at the start) while `f` runs.
 fn peak_of<T>(f: impl FnOnce() -> T) -> (T, usize) {
     let base = CURRENT.load(Ordering::Relaxed);
@@ -90,6 +94,7 @@ fn big_bag(dir: &Path, copies: u64, finished: bool) -> (std::path::PathBuf, u64)
 /// of chunk sizes and allocator growth steps).
 #[test]
 fn reading_and_recovering_need_memory_for_a_chunk_not_for_the_file() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let dir =
         Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("bag-memory-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
@@ -165,6 +170,7 @@ fn zstd_raw(content: &[u8]) -> Vec<u8> {
 /// check it reserved the 200 MiB the record claims).
 #[test]
 fn a_few_hostile_bytes_cannot_make_the_reader_reserve_the_record_limit() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let mut inner = vec![mcap::records::op::MESSAGE];
     inner.extend((200u64 << 20).to_le_bytes());
     inner.extend([0u8; 22]);
