@@ -1,8 +1,8 @@
 //! Engine benchmarks (figures in BENCHMARKS.md, Engine section), paper parameter set:
 //! - full prediction, 4096 log-spaced frequencies 0.5–2000 Hz, all outputs, peaks and
 //!   bands (target ≤ 2 ms on one core); the same from a prepared track (per-speed part
-//!   only, target ≤ 0.5 ms), and the preparation itself — for exact spans (the default
-//!   span model) and for the paper's 7-element spans;
+//!   only, target ≤ 0.5 ms), and the preparation itself — for exact spans and for the
+//!   paper's 7-element spans (what config/paper.yaml builds);
 //! - receptance of the 4 contacts + sensor over the same grid, symplectic vs a
 //!   finite-element rail just long enough for ≤ 1 % agreement (target ratio ≥ 100×);
 //! - natural frequencies, 20 modes with the fixed-point iteration (target ≤ 5 ms);
