@@ -6,7 +6,7 @@ use std::fmt::Write;
 use std::path::Path;
 use symtrack::config;
 use symtrack::model::modes::natural_frequencies;
-use symtrack::predict::{FrequencyGrid, Prediction, predict};
+use symtrack::predict::Prediction;
 
 struct Row {
     id: &'static str,
@@ -35,16 +35,8 @@ pub fn run(params: &Path, set: &[String], json: bool) -> CliResult<()> {
         natural_frequencies(&ioff.track, &ioff.modes).map_err(runtime("natural frequencies"))?;
     let m_on =
         natural_frequencies(&ion.track, &ion.modes).map_err(runtime("natural frequencies"))?;
-    let a = &off.params.analysis;
-    let grid = FrequencyGrid {
-        fmin_hz: a.fmin_hz,
-        fmax_hz: a.fmax_hz,
-        points: a.points,
-        log: a.spacing == config::GridSpacing::Log,
-    };
-    let valid = off.params.track.pad.valid_max_hz;
-    let p_off = predict(&ioff, ioff.speed_mps, &grid, valid).map_err(runtime("prediction"))?;
-    let p_on = predict(&ion, ion.speed_mps, &grid, valid).map_err(runtime("prediction"))?;
+    let p_off = off.predict().map_err(runtime("prediction"))?;
+    let p_on = on.predict().map_err(runtime("prediction"))?;
     let rows = rows(&m_off, &m_on, &p_off, &p_on);
     if json {
         let v: Vec<_> = rows

@@ -21,7 +21,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use symtrack::config::{self, ConfigError, LoadedParams};
 use symtrack::model::modes::natural_frequencies;
-use symtrack::predict::{FrequencyGrid, Prediction, RESPONSES, predict};
+use symtrack::predict::{Prediction, RESPONSES};
 
 #[derive(Parser, Debug)]
 #[command(
@@ -309,22 +309,9 @@ fn predict_overrides(a: &PredictArgs) -> Vec<String> {
 
 /// Loads, validates and runs one prediction with the given overrides.
 fn run_prediction(p: &ParamArgs, overrides: &[String]) -> CliResult<Prediction> {
-    let loaded = load(p, overrides)?;
-    let inputs = loaded.build(None);
-    let a = &loaded.params.analysis;
-    let grid = FrequencyGrid {
-        fmin_hz: a.fmin_hz,
-        fmax_hz: a.fmax_hz,
-        points: a.points,
-        log: a.spacing == config::GridSpacing::Log,
-    };
-    predict(
-        &inputs,
-        inputs.speed_mps,
-        &grid,
-        loaded.params.track.pad.valid_max_hz,
-    )
-    .map_err(runtime("prediction failed"))
+    load(p, overrides)?
+        .predict()
+        .map_err(runtime("prediction failed"))
 }
 
 fn cmd_predict(a: PredictArgs) -> CliResult<()> {

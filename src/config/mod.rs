@@ -10,6 +10,7 @@
 //! Files: [`schema`] (the keys and defaults), `validate`, `overrides`, [`csv`] (table files),
 //! `build`, `node` (the `node:` section), `error`.
 
+mod analysis;
 mod build;
 pub mod csv;
 mod error;
