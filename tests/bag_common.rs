@@ -212,20 +212,7 @@ pub fn json_eq(expected: &Value, actual: &Value, at: &str) -> Result<(), String>
 /// Decodes CDR data of one of the recorded types into its Rust struct and returns the struct
 /// as JSON (field names = .msg names).
 pub fn decode_json(type_name: &str, cdr: &[u8]) -> Result<Value, String> {
-    fn j<M: RosMessage>(cdr: &[u8]) -> Result<Value, String> {
-        let m = M::from_cdr(cdr).map_err(|e| e.to_string())?;
-        serde_json::to_value(m).map_err(|e| e.to_string())
-    }
-    match type_name {
-        AccelerationBlock::TYPE_NAME => j::<AccelerationBlock>(cdr),
-        Imu::TYPE_NAME => j::<Imu>(cdr),
-        TrainPassage::TYPE_NAME => j::<TrainPassage>(cdr),
-        TrackState::TYPE_NAME => j::<TrackState>(cdr),
-        PsdBands::TYPE_NAME => j::<PsdBands>(cdr),
-        SpectrumDeviation::TYPE_NAME => j::<SpectrumDeviation>(cdr),
-        DiagnosticArray::TYPE_NAME => j::<DiagnosticArray>(cdr),
-        other => Err(format!("no Rust type for {other}")),
-    }
+    symtrack::msgs::decode_json(type_name, cdr).map_err(|e| e.to_string())
 }
 
 /// Re-encodes CDR data through the Rust struct (to compare bytes with the original).

@@ -10,9 +10,11 @@
 //! * [`cdr`]: encapsulated CDR (XCDR1) as ROS 2 sends it and rosbag2 stores it;
 //! * [`schema`]: `ros2msg` schema texts with their dependencies, as rosbag2 writes them;
 //! * [`qos`]: QoS profiles as plain data and rosbag2's `offered_qos_profiles` metadata;
-//! * [`msgdef`]: a `.msg` parser.
+//! * [`msgdef`]: a `.msg` parser;
+//! * [`dynamic`]: decoding by type name at run time into JSON (generic bag readers).
 
 pub mod cdr;
+pub mod dynamic;
 mod error;
 pub mod message;
 pub mod msgdef;
@@ -22,6 +24,7 @@ pub mod schema;
 pub mod types;
 
 pub use cdr::{from_cdr, to_cdr_le};
+pub use dynamic::decode_json;
 pub use error::MsgError;
 pub use message::{ConstInfo, FieldInfo, RosMessage, RosType};
 pub use qos::{QosProfile, offered_qos_yaml, parse_offered_qos_yaml};
