@@ -47,6 +47,10 @@ fn overrides() -> Vec<String> {
         // Reliable sensor data: outputs are compared with the library bit for bit, so no block
         // may be lost (best-effort delivery is exercised by the replay --rate test below).
         "node.qos.sensor_data.reliability=reliable".into(),
+        // The scenario's records are drawn from the vehicle-frame spectrum (DemoSpec): judge
+        // them in that frame, not as the fixed wayside sensors site.yaml configures.
+        "wayside.sensors.rail_z_1.frame=vehicle".into(),
+        "wayside.sensors.rail_z_2.frame=vehicle".into(),
     ]
 }
 

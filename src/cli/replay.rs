@@ -171,6 +171,11 @@ pub fn run(a: ReplayArgs) -> CliResult<()> {
     let spectra = loaded.params.monitoring.clone();
     let node = loaded.params.node.clone();
     let cfg = loaded.monitor_config(sensors);
+    // Which prediction each sensor is judged with: fixed wayside sensors (wayside.sensors)
+    // get the pass-by prediction, the others the vehicle-frame one; say so for the latter.
+    for w in loaded.frame_warnings(&cfg.sensors) {
+        eprintln!("warning: {w}");
+    }
     let monitor = Monitor::new(loaded.track_model(), spectra, cfg).map_err(monitor_error)?;
     let tick_s = a.tick_s.unwrap_or(node.pipeline.tick_s);
     let mut pipeline =

@@ -1,6 +1,7 @@
 //! A validated parameter set → the typed inputs of the layers below: the engine inputs of
 //! `predict`, the monitor's track model and settings.
 
+use super::wayside::SensorFrame;
 use super::{LoadedParams, schema::*};
 use crate::model::contact::{Tread, hertz_stiffness};
 use crate::model::irregularity::{Extrapolate, Irregularity, Spectrum};
@@ -9,8 +10,9 @@ use crate::model::pad::{Pad, PadDamping, PadTemperatureTable, SleeperLayer};
 use crate::model::pem::TrackMethod;
 use crate::model::track::{Generator, Rail, Track};
 use crate::model::vehicle::Vehicle;
-use crate::monitor::{ComparisonConfig, MonitorConfig, TrackModel};
+use crate::monitor::{ComparisonConfig, MonitorConfig, TrackModel, WaysideSetup};
 use crate::predict::EngineInputs;
+use crate::predict::wayside::PassageInterval;
 
 impl LoadedParams {
     /// What the monitor predicts with: the engine inputs as configured, and the generator a
@@ -39,15 +41,61 @@ impl LoadedParams {
         }
     }
 
-    /// The monitor's settings from `node.pipeline` for `sensors`.
+    /// The monitor's settings from `node.pipeline` for `sensors`. Every sensor of `sensors`
+    /// configured under `wayside.sensors` (with the default `frame: wayside`) is judged with
+    /// the pass-by prediction of a fixed rail sensor; the others with the vehicle-frame
+    /// response `node.pipeline.output` ([`LoadedParams::frame_warnings`] says which).
     pub fn monitor_config(&self, sensors: Vec<String>) -> MonitorConfig {
         let a = &self.params.analysis;
-        MonitorConfig::from_pipeline(
+        let w = &self.params.wayside;
+        let mut cfg = MonitorConfig::from_pipeline(
             sensors,
             &self.params.node.pipeline,
             self.params.track.pad.valid_max_hz,
             (a.fmin_hz, a.fmax_hz),
-        )
+        );
+        cfg.wayside_table = w.sensor_settings();
+        cfg.wayside_grid = crate::predict::FrequencyGrid {
+            fmin_hz: a.fmin_hz,
+            fmax_hz: a.fmax_hz,
+            points: a.points,
+            log: a.spacing == GridSpacing::Log,
+        };
+        for id in &cfg.sensors {
+            let Some(c) = w
+                .sensors
+                .get(id)
+                .filter(|c| c.frame == SensorFrame::Wayside)
+            else {
+                continue;
+            };
+            let Some(sensor) = w.sensor(id) else { continue };
+            cfg.wayside.insert(
+                id.clone(),
+                WaysideSetup {
+                    sensor,
+                    sample_rate_hz: c.sample_rate_hz,
+                    interval: PassageInterval {
+                        lead_m: c.lead_m,
+                        trail_m: c.trail_m,
+                    },
+                    time_samples_per_span: w.time_samples_per_span,
+                    parametric: w.parametric,
+                },
+            );
+        }
+        cfg
+    }
+
+    /// One warning per sensor of `sensors` the monitor judges with the vehicle-frame
+    /// response rather than as a fixed wayside sensor (not under `wayside.sensors`, or
+    /// `frame: vehicle`), saying the rule.
+    pub fn frame_warnings(&self, sensors: &[String]) -> Vec<String> {
+        let output = &self.params.node.pipeline.output;
+        sensors
+            .iter()
+            .filter_map(|id| self.params.wayside.vehicle_frame_note(id, output))
+            .collect()
     }
 
     /// Physics inputs; `generator` overrides `track.generator.enabled` when given.

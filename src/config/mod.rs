@@ -24,7 +24,7 @@ pub use error::ConfigError;
 pub use node::*;
 pub use overrides::apply_override;
 pub use schema::*;
-pub use wayside::{WaysideConfig, WaysideSensorConfig};
+pub use wayside::{SensorFrame, WaysideConfig, WaysideSensorConfig};
 
 use csv::read_irregularity_table;
 use serde_norway::Value;

@@ -26,6 +26,23 @@ pub struct WaysideSensorConfig {
     /// … and closes with the last wheel this far past it (m, default 4).
     #[serde(default = "default_margin")]
     pub trail_m: f64,
+    /// Which prediction the monitor (node, replay) judges this sensor with: `wayside`
+    /// (default: the pass-by prediction of a fixed rail sensor) or `vehicle` (the
+    /// vehicle-frame response `node.pipeline.output`, for data recorded on board or drawn
+    /// from the vehicle-frame spectrum).
+    #[serde(default)]
+    pub frame: SensorFrame,
+}
+
+/// The frame a sensor's prediction is made in.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SensorFrame {
+    /// Fixed on the rail: the train rolls past (pass-by prediction).
+    #[default]
+    Wayside,
+    /// Moving with the vehicle (vehicle-frame prediction).
+    Vehicle,
 }
 
 fn default_rate() -> f64 {
@@ -135,6 +152,24 @@ impl WaysideConfig {
             points_per_span: self.points_per_span,
             max_spans: self.max_spans,
             ..SensorSettings::default()
+        }
+    }
+
+    /// The rule the monitor applies to sensor `id` when it is judged with the vehicle-frame
+    /// response: `None` for a fixed wayside sensor, else the one-line warning that says
+    /// why and how to change it.
+    pub fn vehicle_frame_note(&self, id: &str, output: &str) -> Option<String> {
+        match self.sensors.get(id).map(|c| c.frame) {
+            Some(SensorFrame::Wayside) => None,
+            Some(SensorFrame::Vehicle) => Some(format!(
+                "sensor {id}: wayside.sensors.{id}.frame = vehicle: judged with the \
+                 vehicle-frame prediction {output} (on-board data), not the pass-by prediction"
+            )),
+            None => Some(format!(
+                "sensor {id}: not under wayside.sensors, so judged with the vehicle-frame \
+                 prediction {output} (meant for on-board data); a fixed rail sensor needs \
+                 wayside.sensors.{id} (chainage_m, span_fraction) for the pass-by prediction"
+            )),
         }
     }
 

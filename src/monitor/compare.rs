@@ -164,6 +164,102 @@ pub fn compare_spectrum(
     spectra: &SpectraConfig,
     cfg: &ComparisonConfig,
 ) -> Result<SpectrumComparison, MonitorError> {
+    let measured = measured_bands(est, sample_rate_hz, spectra, cfg)?;
+    let (predicted, bands): (Vec<_>, Vec<_>) = measured
+        .1
+        .bands
+        .iter()
+        .map(|b| predict_band(model_freq_hz, model_psd, &b.band, cfg))
+        .unzip();
+    judge(
+        channel,
+        measured,
+        predicted,
+        bands,
+        None,
+        sample_rate_hz,
+        spectra,
+    )
+}
+
+/// The band statistics of a fixed wayside sensor's pass-by estimate, as the pass-by
+/// prediction gives them ([`crate::predict::wayside::WaysideBand`]): the expected band mean
+/// square of the measured estimate (random and deterministic parts plus the sensor noise)
+/// and the effective degrees of freedom of its non-stationary scatter.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct PredictedBand {
+    /// Exact band centre (Hz): matched to the measured band of the same centre.
+    pub center_hz: f64,
+    /// Expected band mean square, noise included ((m/s²)²); `None` where not predicted.
+    pub mean_square: Option<f64>,
+    /// Its noise part ((m/s²)²).
+    pub noise_mean_square: f64,
+    /// Effective degrees of freedom of the band estimate.
+    pub edof: f64,
+}
+
+/// Like [`compare_spectrum`], for a prediction made band by band (a fixed wayside sensor):
+/// each measured band takes the predicted mean square of the band with its centre and is
+/// judged with the predicted EDOF instead of the stationary one, so the χ² bounds are those
+/// of the pass-by estimate. The noise rule and the deviation rule are the same as for
+/// [`compare_spectrum`]; bands without a predicted band are not tested.
+pub fn compare_bands(
+    channel: &str,
+    est: &WelchEstimate,
+    sample_rate_hz: f64,
+    predicted: &[PredictedBand],
+    spectra: &SpectraConfig,
+    cfg: &ComparisonConfig,
+) -> Result<SpectrumComparison, MonitorError> {
+    let measured = measured_bands(est, sample_rate_hz, spectra, cfg)?;
+    let mut edof = Vec::with_capacity(measured.1.bands.len());
+    let (ms, bands): (Vec<_>, Vec<_>) = measured
+        .1
+        .bands
+        .iter()
+        .map(|b| {
+            let c = b.band.center_hz;
+            let p = predicted
+                .iter()
+                .find(|p| (p.center_hz - c).abs() <= 1e-9 * c)
+                .filter(|p| p.edof.is_finite() && p.edof > 0.0);
+            edof.push(p.map_or(b.edof, |p| p.edof));
+            let width = b.band.width_hz();
+            let total = p.and_then(|p| p.mean_square);
+            let noise_ms = p.map_or(0.0, |p| p.noise_mean_square);
+            let noise_fraction = total.map(|t| if t > 0.0 { noise_ms / t } else { 1.0 });
+            let noise_dominated = noise_fraction.is_some_and(|q| q > cfg.max_noise_fraction);
+            (
+                if noise_dominated { None } else { total },
+                BandComparison {
+                    label: b.band.label.clone(),
+                    center_hz: c,
+                    model_psd: total.map(|t| (t - noise_ms) / width),
+                    noise_psd: noise_ms / width,
+                    noise_fraction,
+                    noise_dominated,
+                },
+            )
+        })
+        .unzip();
+    judge(
+        channel,
+        measured,
+        ms,
+        bands,
+        Some(edof),
+        sample_rate_hz,
+        spectra,
+    )
+}
+
+/// The measured bands the comparison forms, with their range.
+fn measured_bands(
+    est: &WelchEstimate,
+    sample_rate_hz: f64,
+    spectra: &SpectraConfig,
+    cfg: &ComparisonConfig,
+) -> Result<((f64, f64), BandSpectrum), MonitorError> {
     cfg.validate()?;
     let dev = &spectra.deviation;
     let lo = dev.min_freq_hz.max(cfg.model_fmin_hz);
@@ -175,12 +271,31 @@ pub fn compare_spectrum(
             hi_hz: hi,
         });
     }
-    let (predicted, bands): (Vec<_>, Vec<_>) = measured
-        .bands
-        .iter()
-        .map(|b| predict_band(model_freq_hz, model_psd, &b.band, cfg))
-        .unzip();
-    let channel = evaluate_channel(channel, &measured, &predicted, sample_rate_hz, dev)?;
+    Ok(((lo, hi), measured))
+}
+
+/// The deviation rule on the measured bands with their predictions; `edof` replaces the
+/// measured bands' stationary EDOF in the χ² bounds when given.
+fn judge(
+    channel: &str,
+    ((lo, hi), measured): ((f64, f64), BandSpectrum),
+    predicted: Vec<Option<f64>>,
+    bands: Vec<BandComparison>,
+    edof: Option<Vec<f64>>,
+    sample_rate_hz: f64,
+    spectra: &SpectraConfig,
+) -> Result<SpectrumComparison, MonitorError> {
+    let dev = &spectra.deviation;
+    let channel = match edof {
+        None => evaluate_channel(channel, &measured, &predicted, sample_rate_hz, dev)?,
+        Some(nu) => {
+            let mut judged = measured.clone();
+            for (b, nu) in judged.bands.iter_mut().zip(nu) {
+                b.edof = nu;
+            }
+            evaluate_channel(channel, &judged, &predicted, sample_rate_hz, dev)?
+        }
+    };
     Ok(SpectrumComparison {
         band_range_hz: (lo, hi),
         measured,

@@ -9,8 +9,10 @@ use super::error::MonitorError;
 use super::outputs::Output;
 use crate::model::track::Generator;
 use crate::msgs::names::validate_topic;
+use crate::predict::wayside::{PassageInterval, SensorSettings, WaysideSensor};
 use crate::predict::{EngineInputs, FrequencyGrid};
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 
 /// Default topic names of the monitoring node (inputs and derived outputs).
 pub mod topics {
@@ -70,6 +72,33 @@ pub struct MonitorConfig {
     /// holds the measured and predicted spectra of every sensor (≈ 0.4 MiB for 8 sensors at
     /// 25.6 kHz), so a long-running consumer such as the live node bounds it.
     pub max_retained_results: Option<usize>,
+    /// Fixed rail sensors judged with the pass-by prediction
+    /// ([`crate::predict::wayside`]), by sensor id; every other sensor of `sensors` is judged
+    /// with the vehicle-frame response `output` (on-board data). Empty by default.
+    pub wayside: BTreeMap<String, WaysideSetup>,
+    /// Numerical settings of the wayside sensors' receptance tables.
+    pub wayside_table: SensorSettings,
+    /// Prediction grid of the wayside sensors (the parameter file's `analysis` grid): the
+    /// pass-by statistics are exact where its spacing is at most half a Welch bin, so it is
+    /// usually finer than `grid` (2048 log points reach 1.5 Hz spacing only below 400 Hz).
+    pub wayside_grid: FrequencyGrid,
+}
+
+/// How one fixed wayside sensor is predicted. The measured estimate's Welch settings, band
+/// layout, confidence and noise floor are the monitor's own (`spectra`, `comparison`), so
+/// the prediction is always the expected value of the estimate the monitor computes.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct WaysideSetup {
+    /// Where the sensor is (chainage, position within the span).
+    pub sensor: WaysideSensor,
+    /// Sample rate assumed until the sensor's first block tells the real one (Hz).
+    pub sample_rate_hz: f64,
+    /// The evaluated interval around the axles' times at the sensor.
+    pub interval: PassageInterval,
+    /// Evolutionary-PSD time samples per span (divides `wayside_table.points_per_span`).
+    pub time_samples_per_span: usize,
+    /// Include the sleeper-passing lines.
+    pub parametric: bool,
 }
 
 impl MonitorConfig {
@@ -113,6 +142,14 @@ impl MonitorConfig {
                 max_noise_fraction: pipeline.max_noise_fraction,
             },
             max_retained_results: None,
+            wayside: BTreeMap::new(),
+            wayside_table: SensorSettings::default(),
+            wayside_grid: FrequencyGrid {
+                fmin_hz: model_band_hz.0,
+                fmax_hz: model_band_hz.1,
+                points: 2400,
+                log: false,
+            },
         }
     }
 }

@@ -58,6 +58,10 @@ pub enum BadCause {
     /// ends, or repeats / goes back in sequence number): counted once per passage evaluation
     /// that meets it.
     BlockOutOfOrder,
+    /// A fixed wayside sensor whose blocks in a passage have another sample rate than the one
+    /// its pass-by prediction was made for (its last rate before the passage message, or the
+    /// configured one): the sensor is not judged in that passage.
+    SampleRateMismatch,
 }
 
 impl BadCause {
@@ -80,6 +84,7 @@ impl BadCause {
             BadCause::PassageTooLong => "passage_too_long",
             BadCause::TooManyPendingPassages => "too_many_pending_passages",
             BadCause::BlockOutOfOrder => "block_out_of_order",
+            BadCause::SampleRateMismatch => "sample_rate_mismatch",
         }
     }
 }

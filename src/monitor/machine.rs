@@ -1,7 +1,7 @@
 //! The monitoring state machine: track state → predictions at passage start, buffered blocks →
 //! measured spectra at passage end, the deviation rule with persistence, diagnostics.
 
-use super::compare::{compare_spectrum, predict_band};
+use super::compare::{compare_bands, compare_spectrum, predict_band};
 use super::config::{MonitorConfig, TrackModel};
 use super::error::MonitorError;
 use super::events::{BadCause, Event, MAX_LOG_TIME_NS, MAX_SPEED_MPS};
@@ -11,7 +11,8 @@ use super::outputs::{
 };
 use super::results::{MonitorSummary, PassageResult, SensorResult};
 use super::track_state::{TrackCondition, parse_class};
-use super::window::passage_stream;
+use super::wayside::{self as ws, WaysidePending};
+use super::window::{SAME_RATE_TOLERANCE, passage_stream};
 use crate::model::track::Track;
 use crate::msgs::{AccelerationBlock, DiagnosticArray, TrackState, TrainPassage};
 use crate::predict::{
@@ -23,12 +24,19 @@ use crate::spectra::{
 use std::collections::{BTreeMap, VecDeque};
 
 /// A passage waiting for its end: the message, the track state at its start and the
-/// prediction made then.
+/// predictions made then (vehicle frame; pass-by per fixed wayside sensor, `None` where it
+/// failed).
 struct Pending {
     msg: TrainPassage,
     track: TrackCondition,
     freq: Vec<f64>,
     psd: Vec<f64>,
+    wayside: BTreeMap<String, Option<WaysidePending>>,
+    /// Earliest stamp any sensor's interval needs (ns): blocks before it may be pruned.
+    first_needed_ns: i64,
+    /// Latest stamp any sensor's interval reaches (ns): the passage is due this plus
+    /// `finalize_delay_s`.
+    last_needed_ns: i64,
 }
 
 #[derive(Default)]
@@ -65,6 +73,11 @@ pub struct Monitor {
     /// Built in `on_track` when the track changes, or lazily by the first passage; a failed
     /// preparation is kept too (every passage on that track would fail the same way).
     prepared: Option<(Track, Result<PreparedTrack, PredictError>)>,
+    /// Receptance tables of the fixed wayside sensors, each with the track it was built for
+    /// (built with `prepared`, once per track state and sensor).
+    wayside_prepared: BTreeMap<String, ws::Prepared>,
+    /// The track part on the wayside grid (`cfg.wayside_grid`), built with them.
+    wayside_track: Option<(Track, Result<PreparedTrack, PredictError>)>,
 }
 
 impl Monitor {
@@ -88,6 +101,33 @@ impl Monitor {
                 &cfg.output,
                 "a prediction output (see `symtrack predict --help`)",
             ));
+        }
+        cfg.wayside_table
+            .validate()
+            .map_err(|e| MonitorError::invalid("wayside", e, "valid receptance-table settings"))?;
+        for (id, w) in &cfg.wayside {
+            let bad = |e: &dyn std::fmt::Display| {
+                MonitorError::invalid(format!("wayside.{id}"), e, "a valid fixed-sensor setup")
+            };
+            w.sensor.validate().map_err(|e| bad(&e))?;
+            w.interval.validate().map_err(|e| bad(&e))?;
+            ws::settings(w, w.sample_rate_hz, &spectra, &cfg.comparison)
+                .validate()
+                .map_err(|e| bad(&e))?;
+            if !cfg
+                .wayside_table
+                .points_per_span
+                .is_multiple_of(w.time_samples_per_span)
+            {
+                return Err(MonitorError::invalid(
+                    format!("wayside.{id}.time_samples_per_span"),
+                    w.time_samples_per_span,
+                    format!(
+                        "must divide points_per_span = {}",
+                        cfg.wayside_table.points_per_span
+                    ),
+                ));
+            }
         }
         let tracker = PersistenceTracker::new(spectra.deviation.persistence.clone())?;
         let track = TrackCondition {
@@ -113,6 +153,8 @@ impl Monitor {
             results: Vec::new(),
             now_ns: 0,
             prepared: None,
+            wayside_prepared: BTreeMap::new(),
+            wayside_track: None,
         })
     }
 
@@ -209,9 +251,10 @@ impl Monitor {
     }
 
     /// Computes the speed-independent part of the prediction (track receptances, vehicle
-    /// condensation) for the current track state unless it is already there. Passages call
-    /// it lazily; the live node calls it at start-up so that the first passage is fast too.
-    /// Outputs do not depend on when it runs.
+    /// condensation, and the receptance table of every fixed wayside sensor monitored) for
+    /// the current track state unless it is already there. Passages call it lazily; the live
+    /// node calls it at start-up and on a track change on its pipeline thread, so passages
+    /// only pay the per-speed part. Outputs do not depend on when it runs.
     pub fn prepare(&mut self) {
         let inputs = self.inputs();
         if self
@@ -220,8 +263,46 @@ impl Monitor {
             .is_none_or(|(t, _)| *t != inputs.track)
         {
             let prepared = PreparedTrack::new(&inputs, &self.cfg.grid);
-            self.prepared = Some((inputs.track, prepared));
+            self.prepared = Some((inputs.track.clone(), prepared));
         }
+        let monitored = self
+            .cfg
+            .wayside
+            .keys()
+            .any(|id| self.sensors.contains_key(id));
+        if monitored
+            && self
+                .wayside_track
+                .as_ref()
+                .is_none_or(|(t, _)| *t != inputs.track)
+        {
+            let prepared = PreparedTrack::new(&inputs, &self.cfg.wayside_grid);
+            self.wayside_track = Some((inputs.track.clone(), prepared));
+        }
+        for (id, setup) in &self.cfg.wayside {
+            if !self.sensors.contains_key(id) {
+                continue;
+            }
+            if self
+                .wayside_prepared
+                .get(id)
+                .is_none_or(|(t, _)| *t != inputs.track)
+            {
+                let p = ws::prepare(
+                    &inputs.track,
+                    setup,
+                    &self.cfg.wayside_grid,
+                    &self.cfg.wayside_table,
+                );
+                self.wayside_prepared.insert(id.clone(), p);
+            }
+        }
+    }
+
+    /// Whether sensor `id` is judged as a fixed wayside sensor (pass-by prediction) rather
+    /// than with the vehicle-frame response.
+    pub fn is_wayside(&self, id: &str) -> bool {
+        self.cfg.wayside.contains_key(id)
     }
 
     fn on_block(&mut self, b: AccelerationBlock) {
@@ -342,10 +423,43 @@ impl Monitor {
             return;
         };
         let freq = pred.frequency_hz.clone();
+        let wayside = self.predict_wayside(&p, &inputs);
         let dev = &self.spectra.deviation;
         let cmp = &self.cfg.comparison;
         let margin = 10f64.powf(dev.model_margin_db / 10.0);
         for (id, st) in &self.sensors {
+            if let Some(w) = wayside.get(id) {
+                // The pass-by prediction's own bands (none where it failed).
+                let bands: Vec<_> = w.as_ref().map_or(Vec::new(), |w| {
+                    bands_between(
+                        self.spectra.band_kind,
+                        dev.min_freq_hz.max(cmp.model_fmin_hz),
+                        (w.sample_rate_hz / 2.0).min(cmp.model_fmax_hz),
+                    )
+                });
+                let band_psd: Vec<f64> = bands
+                    .iter()
+                    .map(|b| {
+                        w.as_ref()
+                            .and_then(|w| {
+                                w.bands.iter().find(|x| {
+                                    (x.center_hz - b.center_hz).abs() <= 1e-9 * b.center_hz
+                                })
+                            })
+                            .and_then(|x| x.mean_square)
+                            .map_or(f64::NAN, |ms| ms / b.width_hz())
+                    })
+                    .collect();
+                out.push(Output::Predicted(predicted_bands(
+                    self.now_ns,
+                    &p.passage_id,
+                    id,
+                    &bands,
+                    &band_psd,
+                    margin,
+                )));
+                continue;
+            }
             // The bands the comparison will form for this sensor (its last sample rate; the
             // grid's upper end before any block arrived).
             let fmax = st.last_rate_hz.map_or(self.cfg.grid.fmax_hz, |r| r / 2.0);
@@ -371,11 +485,19 @@ impl Monitor {
                 margin,
             )));
         }
+        let (mut first, mut last) = (start, end);
+        for w in wayside.values().flatten() {
+            first = first.min(w.t0_ns);
+            last = last.max(w.t1_ns);
+        }
         self.pending.push(Pending {
             msg: p,
             track: self.track.clone(),
             freq,
             psd,
+            wayside,
+            first_needed_ns: first,
+            last_needed_ns: last,
         });
     }
 
@@ -388,9 +510,9 @@ impl Monitor {
                 .iter()
                 .enumerate()
                 .filter(|(_, p)| {
-                    all || p.msg.passage_end.to_nanos().saturating_add(delay) <= self.now_ns as i64
+                    all || p.last_needed_ns.saturating_add(delay) <= self.now_ns as i64
                 })
-                .min_by_key(|(i, p)| (p.msg.passage_end.to_nanos(), *i))
+                .min_by_key(|(i, p)| (p.last_needed_ns, *i))
                 .map(|(i, _)| i);
             let Some(i) = due else { break };
             let p = self.pending.remove(i);
@@ -403,7 +525,8 @@ impl Monitor {
         let t1 = p.msg.passage_end.to_nanos();
         // Outputs are stamped with the due time, not with the log time of whichever event
         // triggered the evaluation, so a live run and its replay stamp them identically.
-        let at = t1
+        let at = p
+            .last_needed_ns
             .saturating_add((self.cfg.finalize_delay_s * 1e9) as i64)
             .max(0) as u64;
         let dev = self.spectra.deviation.clone();
@@ -412,7 +535,10 @@ impl Monitor {
         let mut missing = Vec::new();
         let ids: Vec<String> = self.sensors.keys().cloned().collect();
         for id in ids {
-            let (evaluated, refused) = self.evaluate_sensor(&id, t0, t1, &p.freq, &p.psd);
+            let (evaluated, refused) = match p.wayside.get(&id) {
+                Some(w) => self.evaluate_wayside(&id, w.as_ref()),
+                None => self.evaluate_sensor(&id, t0, t1, &p.freq, &p.psd),
+            };
             for _ in 0..refused {
                 self.count_bad(BadCause::BlockOutOfOrder, Some(&id));
             }
@@ -520,20 +646,101 @@ impl Monitor {
         else {
             return (None, 0);
         };
-        (self.sensor_result(id, &s, fs, freq, psd), refused)
+        let result = s.estimate().ok().and_then(|est| {
+            let c = compare_spectrum(id, &est, fs, freq, psd, &self.spectra, &self.cfg.comparison)
+                .ok()?;
+            Some(sensor_result(id, &s, &est, fs, c))
+        });
+        (result, refused)
     }
 
-    fn sensor_result(
-        &self,
+    /// A fixed wayside sensor over its own interval against its pass-by prediction (`None`:
+    /// the prediction failed). A passage whose blocks have another rate than the prediction
+    /// was made for is counted [`BadCause::SampleRateMismatch`] and not judged.
+    fn evaluate_wayside(
+        &mut self,
         id: &str,
-        s: &crate::spectra::WelchStream,
-        fs: f64,
-        freq: &[f64],
-        psd: &[f64],
-    ) -> Option<(ChannelReport, SensorResult)> {
-        let est = s.estimate().ok()?;
-        let c =
-            compare_spectrum(id, &est, fs, freq, psd, &self.spectra, &self.cfg.comparison).ok()?;
+        w: Option<&WaysidePending>,
+    ) -> (Option<(ChannelReport, SensorResult)>, u64) {
+        let Some(w) = w else { return (None, 0) };
+        let Some((s, fs, refused)) =
+            passage_stream(&self.sensors[id].blocks, w.t0_ns, w.t1_ns, &self.spectra)
+        else {
+            return (None, 0);
+        };
+        if (fs / w.sample_rate_hz - 1.0).abs() > SAME_RATE_TOLERANCE {
+            self.count_bad(BadCause::SampleRateMismatch, Some(id));
+            return (None, refused);
+        }
+        let result = s.estimate().ok().and_then(|est| {
+            let c =
+                compare_bands(id, &est, fs, &w.bands, &self.spectra, &self.cfg.comparison).ok()?;
+            Some(sensor_result(id, &s, &est, fs, c))
+        });
+        (result, refused)
+    }
+
+    /// The pass-by prediction of every monitored fixed wayside sensor for passage `p`, at the
+    /// sensor's last seen sample rate (its configured one before any block). A failure is
+    /// counted [`BadCause::PredictionFailed`] and the sensor left unjudged in that passage.
+    fn predict_wayside(
+        &mut self,
+        p: &TrainPassage,
+        inputs: &EngineInputs,
+    ) -> BTreeMap<String, Option<WaysidePending>> {
+        let mut out = BTreeMap::new();
+        if self.cfg.wayside.is_empty() {
+            return out;
+        }
+        let first = ws::first_chainage_m(
+            self.cfg
+                .wayside
+                .iter()
+                .filter(|(id, _)| self.sensors.contains_key(*id))
+                .map(|(_, w)| w.sensor.chainage_m),
+            p.direction,
+        );
+        let mut failed = 0;
+        for (id, setup) in &self.cfg.wayside {
+            let Some(st) = self.sensors.get(id) else {
+                continue;
+            };
+            let pending = match (&self.wayside_track, self.wayside_prepared.get(id)) {
+                (Some((_, Ok(track))), Some((_, Ok(sensor)))) => ws::predict(
+                    &ws::Request {
+                        track,
+                        sensor,
+                        setup,
+                        inputs,
+                        passage: p,
+                        first_chainage_m: first,
+                        sample_rate_hz: st.last_rate_hz.unwrap_or(setup.sample_rate_hz),
+                        max_offset_s: self.cfg.limits.max_passage_s,
+                    },
+                    &self.spectra,
+                    &self.cfg.comparison,
+                ),
+                _ => None,
+            };
+            failed += usize::from(pending.is_none());
+            out.insert(id.clone(), pending);
+        }
+        for _ in 0..failed {
+            self.count_bad(BadCause::PredictionFailed, None);
+        }
+        out
+    }
+}
+
+/// The report of one judged sensor.
+fn sensor_result(
+    id: &str,
+    s: &crate::spectra::WelchStream,
+    est: &crate::spectra::WelchEstimate,
+    fs: f64,
+    c: crate::monitor::SpectrumComparison,
+) -> (ChannelReport, SensorResult) {
+    {
         let (bs, ch) = (c.measured, c.channel);
         let sr = SensorResult {
             sensor_id: id.to_string(),
@@ -556,9 +763,11 @@ impl Monitor {
             welch_freq_hz: est.freq_hz.clone(),
             welch_psd: est.psd.clone(),
         };
-        Some((ch, sr))
+        (ch, sr)
     }
+}
 
+impl Monitor {
     /// Drops the blocks that end before the horizon: `retention_s` before now, or the start
     /// of the earliest pending passage if that is earlier. Blocks arrive roughly in stamp
     /// order, so normally only the queue's front is looked at; once a block ended before one
@@ -570,7 +779,7 @@ impl Monitor {
         // limits of now.
         let mut horizon = (self.now_ns as i64).saturating_sub(keep_ns);
         for p in &self.pending {
-            horizon = horizon.min(p.msg.passage_start.to_nanos());
+            horizon = horizon.min(p.first_needed_ns);
         }
         let horizon = horizon as f64;
         for st in self.sensors.values_mut() {

@@ -5,8 +5,15 @@
 //!   pad temperature when a temperature table is configured, AAR grade / German spectrum).
 //! * [`Event::Passage`] runs the prediction for the passage speed and emits one predicted
 //!   [`PsdBands`](crate::msgs::PsdBands) per sensor ([`Output::Predicted`]); the passage is
-//!   evaluated once the log time passes `passage_end + finalize_delay_s` (or on
-//!   [`Monitor::finish`]).
+//!   evaluated once the log time passes the end of its last interval + `finalize_delay_s`
+//!   (or on [`Monitor::finish`]).
+//! * Which prediction a sensor is judged with: a sensor in [`MonitorConfig::wayside`] is a
+//!   fixed rail sensor and gets the pass-by prediction ([`crate::predict::wayside`]): the
+//!   expected value of its Welch estimate over its own interval (from the passage's speed and
+//!   the axles' times at the sensor), with the χ² bounds of the pass-by estimate's
+//!   non-stationary EDOF. Every other sensor is compared with the vehicle-frame response
+//!   [`MonitorConfig::output`] over `[passage_start, passage_end]` with the stationary EDOF
+//!   (on-board data). Both go through the one deviation rule of [`compare`].
 //! * [`Event::Block`] samples are buffered per sensor; at evaluation the samples inside
 //!   `[passage_start, passage_end]` go through a streaming Welch estimate, are aggregated into
 //!   bands and judged with the deviation rule, with persistence across passages. Outputs:
@@ -28,7 +35,8 @@
 //! Files: [`compare`] (the one comparison of a measured spectrum with the prediction, also
 //! used by `symtrack check`), [`config`] (the monitor's settings), [`events`] (inputs, bad causes), `machine`
 //! (the state machine), `window` (blocks → Welch over a passage), [`outputs`] (the ROS
-//! messages), [`results`] (reports), [`imu`], [`pipeline`], [`track_state`], `error`.
+//! messages), [`results`] (reports), [`imu`], [`pipeline`], [`track_state`], `wayside` (fixed
+//! sensors: receptance tables, pass-by prediction, interval), `error`.
 
 pub mod compare;
 pub mod config;
@@ -40,13 +48,16 @@ pub mod outputs;
 pub mod pipeline;
 pub mod results;
 pub mod track_state;
+mod wayside;
 mod window;
 
 pub use compare::{
-    BandComparison, ComparisonConfig, DEFAULT_NOISE_FLOOR_PSD, SpectrumComparison,
-    compare_spectrum, predict_band,
+    BandComparison, ComparisonConfig, DEFAULT_NOISE_FLOOR_PSD, PredictedBand, SpectrumComparison,
+    compare_bands, compare_spectrum, predict_band,
 };
-pub use config::{InputLimits, MonitorConfig, PipelineConfig, TopicsConfig, TrackModel, topics};
+pub use config::{
+    InputLimits, MonitorConfig, PipelineConfig, TopicsConfig, TrackModel, WaysideSetup, topics,
+};
 pub use error::MonitorError;
 pub use events::{BadCause, Event, MAX_LOG_TIME_NS, MAX_SPEED_MPS, decode_event};
 pub use machine::Monitor;

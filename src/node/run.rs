@@ -299,6 +299,9 @@ pub async fn run(opts: NodeRunOptions) -> Result<NodeReport, NodeError> {
     }
     let spectra = loaded.params.monitoring.clone();
     let mut mcfg = loaded.monitor_config(sensors.clone());
+    for w in loaded.frame_warnings(&sensors) {
+        eprintln!("symtrack node: warning: {w}");
+    }
     // The node publishes each result as it is made and never reads them back: keep only the
     // latest few, so memory does not grow with the number of passages (docs/robustness.md).
     mcfg.max_retained_results = Some(RETAINED_RESULTS);

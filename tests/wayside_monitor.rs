@@ -1,0 +1,261 @@
+//! The monitor judges a fixed wayside sensor with the pass-by prediction, checked against the
+//! independent time-domain simulator through the pipeline replay and the node use.
+//!
+//! Evidence: independent. The passages are simulated in the time domain (a car rolling over a
+//! finite FE rail on discrete pads, Newmark integration, one random irregularity sample path
+//! per seed, a sensor bolted at mid-span); the prediction is the frequency-domain
+//! pseudo-excitation pass-by model of `predict::wayside` on the infinite periodic track.
+//! They share the parameter types, the element matrices and the pad law only. The bag goes
+//! through `BagReader` → `monitor::Pipeline` (decode, block buffering, the sensor's interval
+//! from the TrainPassage, streaming Welch, `monitor::compare`, the deviation rule).
+//!
+//! Ensemble rule (a): per 1/3-octave band b, passage i has R_i = P_meas / E[P] and the
+//! prediction's EDOF ν_b (the same for every passage at one speed). If the prediction is the
+//! expectation and ν_b the right scatter, Σ_i ν_b R_i ~ χ²_{N ν_b} (passages independent: one
+//! irregularity seed each, disjoint stretches of the sensor noise), so the ensemble mean R̄
+//! lies in [χ²_{Nν; α/2}, χ²_{Nν; 1−α/2}] / (Nν) — two-sided 99 % family-wise (Bonferroni over
+//! the tested bands) — widened by `MARGIN_DB` for the prediction's stated approximations
+//! (docs/model.md, "Monitoring fixed sensors"): the contact forces of one frozen support phase
+//! (mid-span) instead of the rolling wheels' average over all phases, the simulator's
+//! trapezoidal frequency warping (≤ 0.5 % at 1 kHz) and its fitted pad (fit error printed by
+//! `simulate`), and the linear contact of the prediction where the CI run uses the
+//! linearised law too.
+mod common_wayside;
+
+use common_wayside::*;
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::sync::OnceLock;
+use symtrack::config::SensorFrame;
+use symtrack::monitor::PassageResult;
+use symtrack::simulation::time_domain::ContactLaw;
+use symtrack::spectra::{DeviationFlag, Severity, chi2_quantile};
+
+/// Widening of the ensemble bounds for the prediction's approximations (dB, each side).
+const MARGIN_DB: f64 = 1.0;
+const FAMILY_CONFIDENCE: f64 = 0.99;
+
+/// Per band over an ensemble: label, centre, passages, EDOF, mean R, bounds on mean R.
+struct BandStat {
+    label: String,
+    center_hz: f64,
+    n: usize,
+    edof: f64,
+    mean_ratio: f64,
+    lower: f64,
+    upper: f64,
+    /// Passages outside the per-passage χ² bounds of the band (no margin).
+    outside: usize,
+}
+
+/// Ensemble statistics of the tested bands of `results` (one sensor).
+fn band_stats(results: &[PassageResult]) -> Vec<BandStat> {
+    let mut acc: BTreeMap<i64, (String, f64, Vec<(f64, f64)>)> = BTreeMap::new();
+    for r in results {
+        let s = &r.sensors[0];
+        let ch = &r.report.channels[0];
+        for (i, b) in ch.bands.iter().enumerate() {
+            if matches!(b.flag, DeviationFlag::Excluded | DeviationFlag::Unresolved) {
+                continue;
+            }
+            let ratio = s.measured_psd[i] / s.predicted_psd[i].unwrap();
+            acc.entry((b.band.center_hz * 1000.0).round() as i64)
+                .or_insert_with(|| (b.band.label.clone(), b.band.center_hz, Vec::new()))
+                .2
+                .push((ratio, b.edof));
+        }
+    }
+    let tested = acc.len().max(1) as f64;
+    let alpha = (1.0 - FAMILY_CONFIDENCE) / tested;
+    let m = 10f64.powf(MARGIN_DB / 10.0);
+    acc.into_values()
+        .map(|(label, center_hz, v)| {
+            let nu_sum: f64 = v.iter().map(|(_, nu)| nu).sum();
+            let mean_ratio = v.iter().map(|(r, nu)| r * nu).sum::<f64>() / nu_sum;
+            let outside = v
+                .iter()
+                .filter(|(r, nu)| {
+                    *r < chi2_quantile(*nu, 0.005).unwrap() / nu
+                        || *r > chi2_quantile(*nu, 0.995).unwrap() / nu
+                })
+                .count();
+            BandStat {
+                label,
+                center_hz,
+                n: v.len(),
+                edof: nu_sum / v.len() as f64,
+                mean_ratio,
+                lower: chi2_quantile(nu_sum, alpha / 2.0).unwrap() / nu_sum / m,
+                upper: chi2_quantile(nu_sum, 1.0 - alpha / 2.0).unwrap() / nu_sum * m,
+                outside,
+            }
+        })
+        .collect()
+}
+
+fn db(x: f64) -> f64 {
+    10.0 * x.log10()
+}
+
+fn print_stats(title: &str, stats: &[BandStat]) {
+    eprintln!("{title}");
+    eprintln!("   band  passages  EDOF   bias dB   bounds on the mean dB   outside 99 %");
+    for s in stats {
+        eprintln!(
+            "{:>7} {:>9} {:>5.1} {:>+9.2}   [{:+.2}, {:+.2}]   {}",
+            s.label,
+            s.n,
+            s.edof,
+            db(s.mean_ratio),
+            db(s.lower),
+            db(s.upper),
+            s.outside
+        );
+    }
+}
+
+fn assert_within(stats: &[BandStat]) {
+    assert!(stats.len() >= 12, "only {} bands tested", stats.len());
+    let bad: Vec<_> = stats
+        .iter()
+        .filter(|s| s.mean_ratio < s.lower || s.mean_ratio > s.upper)
+        .map(|s| (s.center_hz, db(s.mean_ratio)))
+        .collect();
+    assert!(
+        bad.is_empty(),
+        "bands outside their ensemble bounds: {bad:?}"
+    );
+}
+
+/// CI size: 6 seeds at 80 km/h, one car, linearised contact, written once for the tests of
+/// this file.
+const CI_SEEDS: u64 = 6;
+const SPEED_MPS: f64 = 80.0 / 3.6;
+
+fn ci_bag() -> &'static PathBuf {
+    static BAG: OnceLock<PathBuf> = OnceLock::new();
+    BAG.get_or_init(|| {
+        let loaded = site(&[], SensorFrame::Wayside);
+        let runs = passages(&loaded, 0..CI_SEEDS, SPEED_MPS, ContactLaw::Linearised);
+        let path = work_dir("wayside-monitor").join("healthy.mcap");
+        write_bag(&loaded, &runs, &path, 7);
+        path
+    })
+}
+
+/// (a) CI: the ensemble mean of the fixed sensor's band estimates, judged by the pipeline,
+/// lies within the wayside prediction's χ² bounds band by band (rule in the file doc).
+#[test]
+fn fixed_sensor_ensemble_lies_within_the_wayside_bounds() {
+    let loaded = site(&[], SensorFrame::Wayside);
+    let results = replay(&loaded, ci_bag());
+    assert_eq!(results.len(), CI_SEEDS as usize);
+    let stats = band_stats(&results);
+    print_stats(
+        &format!(
+            "{CI_SEEDS} passages at {SPEED_MPS:.2} m/s, linearised contact, wayside prediction"
+        ),
+        &stats,
+    );
+    assert_within(&stats);
+}
+
+/// (c) Regression: the same healthy time-domain bag, judged with the vehicle-frame rail PSD
+/// and the stationary EDOF (what the monitor did for every sensor before), flags bands in
+/// most passages; judged as a fixed wayside sensor (the default for a sensor under
+/// `wayside.sensors`) every passage is OK.
+#[test]
+fn time_domain_bag_is_ok_with_the_wayside_prediction_where_the_vehicle_frame_flagged() {
+    let wayside = replay(&site(&[], SensorFrame::Wayside), ci_bag());
+    let vehicle = replay(&site(&[], SensorFrame::Vehicle), ci_bag());
+    let flagged = |r: &[PassageResult]| r.iter().filter(|p| p.sensors[0].n_flagged > 0).count();
+    eprintln!(
+        "passages flagged: vehicle frame {}/{}, wayside {}/{}",
+        flagged(&vehicle),
+        vehicle.len(),
+        flagged(&wayside),
+        wayside.len()
+    );
+    for p in &vehicle {
+        let s = &p.sensors[0];
+        let low: Vec<String> = (0..s.flag.len())
+            .filter(|&i| s.flag[i] == DeviationFlag::Low || s.flag[i] == DeviationFlag::High)
+            .map(|i| format!("{} {:+.1} dB", s.band_label[i], s.ratio_db[i].unwrap()))
+            .collect();
+        eprintln!("vehicle frame {}: {}", p.passage_id, low.join(", "));
+    }
+    assert!(
+        flagged(&vehicle) * 2 > vehicle.len(),
+        "the vehicle-frame comparison no longer flags this bag: the regression test lost its point"
+    );
+    for p in &wayside {
+        assert_eq!(
+            p.verdict,
+            Severity::Ok,
+            "{}: {:?}",
+            p.passage_id,
+            p.report.top
+        );
+    }
+}
+
+/// Passages with any flagged band, and flagged bands by severity.
+fn false_alarms(results: &[PassageResult]) -> (usize, usize, usize, usize) {
+    let mut passages = 0;
+    let (mut tested, mut warn, mut error) = (0, 0, 0);
+    for r in results {
+        let s = &r.sensors[0];
+        passages += usize::from(s.n_flagged > 0);
+        tested += s.n_tested;
+        for sev in &s.severity {
+            match sev {
+                Severity::Warn => warn += 1,
+                Severity::Error => error += 1,
+                Severity::Ok => {}
+            }
+        }
+    }
+    (passages, tested, warn, error)
+}
+
+/// (a) and (b), long run (`cargo test --release --test wayside_monitor -- --ignored
+/// --nocapture`): 100 seeds at 80 and 100 at 120 km/h, non-linear Hertz contact (the
+/// simulator's default; the prediction is linear), in bags of 10 passages. Asserts the
+/// ensemble rule per speed and reports the false alarms of the default rule (99 % per band,
+/// 3 dB margin, persistence 3 of 5) per passage; figures in docs/model.md, "Monitoring fixed
+/// sensors".
+#[test]
+#[ignore]
+fn fixed_sensor_ensemble_and_false_alarms_long() {
+    let loaded = site(&[], SensorFrame::Wayside);
+    let dir = work_dir("wayside-monitor-long");
+    let mut all = Vec::new();
+    for (k, v) in [80.0 / 3.6, 120.0 / 3.6].into_iter().enumerate() {
+        let mut results = Vec::new();
+        for chunk in 0..10u64 {
+            let first = 1000 * (k as u64 + 1) + 10 * chunk;
+            let runs = passages(&loaded, first..first + 10, v, ContactLaw::Hertz);
+            let bag = dir.join(format!("long-{k}-{chunk}.mcap"));
+            write_bag(&loaded, &runs, &bag, first);
+            results.extend(replay(&loaded, &bag));
+            let _ = std::fs::remove_file(&bag);
+        }
+        let stats = band_stats(&results);
+        print_stats(
+            &format!("{} passages at {v:.2} m/s, Hertz contact", results.len()),
+            &stats,
+        );
+        let (p, t, w, e) = false_alarms(&results);
+        eprintln!(
+            "{v:.2} m/s: passages flagged {p}/{} ({:.2} %); bands tested {t}, WARN {w}, ERROR {e}",
+            results.len(),
+            100.0 * p as f64 / results.len() as f64
+        );
+        all.push(stats);
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+    }
+    for stats in &all {
+        assert_within(stats);
+    }
+}
