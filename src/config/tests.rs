@@ -188,3 +188,63 @@ fn span_model_is_selectable_and_exact_spans_agree_with_the_element_chain() {
             .contains("track.span_model")
     );
 }
+
+fn loaded(overrides: &[&str]) -> LoadedParams {
+    let o: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+    load_str(&paper(), &o, Path::new(".")).unwrap()
+}
+
+/// A sensor under `wayside.sensors` is a fixed sensor for the monitor (pass-by prediction on
+/// the analysis grid, its interval and rate); one that is not, or has `frame: vehicle`, keeps
+/// the vehicle-frame path, and the warning says which rule applied.
+#[test]
+fn monitor_judges_configured_wayside_sensors_with_the_pass_by_prediction() {
+    let sensors = vec!["rail_z_1".to_string(), "rail_z_2".to_string()];
+    let p =
+        loaded(&["wayside.sensors.rail_z_1={chainage_m: 10.0, span_fraction: 0.5, lead_m: 3.0}"]);
+    let cfg = p.monitor_config(sensors.clone());
+    assert_eq!(cfg.wayside.keys().collect::<Vec<_>>(), ["rail_z_1"]);
+    let w = &cfg.wayside["rail_z_1"];
+    assert_eq!(
+        (
+            w.sensor.span_fraction,
+            w.interval.lead_m,
+            w.interval.trail_m,
+            w.sample_rate_hz
+        ),
+        (0.5, 3.0, 4.0, 12_800.0)
+    );
+    assert_eq!(
+        (cfg.wayside_grid.points, cfg.wayside_grid.log),
+        (2400, false),
+        "analysis grid"
+    );
+    let notes = p.frame_warnings(&sensors);
+    assert_eq!(notes.len(), 1, "{notes:?}");
+    assert!(
+        notes[0].starts_with("sensor rail_z_2: not under wayside.sensors")
+            && notes[0].contains("vehicle-frame prediction rail_sensor_accel"),
+        "{}",
+        notes[0]
+    );
+
+    let v = loaded(&[
+        "wayside.sensors.rail_z_1={chainage_m: 10.0, span_fraction: 0.5}",
+        "wayside.sensors.rail_z_1.frame=vehicle",
+    ]);
+    assert!(v.monitor_config(sensors.clone()).wayside.is_empty());
+    assert!(v.frame_warnings(&sensors)[0].contains("frame = vehicle"));
+}
+
+#[test]
+fn wayside_frame_must_be_wayside_or_vehicle() {
+    let e = err(&[
+        "wayside.sensors.rail_z_1={chainage_m: 10.0, span_fraction: 0.5}",
+        "wayside.sensors.rail_z_1.frame=train",
+    ])
+    .to_string();
+    assert!(
+        e.contains("frame") && e.contains("wayside") && e.contains("vehicle") && !e.contains('\n'),
+        "{e}"
+    );
+}
