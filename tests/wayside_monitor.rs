@@ -224,6 +224,13 @@ fn false_alarms(results: &[PassageResult]) -> (usize, usize, usize, usize) {
 /// ensemble rule per speed and reports the false alarms of the default rule (99 % per band,
 /// 3 dB margin, persistence 3 of 5) per passage; figures in docs/model.md, "Monitoring fixed
 /// sensors".
+///
+/// Measured (2026-12-15, load ≈ 10 on 2 cores, 12 min): 0 of 200 passages flagged by the
+/// default rule (3000 bands tested, 0 WARN, 0 ERROR). Ensemble bias −1.2 … +0.5 dB at 80 km/h,
+/// all 15 bands within the rule; at 120 km/h −0.7 … +0.8 dB up to 630 Hz, +1.4 dB at 800 Hz
+/// (within) and +2.7 dB at 1 kHz, outside its bounds [−1.5, +1.5] dB: the test fails there
+/// (open: the prediction under-estimates the 1 kHz band at 120 km/h; with the linearised
+/// contact law it is +2.4 dB too, see `fixed_sensor_ensemble_120_kmh_linearised`).
 #[test]
 #[ignore]
 fn fixed_sensor_ensemble_and_false_alarms_long() {
@@ -258,4 +265,38 @@ fn fixed_sensor_ensemble_and_false_alarms_long() {
     for stats in &all {
         assert_within(stats);
     }
+}
+
+/// Diagnostic for the long run's 1 kHz excess at 120 km/h: 20 seeds at 120 km/h with the
+/// linearised contact law (the prediction's), same rule; separates the contact non-linearity
+/// from the speed. Measured: 20 passages, bias −2.2 … +1.3 dB up to 800 Hz (within), +2.4 dB
+/// at 1 kHz against bounds [−2.1, +2.0] dB: fails there, as the Hertz run (open).
+#[test]
+#[ignore]
+fn fixed_sensor_ensemble_120_kmh_linearised() {
+    let loaded = site(&[], SensorFrame::Wayside);
+    let dir = work_dir("wayside-monitor-120-lin");
+    let mut results = Vec::new();
+    for chunk in 0..2u64 {
+        let first = 5000 + 10 * chunk;
+        let runs = passages(
+            &loaded,
+            first..first + 10,
+            120.0 / 3.6,
+            ContactLaw::Linearised,
+        );
+        let bag = dir.join(format!("lin-{chunk}.mcap"));
+        write_bag(&loaded, &runs, &bag, first);
+        results.extend(replay(&loaded, &bag));
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    let stats = band_stats(&results);
+    print_stats(
+        &format!(
+            "{} passages at 33.33 m/s, linearised contact",
+            results.len()
+        ),
+        &stats,
+    );
+    assert_within(&stats);
 }
