@@ -9,6 +9,9 @@
 //! alarm by construction. 3 speeds × 200 passages of 8 s at 5 kHz (the demo bag's format),
 //! one sensor, the parameter file's rule (99 % per band, 3 dB margin) and the same bags judged
 //! with the margin set to 0 (a pure 99 % chi-square test per band, nominal rate 1 %).
+//! The sensor is not under `wayside.sensors` in config/paper.yaml, so this is the
+//! vehicle-frame path; the fixed-sensor path on time-domain passages is measured in
+//! tests/wayside_monitor.rs (0 of 200 healthy passages flagged in its ignored long run).
 
 use std::collections::BTreeMap;
 use std::path::Path;
