@@ -304,3 +304,55 @@ fn judge(
         channel,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::spectra::{QualityConfig, welch};
+
+    /// A band-by-band prediction is judged with its own EDOF: the same measured spectrum and
+    /// the same predicted mean squares, with ν = 2 instead of the stationary EDOF, give wider
+    /// bounds (χ²₂ at 99 %: −23 dB … +7.2 dB before the margin), and every band takes the
+    /// predicted mean square of the band with its centre.
+    #[test]
+    fn band_prediction_replaces_the_mean_square_and_the_edof() {
+        let fs = 2048.0;
+        let x: Vec<f64> = (0..16384)
+            .map(|n| ((n as f64 * 0.618_034).fract() - 0.5) * 2.0)
+            .collect();
+        let spectra = SpectraConfig::default();
+        let cfg = ComparisonConfig {
+            noise_floor_psd: 0.0,
+            ..ComparisonConfig::default()
+        };
+        let est = welch(&x, fs, &spectra.welch, &QualityConfig::default()).unwrap();
+        let stationary = est.band_spectrum(spectra.band_kind, 1.0, 1024.0);
+        let predicted: Vec<PredictedBand> = stationary
+            .bands
+            .iter()
+            .map(|b| PredictedBand {
+                center_hz: b.band.center_hz,
+                mean_square: Some(b.mean_square * 2.0),
+                noise_mean_square: 0.0,
+                edof: 2.0,
+            })
+            .collect();
+        let c = compare_bands("s", &est, fs, &predicted, &spectra, &cfg).unwrap();
+        let tested: Vec<_> = c
+            .channel
+            .bands
+            .iter()
+            .filter(|b| b.lower_db.is_some())
+            .collect();
+        assert!(tested.len() >= 5, "{} bands tested", tested.len());
+        for b in tested {
+            assert_eq!(b.edof, 2.0);
+            assert!(
+                (b.ratio_db.unwrap() + 3.0103).abs() < 1e-3,
+                "{:?}",
+                b.ratio_db
+            );
+            assert!(b.lower_db.unwrap() < -25.0 && b.upper_db.unwrap() > 10.0);
+        }
+    }
+}

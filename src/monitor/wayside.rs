@@ -137,3 +137,27 @@ pub(super) fn predict(
         bands,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The first sensor a train reaches: the smallest chainage going up the line (or in an
+    /// unknown direction), the largest going down.
+    #[test]
+    fn first_sensor_follows_the_direction_of_travel() {
+        let c = [1234.9, 1234.5, 1300.0];
+        assert_eq!(
+            first_chainage_m(c.into_iter(), TrainPassage::DIRECTION_UP),
+            1234.5
+        );
+        assert_eq!(
+            first_chainage_m(c.into_iter(), TrainPassage::DIRECTION_UNKNOWN),
+            1234.5
+        );
+        assert_eq!(
+            first_chainage_m(c.into_iter(), TrainPassage::DIRECTION_DOWN),
+            1300.0
+        );
+    }
+}
