@@ -9,6 +9,7 @@ mod compare;
 mod node;
 pub mod plot;
 mod replay;
+mod report_html;
 mod ros_args;
 mod simulate;
 mod tables;
@@ -86,6 +87,17 @@ enum OnOff {
     Off,
 }
 
+/// `predict --plot-smoothing`.
+#[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
+enum PlotSmoothing {
+    /// Fine curves only.
+    None,
+    /// 1/3-octave mean.
+    Third,
+    /// 1/12-octave mean.
+    Twelfth,
+}
+
 #[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
 enum TrackMethodArg {
     /// Infinite periodic track (symplectic / doubling).
@@ -131,6 +143,12 @@ struct PredictArgs {
     /// With --plot: overlay a second run with the generator switched the other way.
     #[arg(long, requires = "plot")]
     compare: bool,
+    /// With --plot: fractional-octave mean drawn over each fine curve (the fine one faded).
+    #[arg(long, value_enum, default_value = "twelfth", requires = "plot")]
+    plot_smoothing: PlotSmoothing,
+    /// With --plot: linear frequency axis (like the paper's figures) instead of logarithmic.
+    #[arg(long, requires = "plot")]
+    plot_linear: bool,
     /// Speed sweep: directory for one JSON result per speed.
     #[arg(long, value_name = "DIR", default_value = "sweep")]
     out_dir: PathBuf,
@@ -368,7 +386,19 @@ fn cmd_predict(a: PredictArgs) -> CliResult<()> {
         write_csv(dir, &pred)?;
     }
     if let Some(path) = &a.plot {
-        plot_prediction(path, &pred, second.as_ref())?;
+        let opts = plot::PlotOptions {
+            x_scale: if a.plot_linear {
+                plot::XScale::Linear
+            } else {
+                plot::XScale::Log
+            },
+            octave_fraction: match a.plot_smoothing {
+                PlotSmoothing::None => None,
+                PlotSmoothing::Third => Some(3),
+                PlotSmoothing::Twelfth => Some(12),
+            },
+        };
+        plot_prediction(path, &pred, second.as_ref(), &opts)?;
     }
     let stdout = std::io::stdout();
     let mut out = stdout.lock();
@@ -456,7 +486,12 @@ fn write_csv(dir: &Path, pred: &Prediction) -> CliResult<()> {
     Ok(())
 }
 
-fn plot_prediction(path: &Path, pred: &Prediction, second: Option<&Prediction>) -> CliResult<()> {
+fn plot_prediction(
+    path: &Path,
+    pred: &Prediction,
+    second: Option<&Prediction>,
+    opts: &plot::PlotOptions,
+) -> CliResult<()> {
     use plot::{Panel, Series};
     let tag = |p: &Prediction| {
         if p.generator {
@@ -499,7 +534,7 @@ fn plot_prediction(path: &Path, pred: &Prediction, second: Option<&Prediction>) 
             highlights: Vec::new(),
         });
     }
-    plot::plot_panels(path, &panels).map_err(CliError::Runtime)
+    plot::plot_panels_with(path, &panels, opts).map_err(CliError::Runtime)
 }
 
 fn cmd_modes(a: ModesArgs) -> CliResult<()> {
