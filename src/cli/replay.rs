@@ -24,6 +24,9 @@ pub struct ReplayArgs {
     /// Write the per-passage results as JSON (schema symtrack.replay/1).
     #[arg(long, value_name = "FILE.json")]
     report: Option<PathBuf>,
+    /// Write a self-contained HTML report (summary, per-passage plots and band tables).
+    #[arg(long, value_name = "FILE.html")]
+    html: Option<PathBuf>,
     /// Write one SVG per passage and sensor (measured vs predicted bands) into DIR.
     #[arg(long, value_name = "DIR")]
     plot: Option<PathBuf>,
@@ -267,6 +270,10 @@ pub fn run(a: ReplayArgs) -> CliResult<()> {
         });
         let text = serde_json::to_string_pretty(&doc).map_err(super::runtime("report"))?;
         std::fs::write(path, text + "\n").map_err(super::runtime("writing --report"))?;
+    }
+    if let Some(path) = &a.html {
+        let inputs: Vec<String> = a.inputs.iter().map(|p| p.display().to_string()).collect();
+        super::report_html::write(path, &inputs, monitor, &damage).map_err(CliError::Runtime)?;
     }
     if let Some(dir) = &a.plot {
         std::fs::create_dir_all(dir).map_err(super::runtime("creating --plot directory"))?;
