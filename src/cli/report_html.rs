@@ -277,7 +277,7 @@ fn verdict_fill(v: Severity) -> &'static str {
 /// One square per passage in evaluation order, coloured by verdict, hover text id and time.
 fn timeline_svg(results: &[PassageResult]) -> String {
     const W: usize = 18;
-    let width = (results.len() * W + 20).max(200);
+    let width = (results.len() * W + 20).max(420);
     let mut s = format!(
         "<svg id=\"verdict-timeline\" xmlns=\"http://www.w3.org/2000/svg\" width=\"{width}\" height=\"46\" viewBox=\"0 0 {width} 46\">"
     );
