@@ -1,16 +1,18 @@
-//! Wayside pass-by benchmarks (figures in BENCHMARKS.md, "Wayside pass-by prediction"):
+//! Wayside pass-by benchmarks (figures in BENCHMARKS.md, "Wayside"):
 //! - one sensor, one vehicle, 4096 log-spaced frequencies 0.5–2000 Hz, from a prepared track
-//!   and a prepared sensor (target ≤ 20 ms on one core): random part, quasi-static pulses,
-//!   sleeper-passing lines, expected Welch bins, bands and their non-stationary bounds;
-//! - the same without the bounds' band loop is not separable, so the band count is stated;
-//! - preparing a new sensor position (influence-line table on the 4096 frequencies).
+//!   and a prepared sensor: random part, quasi-static pulses, sleeper-passing lines,
+//!   expected Welch bins, bands and their non-stationary bounds;
+//! - the same for a 4-car train (19 m car spacing, 16 wheels coupled through the rail) from a
+//!   prepared train (target ≤ 20 ms on one core);
+//! - preparing a new sensor position (influence-line table on the 4096 frequencies) and
+//!   preparing the 4-car train (the 16×16 coupled solve per frequency).
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use std::path::Path;
 use symtrack::config;
 use symtrack::predict::wayside::{
-    self, PreparedSensor, SensorSettings, WaysideSensor, WaysideSettings,
+    self, Consist, PreparedSensor, PreparedTrain, SensorSettings, WaysideSensor, WaysideSettings,
 };
 use symtrack::predict::{FrequencyGrid, PreparedTrack};
 
@@ -39,25 +41,38 @@ fn bench_wayside(c: &mut Criterion) {
     };
     let pt = PreparedTrack::new(&inp, &GRID).unwrap();
     let ps = PreparedSensor::new(&inp.track, &sensor, &GRID, &SensorSettings::default()).unwrap();
+    let four = Consist::uniform(4, 19.0);
+    let ptr = PreparedTrain::new(&inp, &four, &GRID).unwrap();
     let settings = WaysideSettings::new(12_800.0);
-    let p = wayside::predict(&pt, &ps, &inp, inp.speed_mps, &settings).unwrap();
-    eprintln!(
-        "wayside: {} bands, {} segments, {} samples, {} time points, influence line ±{:.1} m, table {:.1} MB",
-        p.bands.len(),
-        p.interval.segments,
-        p.interval.samples,
-        p.evolutionary.time_s.len(),
-        ps.half_length_m(),
-        ps.table_bytes() as f64 / 1e6
-    );
+    for (name, p) in [
+        (
+            "1 car",
+            wayside::predict(&pt, &ps, &inp, inp.speed_mps, &settings).unwrap(),
+        ),
+        (
+            "4 cars",
+            wayside::predict_train(&ptr, &ps, &inp, inp.speed_mps, &settings).unwrap(),
+        ),
+    ] {
+        eprintln!(
+            "wayside {name}: {} bands, {} segments, {} samples, {} time points, influence line ±{:.1} m, table {:.1} MB",
+            p.bands.len(),
+            p.interval.segments,
+            p.interval.samples,
+            p.evolutionary.time_s.len(),
+            ps.half_length_m(),
+            ps.table_bytes() as f64 / 1e6
+        );
+    }
     let mut g = c.benchmark_group("wayside");
-    g.sample_size(20);
-    g.bench_function("predict_4096_log_0.5-2000Hz_80kmh", |b| {
+    g.sample_size(10);
+    g.bench_function("predict_1car_4096_log_0.5-2000Hz_80kmh", |b| {
         b.iter(|| black_box(wayside::predict(&pt, &ps, &inp, inp.speed_mps, &settings).unwrap()))
     });
-    let fast = inp.speed_mps * 2.0;
-    g.bench_function("predict_4096_log_0.5-2000Hz_160kmh", |b| {
-        b.iter(|| black_box(wayside::predict(&pt, &ps, &inp, fast, &settings).unwrap()))
+    g.bench_function("predict_4cars_4096_log_0.5-2000Hz_80kmh", |b| {
+        b.iter(|| {
+            black_box(wayside::predict_train(&ptr, &ps, &inp, inp.speed_mps, &settings).unwrap())
+        })
     });
     g.finish();
     let mut g = c.benchmark_group("wayside_prepare");
@@ -69,6 +84,9 @@ fn bench_wayside(c: &mut Criterion) {
                     .unwrap(),
             )
         })
+    });
+    g.bench_function("prepare_train_4cars_4096_log_0.5-2000Hz", |b| {
+        b.iter(|| black_box(PreparedTrain::new(&inp, &four, &GRID).unwrap()))
     });
     g.finish();
 }

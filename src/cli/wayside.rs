@@ -7,8 +7,8 @@ use std::fmt::Write as _;
 use std::io::Write;
 use std::path::Path;
 use symtrack::config;
-use symtrack::predict::wayside::{self, PreparedSensor, WaysidePrediction};
-use symtrack::predict::{FrequencyGrid, PreparedTrack};
+use symtrack::predict::FrequencyGrid;
+use symtrack::predict::wayside::{self, PreparedSensor, PreparedTrain, WaysidePrediction};
 
 /// Output options of the wayside prediction.
 pub(crate) struct Outputs<'a> {
@@ -17,7 +17,8 @@ pub(crate) struct Outputs<'a> {
     pub plot: Option<&'a Path>,
 }
 
-/// Runs the pass-by prediction of sensor `id` with the parameter file and `overrides`.
+/// Runs the pass-by prediction of sensor `id` with the parameter file and `overrides`, for
+/// the train of the `consist:` section (one car by default).
 pub(crate) fn run(p: &ParamArgs, overrides: &[String], id: &str, out: Outputs) -> CliResult<()> {
     let loaded = load(p, overrides)?;
     let w = &loaded.params.wayside;
@@ -43,10 +44,11 @@ pub(crate) fn run(p: &ParamArgs, overrides: &[String], id: &str, out: Outputs) -
         points: a.points,
         log: a.spacing == config::GridSpacing::Log,
     };
-    let pt = PreparedTrack::new(&inputs, &grid).map_err(runtime("prediction failed"))?;
+    let consist = loaded.consist().map_err(CliError::Config)?;
+    let pt = PreparedTrain::new(&inputs, &consist, &grid).map_err(runtime("prediction failed"))?;
     let ps = PreparedSensor::new(&inputs.track, &sensor, &grid, &w.sensor_settings())
         .map_err(runtime("sensor preparation failed"))?;
-    let pred = wayside::predict(&pt, &ps, &inputs, inputs.speed_mps, &settings)
+    let pred = wayside::predict_train(&pt, &ps, &inputs, inputs.speed_mps, &settings)
         .map_err(runtime("wayside prediction failed"))?;
     for warning in &pred.warnings {
         eprintln!("warning: {warning}");
@@ -80,6 +82,19 @@ fn table(p: &WaysidePrediction) -> String {
         s,
         "wayside sensor {} (chainage {} m, {:.3} of the span), {:.2} m/s, f_s = {} Hz",
         p.sensor.id, p.sensor.chainage_m, p.sensor.span_fraction, p.speed_mps, p.sample_rate_hz
+    );
+    let c = &p.consist;
+    let _ = writeln!(
+        s,
+        "train: {} car(s) at {} m centre spacing, {} wheels per rail{}",
+        c.cars,
+        c.car_spacing_m,
+        p.wheel_lags_m.len(),
+        if c.wheel_loads_n.is_some() {
+            ", per-wheel static loads"
+        } else {
+            ""
+        }
     );
     let _ = writeln!(
         s,

@@ -11,6 +11,7 @@
 //! `build`, `node` (the `node:` section), `error`.
 
 mod build;
+mod consist;
 pub mod csv;
 mod error;
 mod node;
@@ -20,6 +21,7 @@ pub mod schema;
 mod validate;
 mod wayside;
 
+pub use consist::ConsistConfig;
 pub use error::ConfigError;
 pub use node::*;
 pub use overrides::apply_override;

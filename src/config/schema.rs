@@ -41,6 +41,10 @@ pub struct Params {
     /// [`crate::config::WaysideConfig`].
     #[serde(default)]
     pub wayside: super::WaysideConfig,
+    /// The train the wayside prediction assumes when a `TrainPassage` does not say; all
+    /// fields have defaults (one car), see [`crate::config::ConsistConfig`].
+    #[serde(default)]
+    pub consist: super::ConsistConfig,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -21,7 +21,7 @@ use super::track::Track;
 use super::vehicle::{
     Mat10, Vehicle, condense_onto_wheels_lanes, dynamic_stiffness, has_suspension_pattern,
 };
-use nalgebra::{SMatrix, SVector};
+use nalgebra::{DMatrix, SMatrix, SVector};
 use std::f64::consts::PI;
 
 /// How the rail receptance is obtained.
@@ -623,4 +623,151 @@ fn coupled_response<R: Real>(
         resp[14][j] = sensor;
     }
     (resp, bad)
+}
+
+/// The wheels of several identical cars, all coupled through the rail (docs/model.md,
+/// "Whole trains"): per frequency the n×n system (n = 4·cars)
+///
+/// ```text
+/// (I + (H + I/k_h) K) Z = I,   P̃ = −K Z r̃ = T r̃
+/// ```
+///
+/// with H the rail receptance between all n contacts and K the block-diagonal matrix of the
+/// cars' dynamic stiffnesses at their wheels (cars are not coupled mechanically: their only
+/// coupling is through the rail). For one car this is the 4×4 solve of
+/// [`CoupledModel::condense`], written for any n.
+#[derive(Clone, Debug)]
+pub struct CoupledTrain {
+    pub vehicle: Vehicle,
+    matrices: (Mat10, Mat10, Mat10),
+    suspension_pattern: bool,
+    pub hertz_n_per_m: f64,
+    pub solver: TrackSolver,
+    /// Contact positions of every wheel, car-major (m); supports at multiples of the spacing.
+    pub contact_positions_m: Vec<f64>,
+}
+
+impl CoupledTrain {
+    /// Wheel 1 of the leading car at `contact_phase_m` from a support; wheel k at
+    /// `wheel_lags_m[k]` behind it (`wheel_lags_m.len()` a multiple of 4, car-major, lag 0
+    /// first).
+    pub fn new(
+        vehicle: Vehicle,
+        hertz_n_per_m: f64,
+        track: &Track,
+        method: TrackMethod,
+        contact_phase_m: f64,
+        wheel_lags_m: &[f64],
+    ) -> Result<Self, SolveError> {
+        let contact_positions_m: Vec<f64> =
+            wheel_lags_m.iter().map(|d| contact_phase_m - d).collect();
+        let solver = match method {
+            TrackMethod::Symplectic => {
+                TrackSolver::Symplectic(InfiniteTrack::new(track, &contact_positions_m))
+            }
+            TrackMethod::Fem { spans } => {
+                TrackSolver::Fem(FiniteTrack::new(track, &contact_positions_m, spans)?)
+            }
+            TrackMethod::Rigid => TrackSolver::Rigid,
+        };
+        let matrices = vehicle.matrices();
+        Ok(CoupledTrain {
+            suspension_pattern: has_suspension_pattern(&matrices.0, &matrices.1, &matrices.2),
+            matrices,
+            vehicle,
+            hertz_n_per_m,
+            solver,
+            contact_positions_m,
+        })
+    }
+
+    /// Number of wheels n.
+    pub fn wheel_count(&self) -> usize {
+        self.contact_positions_m.len()
+    }
+
+    /// Rail receptance between all contacts, n×n (m/N).
+    pub fn track_receptance(&self, freq_hz: f64) -> Result<DMatrix<C64>, SolveError> {
+        let n = self.wheel_count();
+        let sources: Vec<usize> = (0..n).collect();
+        Ok(match &self.solver {
+            TrackSolver::Symplectic(t) => t.receptance(freq_hz, &sources)?,
+            TrackSolver::Fem(t) => t.receptance(freq_hz, &sources)?,
+            TrackSolver::Rigid => DMatrix::zeros(n, n),
+        })
+    }
+
+    /// The car's dynamic stiffness at its wheels K_w (N/m), as [`CoupledModel::condense`]
+    /// forms it.
+    pub fn wheel_stiffness(&self, freq_hz: f64) -> Result<SMatrix<C64, 4, 4>, SolveError> {
+        let omega = 2.0 * PI * freq_hz;
+        let (k, c, m) = &self.matrices;
+        if self.suspension_pattern {
+            let (kw, _, bad) = condense_onto_wheels_lanes::<f64>(k, c, m, omega);
+            if bad {
+                return Err(SolveError::Singular(freq_hz));
+            }
+            Ok(SMatrix::from_fn(|i, j| kw[i][j].lane(0)))
+        } else {
+            let dv = dynamic_stiffness(k, c, m, omega);
+            let dss = dv.fixed_view::<6, 6>(0, 0).into_owned();
+            let dsw = dv.fixed_view::<6, 4>(0, 6).into_owned();
+            let dww = dv.fixed_view::<4, 4>(6, 6).into_owned();
+            let x = dss.lu().solve(&dsw).ok_or(SolveError::Singular(freq_hz))?;
+            Ok(dww - dsw.transpose() * x)
+        }
+    }
+
+    /// T(f): the contact forces per unit irregularity at every wheel, P̃ = T r̃ (n×n, N/m).
+    pub fn contact_force_matrix(&self, freq_hz: f64) -> Result<DMatrix<C64>, SolveError> {
+        let h = self.track_receptance(freq_hz)?;
+        let kw = self.wheel_stiffness(freq_hz)?;
+        coupled_contact_forces(&h, &kw, self.hertz_n_per_m).ok_or(SolveError::Singular(freq_hz))
+    }
+}
+
+/// T = −K (I + (H + I/k_h) K)⁻¹ for n wheels of identical cars (K block-diagonal with
+/// `kw` per car of four wheels); `None` where the system is singular or not finite.
+pub fn coupled_contact_forces(
+    h: &DMatrix<C64>,
+    kw: &SMatrix<C64, 4, 4>,
+    kh: f64,
+) -> Option<DMatrix<C64>> {
+    let n = h.nrows();
+    let inv_kh = 1.0 / kh;
+    // A = I + (H + I/k_h) K, column block b of K only touches rows of block b.
+    let mut a = DMatrix::<C64>::identity(n, n);
+    for i in 0..n {
+        for b in 0..n / 4 {
+            for jj in 0..4 {
+                let mut s = C64::new(0.0, 0.0);
+                for ll in 0..4 {
+                    let l = 4 * b + ll;
+                    let hc = if i == l {
+                        h[(i, l)] + inv_kh
+                    } else {
+                        h[(i, l)]
+                    };
+                    s += hc * kw[(ll, jj)];
+                }
+                a[(i, 4 * b + jj)] += s;
+            }
+        }
+    }
+    let z = a.lu().try_inverse()?;
+    let mut t = DMatrix::<C64>::zeros(n, n);
+    for b in 0..n / 4 {
+        for ii in 0..4 {
+            for j in 0..n {
+                let mut s = C64::new(0.0, 0.0);
+                for ll in 0..4 {
+                    s += kw[(ii, ll)] * z[(4 * b + ll, j)];
+                }
+                t[(4 * b + ii, j)] = -s;
+            }
+        }
+    }
+    t.iter()
+        .all(|z| z.re.is_finite() && z.im.is_finite())
+        .then_some(t)
 }

@@ -73,6 +73,11 @@ impl PreparedTrack {
             && self.sensor_offset_m == inputs.sensor_offset_m
     }
 
+    /// The grid this preparation was built on.
+    pub fn grid(&self) -> FrequencyGrid {
+        self.grid
+    }
+
     /// The grid frequencies (Hz).
     pub fn frequencies(&self) -> &[f64] {
         &self.freq

@@ -10,7 +10,7 @@ use super::error::WaysideError;
 use super::passage::Timing;
 use super::receptance::{PreparedSensor, RIPPLE_POINTS, lagrange};
 use crate::model::linalg::C64;
-use crate::model::pem::CoupledModel;
+use crate::model::pem::{CoupledModel, CoupledTrain};
 use crate::spectra::{QualityConfig, WelchConfig, welch};
 use num_complex::Complex32;
 use std::f64::consts::PI;
@@ -39,33 +39,75 @@ pub(crate) struct Deterministic {
     pub lines: Vec<ParametricLine>,
 }
 
-/// The record at the sensor. `wheel_m[j]` = distance of wheel j behind wheel 1 (m).
+/// How the sleeper-passing lines reach the contact forces.
+pub(crate) enum LineSolver<'a> {
+    /// No lines.
+    None,
+    /// The single vehicle's coupled model (4 wheels).
+    Single(&'a CoupledModel),
+    /// The whole train, all wheels coupled through the rail.
+    Train(&'a CoupledTrain),
+}
+
+impl LineSolver<'_> {
+    /// Contact forces for the irregularity amplitudes `r` at `freq_hz`.
+    fn contact_forces(&self, freq_hz: f64, r: &[C64]) -> Result<Vec<C64>, WaysideError> {
+        match self {
+            LineSolver::None => Ok(vec![C64::new(0.0, 0.0); r.len()]),
+            LineSolver::Single(m) => Ok(m
+                .solve(freq_hz, [r[0], r[1], r[2], r[3]])?
+                .contact_force
+                .to_vec()),
+            LineSolver::Train(m) => {
+                let t = m.contact_force_matrix(freq_hz)?;
+                let flat: Vec<C64> = (0..r.len() * r.len())
+                    .map(|k| t[(k / r.len(), k % r.len())])
+                    .collect();
+                let mut p = vec![C64::new(0.0, 0.0); r.len()];
+                super::train::apply(&flat, r, &mut p);
+                Ok(p)
+            }
+        }
+    }
+}
+
+/// The record at the sensor. `wheel_m[j]` = distance of wheel j behind wheel 1 (m),
+/// `loads_n[j]` its static load (N).
 pub(crate) fn synthesise(
     sensor: &PreparedSensor,
-    model: Option<&CoupledModel>,
+    lines_from: LineSolver,
     timing: &Timing,
-    wheel_m: &[f64; 4],
-    static_load_n: f64,
+    wheel_m: &[f64],
+    loads_n: &[f64],
 ) -> Result<Deterministic, WaysideError> {
     let v = timing.speed_mps;
     let n = timing.n_samples;
     let mut qs = vec![0.0; n];
+    // Only wheels within the static line's reach add to a sample.
+    let reach = sensor.static_half as f64 * sensor.static_dx_m;
     for (i, a) in qs.iter_mut().enumerate() {
         let x1 = v * timing.sample_time_s(i);
         *a = wheel_m
             .iter()
-            .map(|d| static_load_n * v * v * sensor.static_curvature_at(x1 - d))
+            .zip(loads_n)
+            .map(|(d, q)| {
+                if (x1 - d).abs() > reach + sensor.static_dx_m {
+                    0.0
+                } else {
+                    q * v * v * sensor.static_curvature_at(x1 - d)
+                }
+            })
             .sum();
     }
     let mut signal = qs.clone();
     let mut lines = Vec::new();
-    if let Some(model) = model {
+    if !matches!(lines_from, LineSolver::None) {
         parametric(
             sensor,
-            model,
+            &lines_from,
             timing,
             wheel_m,
-            static_load_n,
+            loads_n,
             &mut signal,
             &mut lines,
         )?;
@@ -83,10 +125,10 @@ pub(crate) fn synthesise(
 /// sensor through the moving-load receptance at the line frequency.
 fn parametric(
     sensor: &PreparedSensor,
-    model: &CoupledModel,
+    model: &LineSolver,
     timing: &Timing,
-    wheel_m: &[f64; 4],
-    q_n: f64,
+    wheel_m: &[f64],
+    loads_n: &[f64],
     signal: &mut [f64],
     lines: &mut Vec<ParametricLine>,
 ) -> Result<(), WaysideError> {
@@ -108,24 +150,32 @@ fn parametric(
         if f_h < freq[0] {
             continue;
         }
-        // Fourier coefficient of r_eq(ξ) = Q (H(ξ,ξ;0) − mean), e^{+i2πnξ/l} convention.
-        let c: C64 = sensor
-            .ripple
+        // Fourier coefficient of r_eq(ξ) = Q_j (H(ξ,ξ;0) − mean), e^{+i2πnξ/l} convention.
+        let coefficient = |q_n: f64| -> C64 {
+            sensor
+                .ripple
+                .iter()
+                .enumerate()
+                .map(|(q, r)| {
+                    C64::from_polar(
+                        q_n * (r - mean) / RIPPLE_POINTS as f64,
+                        -2.0 * PI * (h * q) as f64 / RIPPLE_POINTS as f64,
+                    )
+                })
+                .sum()
+        };
+        let c0 = coefficient(loads_n[0]);
+        // Wheel j is at X_s + v t − d_j: r_j(t) = Re(2c_j e^{i2πh(X_s − d_j)/l} e^{iω_h t}).
+        let r: Vec<C64> = wheel_m
             .iter()
-            .enumerate()
-            .map(|(q, r)| {
-                C64::from_polar(
-                    q_n * (r - mean) / RIPPLE_POINTS as f64,
-                    -2.0 * PI * (h * q) as f64 / RIPPLE_POINTS as f64,
-                )
+            .zip(loads_n)
+            .map(|(d, &q)| {
+                let c = if q == loads_n[0] { c0 } else { coefficient(q) };
+                c * 2.0 * C64::from_polar(1.0, 2.0 * PI * h as f64 * (xs - d) / l)
             })
-            .sum();
-        // Wheel j is at X_s + v t − d_j: r_j(t) = Re(2c e^{i2πh(X_s − d_j)/l} e^{iω_h t}).
-        let r: [C64; 4] = std::array::from_fn(|j| {
-            c * 2.0 * C64::from_polar(1.0, 2.0 * PI * h as f64 * (xs - wheel_m[j]) / l)
-        });
-        let resp = model.solve(f_h, r)?;
-        let p = resp.contact_force;
+            .collect();
+        let p = model.contact_forces(f_h, &r)?;
+        let c = c0;
         // Table rows bracketing f_h.
         let k = freq.partition_point(|&f| f < f_h).clamp(1, freq.len() - 1);
         let t = (f_h - freq[k - 1]) / (freq[k] - freq[k - 1]);
@@ -140,12 +190,11 @@ fn parametric(
         for (j, d) in wheel_m.iter().enumerate() {
             let (base0, w) = lagrange(i_first as f64 - d / dx + sensor.half as f64);
             let g: [C64; 4] = std::array::from_fn(|q| -p[j] * (omega * omega * w[q]));
-            for (m, e) in env.iter_mut().enumerate() {
-                let b = base0 + m as i64 - 1;
-                if b < 0 || b + 3 >= n_tab {
-                    continue;
-                }
-                let b = b as usize;
+            // Grid times whose stencil lies inside the table (the others add nothing).
+            let lo = (1 - base0).clamp(0, m_count as i64) as usize;
+            let hi = (n_tab - 2 - base0).clamp(0, m_count as i64) as usize;
+            for (k, e) in env[lo..hi.max(lo)].iter_mut().enumerate() {
+                let b = (base0 + (lo + k) as i64 - 1) as usize;
                 *e += g[0] * hrow(b) + g[1] * hrow(b + 1) + g[2] * hrow(b + 2) + g[3] * hrow(b + 3);
             }
         }

@@ -18,18 +18,23 @@
 //! PSD map and the sleeper-passing lines.
 
 mod bounds;
+mod consist;
 mod deterministic;
 mod error;
 mod passage;
 mod receptance;
+mod train;
 
+pub use consist::{Consist, MAX_CARS};
 pub use deterministic::ParametricLine;
 pub use error::WaysideError;
 pub use passage::PassageInterval;
 pub use receptance::{PreparedSensor, SensorSettings, WaysideSensor};
+pub use train::PreparedTrain;
 
 use super::{EngineInputs, PreparedTrack, coupled_model};
-use crate::model::pem::pseudo_excitation;
+use crate::model::linalg::C64;
+use crate::model::pem::{CondensedFrequency, CoupledTrain};
 use crate::spectra::edof::{BandEdofModel, overlap_correlation, welch_edof};
 use crate::spectra::welch::bin_weights;
 use crate::spectra::{BandKind, WelchConfig, bands_between, chi2_quantile};
@@ -201,11 +206,15 @@ impl EvolutionaryMap {
     }
 }
 
-/// The pass-by prediction for one sensor and one vehicle (`symtrack.wayside/1`).
+/// The pass-by prediction for one sensor and one train (`symtrack.wayside/1`).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct WaysidePrediction {
     pub schema: &'static str,
     pub sensor: WaysideSensor,
+    /// The train: cars, spacing, per-wheel loads (`None` = the engine's static load).
+    pub consist: Consist,
+    /// Distance of every wheel behind the leading wheel (m), car-major.
+    pub wheel_lags_m: Vec<f64>,
     pub speed_mps: f64,
     pub sample_rate_hz: f64,
     pub welch: WelchConfig,
@@ -229,12 +238,84 @@ pub struct WaysidePrediction {
     pub warnings: Vec<String>,
 }
 
-/// The pass-by prediction of `sensor` for the vehicle of `inputs` at `speed_mps`.
+/// The pass-by prediction of `sensor` for the single vehicle of `inputs` at `speed_mps`
+/// (one car carrying the engine's static wheel load, [`Consist::single`]).
 ///
 /// `prepared` must be the [`PreparedTrack`] of `inputs` on the sensor's grid (its contact
 /// forces are those of the frozen support phase `inputs.contact_phase_m`).
 pub fn predict(
     prepared: &PreparedTrack,
+    sensor: &PreparedSensor,
+    inputs: &EngineInputs,
+    speed_mps: f64,
+    settings: &WaysideSettings,
+) -> Result<WaysidePrediction, WaysideError> {
+    if !prepared.matches(inputs, &sensor.grid) {
+        return Err(WaysideError::GridMismatch);
+    }
+    let consist = Consist::single();
+    let lags = consist.wheel_lags_m(&inputs.vehicle);
+    predict_wheels(
+        Wheels {
+            consist: &consist,
+            lags_m: &lags,
+            forces: Forces::Condensed(prepared.condensed()),
+            line_model: None,
+        },
+        sensor,
+        inputs,
+        speed_mps,
+        settings,
+    )
+}
+
+/// The pass-by prediction of `sensor` for the train of `prepared` at `speed_mps`: all 4N
+/// wheels coupled through the rail, each with its time lag and static load; the evaluated
+/// interval runs from the leading wheel `lead_m` before the sensor to the last wheel
+/// `trail_m` past it. A one-car train gives bit for bit [`predict`].
+pub fn predict_train(
+    prepared: &PreparedTrain,
+    sensor: &PreparedSensor,
+    inputs: &EngineInputs,
+    speed_mps: f64,
+    settings: &WaysideSettings,
+) -> Result<WaysidePrediction, WaysideError> {
+    if !prepared.matches(inputs, &sensor.grid) {
+        return Err(WaysideError::GridMismatch);
+    }
+    predict_wheels(
+        Wheels {
+            consist: &prepared.consist,
+            lags_m: &prepared.wheel_lags_m,
+            forces: Forces::Matrix(&prepared.t),
+            line_model: prepared.model.as_ref(),
+        },
+        sensor,
+        inputs,
+        speed_mps,
+        settings,
+    )
+}
+
+/// Where the contact forces per unit irregularity come from.
+enum Forces<'a> {
+    /// The single vehicle's condensed 4×4 solve.
+    Condensed(&'a [CondensedFrequency]),
+    /// T(f) per frequency, row-major n×n.
+    Matrix(&'a [C64]),
+}
+
+/// The wheels of the prediction.
+struct Wheels<'a> {
+    consist: &'a Consist,
+    lags_m: &'a [f64],
+    forces: Forces<'a>,
+    /// The coupled train for the sleeper-passing lines (None: the single vehicle's model).
+    line_model: Option<&'a CoupledTrain>,
+}
+
+fn predict_wheels(
+    wheels: Wheels,
     sensor: &PreparedSensor,
     inputs: &EngineInputs,
     speed_mps: f64,
@@ -248,7 +329,7 @@ pub fn predict(
             "must be > 0 and ≤ 150 m/s",
         ));
     }
-    if !prepared.matches(inputs, &sensor.grid) || !sensor.matches(&inputs.track, &sensor.grid) {
+    if !sensor.matches(&inputs.track, &sensor.grid) {
         return Err(WaysideError::GridMismatch);
     }
     let pps = sensor.settings.points_per_span;
@@ -260,15 +341,16 @@ pub fn predict(
         ));
     }
     let stride = pps / settings.time_samples_per_span;
-    let offsets = inputs.vehicle.wheel_offsets_m();
-    let wheel_m: [f64; 4] = std::array::from_fn(|j| offsets[0] - offsets[j]);
+    let wheel_m = wheels.lags_m;
+    let nw = wheel_m.len();
+    let loads = wheels.consist.wheel_loads(inputs.static_wheel_load_n);
     let fs = settings.sample_rate_hz;
     let timing = Timing::new(
         speed_mps,
         fs,
         &settings.welch,
         &settings.interval,
-        wheel_m[3],
+        wheel_m[nw - 1],
         sensor.dx_m,
         stride,
     )?;
@@ -296,33 +378,55 @@ pub fn predict(
             receptance::lagrange(timing.i1_first as f64 - d / sensor.dx_m + sensor.half as f64)
         })
         .collect();
-    for (fi, c) in prepared.condensed().iter().enumerate() {
+    // Per wheel, the grid times whose stencil lies inside the table (the others add nothing).
+    let ranges: Vec<(usize, usize)> = stencils
+        .iter()
+        .map(|(base0, _)| {
+            let s = stride as i64;
+            let lo = (-(-(1 - base0)).div_euclid(s)).max(0);
+            let hi = ((n_tab - 3 - base0).div_euclid(s) + 1).min(mc as i64);
+            (lo as usize, hi.max(lo) as usize)
+        })
+        .collect();
+    let mut r = vec![C64::new(0.0, 0.0); nw];
+    let mut p = vec![C64::new(0.0, 0.0); nw];
+    for fi in 0..freq.len() {
         let f = freq[fi];
-        let r = pseudo_excitation(&inputs.vehicle, &inputs.irregularity, speed_mps, f);
-        let p = c.solve(r)?.contact_force;
+        // Pseudo excitation r̃_j = √S_r e^{−iωt_j}, t_j = lag_j / v.
+        let amp = inputs.irregularity.temporal_psd(f, speed_mps).sqrt();
+        let omega = 2.0 * PI * f;
+        for (rj, d) in r.iter_mut().zip(wheel_m) {
+            *rj = C64::from_polar(amp, -omega * (d / speed_mps));
+        }
+        match wheels.forces {
+            Forces::Condensed(c) => {
+                let rows = c[fi].response_matrix();
+                for (i, pi) in p.iter_mut().enumerate() {
+                    let row = &rows[15 + i];
+                    *pi = row[0] * r[0] + row[1] * r[1] + row[2] * r[2] + row[3] * r[3];
+                }
+            }
+            Forces::Matrix(t) => train::apply(&t[fi * nw * nw..(fi + 1) * nw * nw], &r, &mut p),
+        }
         let w2 = (2.0 * PI * f).powi(2);
         let row = sensor.row(fi);
-        let out = &mut map[fi * mc..(fi + 1) * mc];
-        let mut acc = vec![num_complex::Complex32::new(0.0, 0.0); mc];
+        let acc = &mut amap[fi * mc..(fi + 1) * mc];
         // Complex pseudo response per grid time, wheel by wheel (4-point stencils).
-        for (j, (base0, w)) in stencils.iter().enumerate() {
+        for (j, ((base0, w), &(lo, hi))) in stencils.iter().zip(&ranges).enumerate() {
             let g: [num_complex::Complex32; 4] = std::array::from_fn(|q| {
                 let z = -p[j] * (w2 * w[q]);
                 num_complex::Complex32::new(z.re as f32, z.im as f32)
             });
-            for (m, a) in acc.iter_mut().enumerate() {
-                let b = base0 + (m * stride) as i64 - 1;
-                if b < 0 || b + 3 >= n_tab {
-                    continue;
-                }
-                let b = b as usize;
+            let b0 = (base0 - 1 + (lo * stride) as i64) as usize;
+            for (k, a) in acc[lo..hi].iter_mut().enumerate() {
+                let b = b0 + k * stride;
                 *a += g[0] * row[b] + g[1] * row[b + 1] + g[2] * row[b + 2] + g[3] * row[b + 3];
             }
         }
-        for (o, a) in out.iter_mut().zip(&acc) {
+        let out = &mut map[fi * mc..(fi + 1) * mc];
+        for (o, a) in out.iter_mut().zip(acc.iter()) {
             *o = a.norm_sqr() as f64;
         }
-        amap[fi * mc..(fi + 1) * mc].copy_from_slice(&acc);
         for (s, wts) in timing.seg_weights.iter().enumerate() {
             seg_grid[s][fi] = wts.iter().zip(out.iter()).map(|(w, v)| w * v).sum();
         }
@@ -332,18 +436,17 @@ pub fn predict(
         .collect();
 
     // Deterministic part.
-    let model = if settings.parametric {
+    let single = if settings.parametric && wheels.line_model.is_none() {
         Some(coupled_model(inputs, speed_mps)?)
     } else {
         None
     };
-    let det = deterministic::synthesise(
-        sensor,
-        model.as_ref(),
-        &timing,
-        &wheel_m,
-        inputs.static_wheel_load_n,
-    )?;
+    let lines = match (settings.parametric, wheels.line_model, single.as_ref()) {
+        (true, Some(m), _) => deterministic::LineSolver::Train(m),
+        (true, None, Some(m)) => deterministic::LineSolver::Single(m),
+        _ => deterministic::LineSolver::None,
+    };
+    let det = deterministic::synthesise(sensor, lines, &timing, wheel_m, &loads)?;
     let seg_det = deterministic::segment_periodograms(&det.signal, &timing, &settings.welch)?;
 
     // Expected Welch bins.
@@ -463,6 +566,8 @@ pub fn predict(
     Ok(WaysidePrediction {
         schema: WAYSIDE_SCHEMA,
         sensor: sensor.sensor.clone(),
+        consist: wheels.consist.clone(),
+        wheel_lags_m: wheel_m.to_vec(),
         speed_mps,
         sample_rate_hz: fs,
         welch: settings.welch.clone(),
