@@ -407,3 +407,122 @@ fn invalid_input_is_rejected() {
     let msg = run(&c, &train).unwrap_err().to_string();
     assert!(!msg.contains('\n') && msg.contains("substeps"), "{msg}");
 }
+
+/// Two cars at a fixed sensor: the ensemble of simulated pass-bys against the
+/// frequency-domain whole-train prediction (`predict::wayside::predict_train`). Independent
+/// evidence: the simulator shares only element matrices and the fitted pad impedance with
+/// the frequency-domain engine; it moves the wheels over the supports (no frozen phase), draws
+/// irregularity realisations and integrates in time.
+///
+/// Two paper cars 19 m apart at 80 km/h (70 kN per wheel, linearised contact, AAR 5), sensor
+/// at mid-span, f_s = 2560 Hz, Hann 1024 with 50 % overlap over the interval from the leading
+/// wheel 4 m before the sensor to the last wheel 4 m past it (`PassWindow` of 4 m / v either
+/// side of the first and last axle times). 8 seeds. Per resolved 1/3-octave band 40–315 Hz
+/// the ensemble mean band level must lie within 10·log10(1 + 3·√(2/(M·ν))) + 1.5 dB of the
+/// predicted expectation (random + deterministic): the first term is 3 standard errors of a
+/// mean of M independent passages with the predicted pass-by EDOF ν, the 1.5 dB the stated
+/// size of the model's approximations (frozen support phase, fitted pad, f32 tables) — fixed
+/// before the run, not adjusted to it.
+#[test]
+fn two_car_pass_by_bands_match_the_wayside_train_prediction() {
+    use symtrack::predict::FrequencyGrid;
+    use symtrack::predict::wayside::{
+        Consist, PreparedSensor, PreparedTrain, SensorSettings, WaysideSensor, WaysideSettings,
+        predict_train,
+    };
+    use symtrack::spectra::{Band, QualityConfig, WelchConfig};
+    let t = paper_track(PAPER_SPACING_M, false);
+    let train = Train::uniform(metro_vehicle(), 2, 19.0, Some(70e3));
+    let v = SPEED_MPS;
+    let l = PAPER_SPACING_M;
+    let mut cfg = TimeDomainConfig::new(v, hertz());
+    cfg.sensors = vec![sensor("mid", 0.5 * l)];
+    cfg.irregularity = Some(aar5());
+    cfg.max_freq_hz = 500.0;
+    cfg.sample_rate_hz = 2560.0;
+    cfg.contact_law = ContactLaw::Linearised;
+    let cfg = cfg.passing(&train, 12.0, 5.0);
+    let lead_m = 4.0;
+    let window = PassWindow {
+        before_s: lead_m / v,
+        after_s: lead_m / v,
+    };
+    let wc = WelchConfig {
+        segment_len: 1024,
+        ..WelchConfig::default()
+    };
+    let seeds: Vec<u64> = (1..=8).collect();
+    let est = sensor_welch_ensemble(
+        &t,
+        &train,
+        &cfg,
+        &seeds,
+        "mid",
+        window,
+        &wc,
+        &QualityConfig::default(),
+        2,
+    )
+    .unwrap();
+    // The frequency-domain inputs on the simulator's rail mesh and pad fit.
+    let short = TimeDomainConfig {
+        duration_s: 0.01,
+        ..cfg.clone()
+    };
+    let r = simulate(&t, &train, &short).unwrap();
+    let mut fd = r.track.clone();
+    fd.elements_per_span = r.rail.elements_per_span;
+    let mut inputs = symtrack::config::load("config/paper.yaml".as_ref(), &[])
+        .unwrap()
+        .build(None);
+    inputs.track = fd;
+    inputs.vehicle = metro_vehicle();
+    inputs.hertz_n_per_m = HERTZ_N_PER_M;
+    inputs.static_wheel_load_n = 70e3;
+    inputs.irregularity = aar5();
+    inputs.track_method = TrackMethod::Symplectic;
+    let grid = FrequencyGrid {
+        fmin_hz: 5.0,
+        fmax_hz: 600.0,
+        points: 1191,
+        log: false,
+    };
+    let ws = WaysideSensor {
+        id: "mid".into(),
+        chainage_m: 0.0,
+        span_fraction: 0.5,
+    };
+    let ps = PreparedSensor::new(&inputs.track, &ws, &grid, &SensorSettings::default()).unwrap();
+    let pt = PreparedTrain::new(&inputs, &Consist::uniform(2, 19.0), &grid).unwrap();
+    let mut set = WaysideSettings::new(2560.0);
+    set.welch = wc.clone();
+    set.interval.lead_m = lead_m;
+    set.interval.trail_m = lead_m;
+    set.band_range_hz = (35.0, 355.0);
+    let pred = predict_train(&pt, &ps, &inputs, v, &set).unwrap();
+    let m = seeds.len() as f64;
+    let mut checked = 0;
+    for b in pred.bands.iter().filter(|b| b.resolved && b.covered) {
+        let band = Band {
+            index: 0,
+            center_hz: b.center_hz,
+            lower_hz: b.lower_hz,
+            upper_hz: b.upper_hz,
+            label: b.label.clone(),
+        };
+        let mean = est
+            .iter()
+            .map(|e| e.band_estimate_for(band.clone()).mean_square)
+            .sum::<f64>()
+            / m;
+        let db = 10.0 * (mean / b.mean_square).log10();
+        let tol = 10.0 * (1.0 + 3.0 * (2.0 / (m * b.edof)).sqrt()).log10() + 1.5;
+        println!(
+            "{} Hz: simulated {mean:.3e}, predicted {:.3e} ({db:+.2} dB, tolerance ±{tol:.2} dB, ν = {:.1})",
+            b.label, b.mean_square, b.edof
+        );
+        assert!(db.abs() < tol, "{} Hz: {db:+.2} dB", b.label);
+        checked += 1;
+    }
+    assert!(checked >= 8, "{checked} bands");
+}
