@@ -12,6 +12,7 @@
 
 mod analysis;
 mod build;
+mod consist;
 pub mod csv;
 mod error;
 mod node;
@@ -21,6 +22,7 @@ pub mod schema;
 mod validate;
 mod wayside;
 
+pub use consist::ConsistConfig;
 pub use error::ConfigError;
 pub use node::*;
 pub use overrides::apply_override;
