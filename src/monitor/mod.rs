@@ -34,6 +34,7 @@ pub mod compare;
 pub mod config;
 mod error;
 pub mod events;
+pub mod identify;
 pub mod imu;
 mod machine;
 pub mod outputs;

@@ -1,0 +1,276 @@
+//! Identification of the track state (src/monitor/identify) on synthetic passages.
+//!
+//! Generator: the **model-spectrum synthesis** (`simulation::synthesize_passage`: Gaussian
+//! records with the engine's predicted rail-acceleration PSD, passage envelope, white
+//! sensor noise floor 1e-6 (m/s²)²/Hz), not the time-domain simulator (≈ 1.7× real time
+//! per car, too slow for hundreds of passages). Evidence kind: the records are drawn from
+//! the same engine the grid is built from, so these tests are **plumbing** for the model
+//! (they show the estimator, the likelihood statistics and the test are right given the
+//! model), and independent evidence for the statistics: the synthesis draws FFT amplitudes
+//! of the whole record and the crate's Welch estimates them — the Gamma/EDOF likelihood,
+//! the kernel smoothing, the bin decimation and the Wilks threshold are all checked against
+//! what that independent chain produces.
+//!
+//! Passages: speed 22.2 m/s (80 km/h), a "6-car" passage = 5.3 s over the sensor (6 × 19.6 m
+//! at 22.2 m/s; the model is one car, so a train is a longer stationary interval), two
+//! sensors (the two rails: independent records, same model), irregularity level drawn
+//! uniformly in ±6 dB per passage and sensor gain in ±2 dB per sensor, unknown to the
+//! estimator. Welch: 4096-sample Hann, 50 % overlap, at 5120 Hz. Fixed seeds throughout.
+
+use std::sync::OnceLock;
+
+use rand::rngs::StdRng;
+use rand::{Rng, SeedableRng};
+use symtrack::monitor::identify::{
+    GridSpec, IdentifyConfig, MeasuredBins, PassageData, TrackGrid, TrackStateFit, fit,
+};
+use symtrack::predict::EngineInputs;
+use symtrack::simulation::{
+    ModelSpectrum, PAPER_GENERATOR, PassageSpec, SENSOR_CHANNEL, synthesize_passage,
+};
+use symtrack::spectra::{QualityConfig, WelchConfig, WelchEstimate, welch};
+
+const FS: f64 = 5120.0;
+const SEG: usize = 4096;
+const SPEED: f64 = 22.2;
+const TRAIN_S: f64 = 5.3;
+const NOISE: f64 = 1e-6;
+
+fn healthy() -> EngineInputs {
+    let loaded = symtrack::config::load(std::path::Path::new("config/paper.yaml"), &[]).unwrap();
+    loaded.build(Some(false))
+}
+
+fn spec() -> GridSpec {
+    let mut s = GridSpec::new(FS, SEG, PAPER_GENERATOR);
+    s.sensor_offsets_m = vec![healthy().sensor_offset_m];
+    s.min_speed_mps = 15.0;
+    s
+}
+
+/// The grid around the healthy paper model (no generator), K0 × 0.5–2.
+fn grid() -> &'static TrackGrid {
+    static G: OnceLock<TrackGrid> = OnceLock::new();
+    G.get_or_init(|| TrackGrid::prepare(&healthy(), &spec()).unwrap())
+}
+
+/// Fine model spectrum of `inputs` at `speed` up to Nyquist (what synthesis draws from).
+fn model(inputs: &EngineInputs, speed: f64) -> ModelSpectrum {
+    ModelSpectrum::predict_fine(inputs, SENSOR_CHANNEL, speed, 0.5, FS / 2.0, f64::INFINITY)
+        .unwrap()
+}
+
+fn welch_of(m: &ModelSpectrum, duration_s: f64, seed: u64) -> WelchEstimate {
+    let spec = PassageSpec {
+        sample_rate_hz: FS,
+        duration_s,
+        noise_floor_psd: NOISE,
+        seed,
+        ..PassageSpec::new(m.speed_mps)
+    };
+    let r = synthesize_passage(m, &spec).unwrap();
+    let a = (r.passage.start_s * FS).round() as usize;
+    let b = (r.passage.end_s * FS).round() as usize;
+    let cfg = WelchConfig {
+        segment_len: SEG,
+        ..Default::default()
+    };
+    welch(&r.samples[a..b], FS, &cfg, &QualityConfig::default()).unwrap()
+}
+
+/// One passage, two sensors, random level (±6 dB) and gains (±2 dB) from `seed`; identified.
+fn passage(grid: &TrackGrid, m: &ModelSpectrum, duration_s: f64, seed: u64) -> TrackStateFit {
+    let mut rng = StdRng::seed_from_u64(seed ^ 0x5eed);
+    let level_db: f64 = rng.random_range(-6.0..6.0);
+    let spectra = grid.spectra_at(m.speed_mps).unwrap();
+    let sensors = (0..2)
+        .map(|s| {
+            let gain_db: f64 = rng.random_range(-2.0..2.0);
+            let g = 10f64.powf((level_db + gain_db) / 10.0);
+            let scaled = m.with_power_gain(|_| g);
+            let est = welch_of(&scaled, duration_s, seed * 2 + s);
+            MeasuredBins::select(grid, &spectra, &est, 0, NOISE, 1.0).unwrap()
+        })
+        .collect();
+    let data = [PassageData { spectra, sensors }];
+    fit(grid, &data, &IdentifyConfig::default()).unwrap()
+}
+
+fn scaled_k0(factor: f64) -> EngineInputs {
+    let mut i = healthy();
+    i.track.pad.k0_n_per_m *= factor;
+    i
+}
+
+/// Expected Welch bins of the grid (kernel-smoothed model) against the average of 24
+/// independent 20-s synthetic records (ν ≈ 93 each, per-bin relative s.d. of the average
+/// √(2/(24·93)) ≈ 3 %): the mean ratio over ~950 decimated-free bins must be 1 within
+/// ±1 % (≈ 10 σ of the mean over bins, kept wide because neighbouring bins correlate), and
+/// the rms relative difference below 4.5 % (1.5 × the sampling s.d.). The unsmoothed model
+/// sampled at the bin centres is checked to be *worse* in the 16–40 Hz range where the
+/// inter-wheel ripple lives (the smoothing is needed, not decorative). Independent chain:
+/// FFT synthesis of a whole record + the crate's Welch vs the grid's kernel sum.
+#[test]
+fn expected_bins_match_averaged_welch_estimates() {
+    let g = grid();
+    let m = model(&healthy(), SPEED);
+    let sp = g.spectra_at(SPEED).unwrap();
+    let (first, n) = g.bins();
+    let mut avg = vec![0.0; n];
+    let reps = 24;
+    for seed in 0..reps {
+        let e = welch_of(&m, 20.0, 1000 + seed);
+        for b in 0..n {
+            avg[b] += e.psd[first + b] / reps as f64;
+        }
+    }
+    let expect: Vec<f64> = sp
+        .ln_node(0, sp.calibrated_node(), 0)
+        .iter()
+        .map(|v| v.exp() + NOISE)
+        .collect();
+    let ratios: Vec<f64> = (0..n).map(|b| avg[b] / expect[b]).collect();
+    let mean = ratios.iter().sum::<f64>() / n as f64;
+    let rms = (ratios.iter().map(|r| (r - 1.0).powi(2)).sum::<f64>() / n as f64).sqrt();
+    eprintln!("mean ratio {mean:.4}, rms {rms:.4}");
+    assert!((mean - 1.0).abs() < 0.01, "{mean}");
+    assert!(rms < 0.045, "{rms}");
+    let df = g.kernel().bin_width_hz;
+    let (mut e_s, mut e_c) = (0.0, 0.0);
+    for b in 0..n {
+        let f = (first + b) as f64 * df;
+        if (16.0..40.0).contains(&f) {
+            e_s += (avg[b] / expect[b] - 1.0).powi(2);
+            e_c += (avg[b] / (m.psd_at(f) + NOISE) - 1.0).powi(2);
+        }
+    }
+    eprintln!("16-40 Hz: smoothed {e_s:.4}, centre-sampled {e_c:.4}");
+    assert!(e_s < e_c);
+}
+
+/// Interpolation in ln K0: the cubic interpolation at the midpoint between two nodes
+/// against a grid whose node lies there (calibrated K0 × e^{h/2}, h = ln 1.04). Tolerance:
+/// max |Δ ln S| over the fitted bins ≤ 0.01 (0.04 dB), which for ~950 bins at ν ≈ 23 moves
+/// ℓ by at most ≈ (ν/2)·Σ|Δ ln S|·|1 − Ŝ/μ| ≲ 0.3 in the worst case and typically far less;
+/// the measured effect on ℓ of one passage is printed and required < 0.25 (0.04 of the
+/// 1 % threshold 6.63, so interpolation cannot create or hide a detection).
+#[test]
+fn interpolation_error_in_ln_k0_is_small() {
+    let h = 1.04f64.ln();
+    let mut s = spec();
+    s.k0_scale_min = 0.9;
+    s.k0_scale_max = 1.1;
+    let coarse = TrackGrid::prepare(&healthy(), &s).unwrap();
+    let mid = TrackGrid::prepare(&scaled_k0((0.5 * h).exp()), &s).unwrap();
+    let a = coarse.spectra_at(SPEED).unwrap();
+    let b = mid.spectra_at(SPEED).unwrap();
+    let mut interp = Vec::new();
+    a.model_at(0, 0.5 * h, 0, &mut interp);
+    let exact = b.ln_node(0, b.calibrated_node(), 0);
+    let max_err = interp
+        .iter()
+        .zip(exact)
+        .map(|(x, y)| (x.ln() - y).abs())
+        .fold(0.0f64, f64::max);
+    // What the interpolation bridges: the change from the node to the midpoint.
+    let node = a.ln_node(0, a.calibrated_node(), 0);
+    let change = node
+        .iter()
+        .zip(exact)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0f64, f64::max);
+    eprintln!("max |Δ ln S| at mid-node: {max_err:.2e} (node to midpoint: {change:.2e})");
+    assert!(change > 100.0 * max_err, "{change} {max_err}");
+    assert!(max_err <= 0.01, "{max_err}");
+    // Effect on the likelihood of a passage drawn at the mid-node K0.
+    let m = model(&scaled_k0((0.5 * h).exp()), SPEED);
+    let est = welch_of(&m, TRAIN_S, 77);
+    let bins = MeasuredBins::select(&coarse, &a, &est, 0, NOISE, 1.0).unwrap();
+    let l_interp = bins.profile(&interp).0;
+    let ex: Vec<f64> = exact.iter().map(|v| v.exp()).collect();
+    let l_exact = bins.profile(&ex).0;
+    eprintln!("Δℓ = {:.3e}", l_interp - l_exact);
+    assert!((l_interp - l_exact).abs() < 0.25);
+}
+
+/// False alarms on healthy "6-car" passages, bounded version (60 passages): the Wilks
+/// threshold at α = 1 % must give ≤ 4 alarms (P(Binomial(60, 0.01) ≥ 5) = 3e-4, so a correct
+/// 1 % test fails this with negligible probability while a rate of ≥ 7 % would pass it with
+/// probability < 0.1), and the pad statistic Λ_K0 must look χ²₁: mean within 1 ± 0.45
+/// (2.5 σ of the mean of 60 χ²₁ draws, √(2/60) = 0.18). Also: the generator is never
+/// preferred and the K0 estimate averages 1 within 2 %.
+#[test]
+fn healthy_false_alarms_and_wilks() {
+    let g = grid();
+    let m = model(&healthy(), SPEED);
+    let fits: Vec<TrackStateFit> = (0..60).map(|i| passage(g, &m, TRAIN_S, 10 + i)).collect();
+    let alarms = fits.iter().filter(|f| f.glrt.changed).count();
+    let mean_k0: f64 = fits.iter().map(|f| f.glrt.statistic_k0).sum::<f64>() / 60.0;
+    let mean_scale: f64 = fits.iter().map(|f| f.k0_scale).sum::<f64>() / 60.0;
+    let dev: f64 = fits.iter().map(|f| f.deviance_per_bin).sum::<f64>() / 60.0;
+    eprintln!(
+        "alarms {alarms}/60, mean Λ_K0 {mean_k0:.3}, mean scale {mean_scale:.4}, deviance/bin {dev:.3}, bins {}",
+        fits[0].n_bins
+    );
+    assert!(alarms <= 4, "{alarms}");
+    assert!((mean_k0 - 1.0).abs() < 0.45, "{mean_k0}");
+    assert!(fits.iter().all(|f| !f.generator_changed));
+    assert!((mean_scale - 1.0).abs() < 0.02, "{mean_scale}");
+}
+
+/// Detection per "6-car" passage of K0 × 0.8, K0 × 1.25 and an added generator (20
+/// passages each, bounded): every passage must be detected (the issue's target is ≥ 95 %;
+/// 20/20 is what a power ≥ 99.5 % gives with probability ≥ 0.9), the right state chosen,
+/// and the K0 estimate within 2 % bias and 5 % spread of the truth (issue targets).
+#[test]
+fn detects_pad_and_generator_changes() {
+    let g = grid();
+    for (label, inputs, truth) in [
+        ("K0 x 0.8", scaled_k0(0.8), Some(0.8)),
+        ("K0 x 1.25", scaled_k0(1.25), Some(1.25)),
+        (
+            "generator added",
+            {
+                let mut i = healthy();
+                i.track.generator = Some(PAPER_GENERATOR);
+                i
+            },
+            None,
+        ),
+    ] {
+        let m = model(&inputs, SPEED);
+        let fits: Vec<TrackStateFit> = (0..20).map(|i| passage(g, &m, TRAIN_S, 500 + i)).collect();
+        let detected = fits.iter().filter(|f| f.glrt.changed).count();
+        let scales: Vec<f64> = fits.iter().map(|f| f.k0_scale).collect();
+        let mean = scales.iter().sum::<f64>() / 20.0;
+        let sd = (scales.iter().map(|s| (s - mean).powi(2)).sum::<f64>() / 19.0).sqrt();
+        let min_stat = fits
+            .iter()
+            .map(|f| f.glrt.statistic)
+            .fold(f64::INFINITY, f64::min);
+        eprintln!(
+            "{label}: detected {detected}/20, K0 scale {mean:.4} ± {sd:.4}, min Λ {min_stat:.1}"
+        );
+        assert_eq!(detected, 20, "{label}");
+        match truth {
+            Some(t) => {
+                assert!(fits.iter().all(|f| !f.generator_changed), "{label}");
+                assert!((mean / t - 1.0).abs() <= 0.02, "{label}: {mean}");
+                assert!(sd / t <= 0.05, "{label}: {sd}");
+                let covered = fits
+                    .iter()
+                    .filter(|f| f.k0_scale_interval.0 <= t && t <= f.k0_scale_interval.1)
+                    .count();
+                eprintln!("{label}: 95 % interval covers the truth {covered}/20");
+            }
+            None => {
+                assert!(
+                    fits.iter()
+                        .all(|f| f.generator_changed && f.generator_present),
+                    "{label}"
+                );
+                assert!((mean - 1.0).abs() <= 0.02, "{label}: {mean}");
+            }
+        }
+    }
+}
