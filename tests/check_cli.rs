@@ -85,11 +85,16 @@ fn every_preset_runs_and_json_matches_the_table() {
         // The table states the same verdict and count.
         let n_flagged = report["n_flagged"].as_u64().unwrap();
         let n_tested = report["n_tested"].as_u64().unwrap();
+        // … followed by the model-based identification's decision, the same as in the JSON.
+        let changed = v["identification"]["Ok"]["glrt"]["changed"]
+            .as_bool()
+            .expect("identification ran");
         assert_eq!(
             verdict_line,
             format!(
-                "verdict: {} — {n_flagged} of {n_tested} tested bands flagged",
-                verdict.to_uppercase()
+                "verdict: {} — {n_flagged} of {n_tested} tested bands flagged; track state {} (model-based identification)",
+                verdict.to_uppercase(),
+                if changed { "CHANGED" } else { "as calibrated" }
             ),
             "{preset}"
         );

@@ -274,3 +274,150 @@ fn detects_pad_and_generator_changes() {
         }
     }
 }
+
+/// Several passages identified jointly (the fixed-sample counterpart of a sequential test):
+/// `n` passages from `seed`, each with its own level and gains.
+fn joint(grid: &TrackGrid, m: &ModelSpectrum, duration_s: f64, seed: u64, n: u64) -> TrackStateFit {
+    let spectra = grid.spectra_at(m.speed_mps).unwrap();
+    let data: Vec<PassageData> = (0..n)
+        .map(|p| {
+            let mut rng = StdRng::seed_from_u64((seed + p) ^ 0x5eed);
+            let level_db: f64 = rng.random_range(-6.0..6.0);
+            let sensors = (0..2)
+                .map(|s| {
+                    let gain_db: f64 = rng.random_range(-2.0..2.0);
+                    let g = 10f64.powf((level_db + gain_db) / 10.0);
+                    let est = welch_of(&m.with_power_gain(|_| g), duration_s, (seed + p) * 2 + s);
+                    MeasuredBins::select(grid, &spectra, &est, 0, NOISE, 1.0).unwrap()
+                })
+                .collect();
+            PassageData {
+                spectra: spectra.clone(),
+                sensors,
+            }
+        })
+        .collect();
+    fit(grid, &data, &IdentifyConfig::default()).unwrap()
+}
+
+/// Statistics report (ignored: ~minutes). Prints the figures recorded in docs/model.md,
+/// "Identification": false alarms on 200 healthy "6-car" passages at each of 3 speeds
+/// (60, 80, 100 km/h); detection and K0 bias/spread at 80 km/h for K0 × 0.8, × 1.25 and a
+/// generator added (100 passages each); for a single car (0.9 s over the sensor) the power
+/// per passage and the number of passages a joint test needs. Asserts only the issue's
+/// targets that the bounded tests above do not already cover: false alarms ≤ 1.5 % per speed.
+#[test]
+#[ignore]
+fn statistics_report() {
+    let g = grid();
+    for (kmh, speed) in [(60, 16.67), (80, SPEED), (100, 27.78)] {
+        let m = model(&healthy(), speed);
+        let fits: Vec<TrackStateFit> = (0..200)
+            .map(|i| passage(g, &m, 6.0 * 19.6 / speed, 20_000 + i))
+            .collect();
+        let alarms = fits.iter().filter(|f| f.glrt.changed).count();
+        let mean: f64 = fits.iter().map(|f| f.glrt.statistic).sum::<f64>() / 200.0;
+        let k0: f64 = fits.iter().map(|f| f.glrt.statistic_k0).sum::<f64>() / 200.0;
+        eprintln!(
+            "healthy {kmh} km/h: {alarms}/200 alarms ({:.1} %), mean Λ {mean:.2}, mean Λ_K0 {k0:.2}",
+            alarms as f64 / 2.0
+        );
+        assert!(alarms <= 3, "{kmh} km/h: {alarms}/200");
+    }
+    let cases = [
+        ("K0 x 0.8", scaled_k0(0.8), 0.8),
+        ("K0 x 1.25", scaled_k0(1.25), 1.25),
+        (
+            "generator added",
+            {
+                let mut i = healthy();
+                i.track.generator = Some(PAPER_GENERATOR);
+                i
+            },
+            1.0,
+        ),
+    ];
+    for (label, inputs, truth) in &cases {
+        let m = model(inputs, SPEED);
+        let fits: Vec<TrackStateFit> = (0..100)
+            .map(|i| passage(g, &m, TRAIN_S, 30_000 + i))
+            .collect();
+        let detected = fits.iter().filter(|f| f.glrt.changed).count();
+        let s: Vec<f64> = fits.iter().map(|f| f.k0_scale / truth).collect();
+        let mean = s.iter().sum::<f64>() / 100.0;
+        let sd = (s.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / 99.0).sqrt();
+        let cover = fits
+            .iter()
+            .filter(|f| f.k0_scale_interval.0 <= *truth && *truth <= f.k0_scale_interval.1)
+            .count();
+        eprintln!(
+            "6-car 80 km/h {label}: detected {detected}/100, K0 estimate/truth {mean:.4} ± {sd:.4}, 95 % interval covers {cover}/100"
+        );
+    }
+    let car_s = 19.6 / SPEED;
+    let car_s = car_s.max(SEG as f64 / FS + 1e-3);
+    for (label, inputs, _) in &cases {
+        let m = model(inputs, SPEED);
+        let per = (0..100)
+            .filter(|&i| passage(g, &m, car_s, 40_000 + i).glrt.changed)
+            .count();
+        let mut needed = None;
+        for n in [2u64, 3, 5, 8, 12] {
+            let det = (0..20)
+                .filter(|&r| joint(g, &m, car_s, 50_000 + 100 * r, n).glrt.changed)
+                .count();
+            eprintln!("single car {label}: {n} passages jointly: detected {det}/20");
+            if det >= 19 && needed.is_none() {
+                needed = Some(n);
+            }
+        }
+        eprintln!(
+            "single car ({car_s:.2} s) {label}: power per passage {per}/100; passages for ≥ 95 %: {needed:?}"
+        );
+    }
+    let m = model(&healthy(), SPEED);
+    let fa = (0..100)
+        .filter(|&r| joint(g, &m, car_s, 60_000 + 100 * r, 5).glrt.changed)
+        .count();
+    eprintln!("single car, healthy, 5 passages jointly: {fa}/100 alarms");
+}
+
+/// Misspecification (ignored: prepares grids): the data come from a model with pad damping
+/// × 1.5 or contact stiffness × 1.3 relative to the configured one. Prints the false alarms
+/// of 100 healthy "6-car" passages before calibration, the K0 scale calibration finds on 10
+/// healthy passages, and the false alarms after calibrating (grid rebuilt around the
+/// calibrated K0) — what docs/model.md, "Identification" records.
+#[test]
+#[ignore]
+fn misspecification_report() {
+    let mut damped = healthy();
+    if let symtrack::model::pad::PadDamping::ViscousHysteretic {
+        viscous_n_s_per_m, ..
+    } = &mut damped.track.pad.damping
+    {
+        *viscous_n_s_per_m *= 1.5;
+    }
+    let mut stiff = healthy();
+    stiff.hertz_n_per_m *= 1.3;
+    for (label, truth) in [
+        ("pad damping x 1.5", damped),
+        ("contact stiffness x 1.3", stiff),
+    ] {
+        let m = model(&truth, SPEED);
+        let before = (0..100)
+            .filter(|&i| passage(grid(), &m, TRAIN_S, 70_000 + i).glrt.changed)
+            .count();
+        let cal = joint(grid(), &m, TRAIN_S, 80_000, 10);
+        let calibrated = scaled_k0(cal.k0_scale);
+        let g2 = TrackGrid::prepare(&calibrated, &spec()).unwrap();
+        let fits: Vec<TrackStateFit> = (0..100)
+            .map(|i| passage(&g2, &m, TRAIN_S, 90_000 + i))
+            .collect();
+        let after = fits.iter().filter(|f| f.glrt.changed).count();
+        let dev: f64 = fits.iter().map(|f| f.deviance_per_bin).sum::<f64>() / 100.0;
+        eprintln!(
+            "{label}: alarms before calibration {before}/100; calibrated K0 x {:.4} [{:.4}, {:.4}] (deviance/bin {:.3}); alarms after {after}/100, deviance/bin {dev:.3}",
+            cal.k0_scale, cal.k0_scale_interval.0, cal.k0_scale_interval.1, cal.deviance_per_bin
+        );
+    }
+}

@@ -13,6 +13,9 @@ use serde::Serialize;
 use std::fmt::Write as _;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
+use symtrack::monitor::identify::{
+    GridSpec, IdentifyConfig, MeasuredBins, PassageData, TrackGrid, TrackStateFit, fit,
+};
 use symtrack::simulation::{
     self, CheckConfig, Comparison, DEFAULT_DURATION_S, DEFAULT_SAMPLE_RATE_HZ, Fault, FaultPreset,
     MainsHum, PassageInterval, PassageRecord, PassageSpec, SensorMount, SimulationError,
@@ -148,6 +151,9 @@ struct CheckReport<'a> {
     predicted_generator: bool,
     verdict: Severity,
     comparison: &'a Comparison,
+    /// The model-based identification of the same passage (configured model = calibrated
+    /// site), or why it could not run.
+    identification: Result<&'a TrackStateFit, &'a str>,
 }
 
 fn usage(m: impl Into<String>) -> CliError {
@@ -320,6 +326,7 @@ pub fn run(a: CheckArgs) -> CliResult<()> {
     let cmp =
         simulation::compare_passage(&healthy, spectra, &record, &cmp_cfg).map_err(lib_error)?;
 
+    let identification = identify_passage(&loaded, &healthy, &cmp);
     if let Some(path) = &a.plot {
         plot_check(path, &cmp, &source)?;
     }
@@ -332,6 +339,7 @@ pub fn run(a: CheckArgs) -> CliResult<()> {
             predicted_generator: healthy.track.generator.is_some(),
             verdict: cmp.report.severity,
             comparison: &cmp,
+            identification: identification.as_ref().map_err(String::as_str),
         };
         serde_json::to_writer(&mut out, &report).map_err(super::runtime("JSON output"))?;
         writeln!(out).map_err(super::runtime("stdout"))?;
@@ -340,10 +348,60 @@ pub fn run(a: CheckArgs) -> CliResult<()> {
             eprintln!("warning: {w}");
         }
         let generator = healthy.track.generator.is_some();
-        write!(out, "{}", table(&cmp, &source, generator, spectra))
-            .map_err(super::runtime("stdout"))?;
+        write!(
+            out,
+            "{}",
+            table(&cmp, &source, generator, spectra, &identification)
+        )
+        .map_err(super::runtime("stdout"))?;
     }
     Ok(())
+}
+
+/// The model-based identification of the checked passage (docs/model.md,
+/// "Identification"): a track-state grid around the configured model (which stands for the
+/// calibrated site), the passage's Welch estimate, one sensor.
+fn identify_passage(
+    loaded: &symtrack::config::LoadedParams,
+    healthy: &symtrack::predict::EngineInputs,
+    cmp: &Comparison,
+) -> Result<TrackStateFit, String> {
+    let welch = &loaded.params.monitoring.welch;
+    let generator = loaded
+        .build(Some(true))
+        .track
+        .generator
+        .unwrap_or(simulation::PAPER_GENERATOR);
+    let mut spec = GridSpec::new(cmp.sample_rate_hz, welch.segment_len, generator);
+    spec.window = welch.window;
+    spec.fmin_hz = spec.fmin_hz.max(loaded.comparison_config().model_fmin_hz);
+    spec.fmax_hz = loaded
+        .comparison_config()
+        .model_fmax_hz
+        .min(0.45 * cmp.sample_rate_hz);
+    spec.sensor_offsets_m = vec![healthy.sensor_offset_m];
+    spec.min_speed_mps = (0.8 * cmp.speed_mps).max(1.0);
+    let grid = TrackGrid::prepare(healthy, &spec).map_err(|e| e.to_string())?;
+    let spectra = grid.spectra_at(cmp.speed_mps).map_err(|e| e.to_string())?;
+    let cfg = IdentifyConfig::default();
+    let bins = MeasuredBins::select(
+        &grid,
+        &spectra,
+        &cmp.welch,
+        0,
+        cmp.noise_floor_psd,
+        cfg.min_snr,
+    )
+    .map_err(|e| e.to_string())?;
+    fit(
+        &grid,
+        &[PassageData {
+            spectra,
+            sensors: vec![bins],
+        }],
+        &cfg,
+    )
+    .map_err(|e| e.to_string())
 }
 
 fn synthetic_spec(a: &CheckArgs, speed_mps: f64, noise: f64) -> CliResult<PassageSpec> {
@@ -500,6 +558,7 @@ fn table(
     source: &Source,
     generator: bool,
     spectra: &symtrack::spectra::SpectraConfig,
+    identification: &Result<TrackStateFit, String>,
 ) -> String {
     let mut s = String::new();
     let ch = &cmp.report.channels[0];
@@ -635,13 +694,28 @@ fn table(
         let _ = writeln!(s, "not tested: {}", parts.join("; "));
     }
     let r = &cmp.report;
+    let ident = match identification {
+        Ok(f) if f.glrt.changed => "track state CHANGED (model-based identification)",
+        Ok(_) => "track state as calibrated (model-based identification)",
+        Err(_) => "identification not run",
+    };
     let _ = writeln!(
         s,
-        "\nverdict: {} — {} of {} tested bands flagged",
+        "\nverdict: {} — {} of {} tested bands flagged; {ident}",
         severity_name(r.severity),
         r.n_flagged,
         r.n_tested
     );
+    let _ = match identification {
+        Ok(f) => writeln!(
+            s,
+            "identification ({} bins, deviance/bin {:.2}): {}",
+            f.n_bins,
+            f.deviance_per_bin,
+            super::identify::fit_line(f)
+        ),
+        Err(e) => writeln!(s, "identification: not run: {e}"),
+    };
     if !r.top.is_empty() {
         let top: Vec<String> = r
             .top

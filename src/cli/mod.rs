@@ -3,8 +3,10 @@
 //! 1 any other failure.
 
 mod bag;
+mod calibrate;
 mod check;
 mod compare;
+mod identify;
 #[cfg(feature = "node")]
 mod node;
 pub mod plot;
@@ -52,6 +54,11 @@ enum Command {
     Check(check::CheckArgs),
     /// Replay recorded MCAP bags through the monitoring pipeline.
     Replay(replay::ReplayArgs),
+    /// Identify the track state (pad K0, generator) of each passage in bags and test it
+    /// against the configured (calibrated) state.
+    Identify(identify::IdentifyArgs),
+    /// Fit the site's track state to healthy passages and write a parameter overlay.
+    Calibrate(calibrate::CalibrateArgs),
     /// Bag maintenance (recover a bag cut short by a crash).
     Bag(bag::BagArgs),
     /// Write a demo bag of synthetic wayside passages.
@@ -66,18 +73,30 @@ enum Command {
 /// Parameter file and single-value overrides, shared by all subcommands.
 #[derive(Args, Debug, Clone)]
 pub struct ParamArgs {
-    /// ROS 2 parameter file (YAML).
+    /// ROS 2 parameter file (YAML); repeatable: later files override earlier ones key by
+    /// key (e.g. --params config/paper.yaml --params site.yaml, the overlay `calibrate` writes).
     #[arg(
         long,
         visible_alias = "params-file",
         value_name = "FILE",
-        default_value = "config/paper.yaml"
+        default_value = "config/paper.yaml",
+        action = clap::ArgAction::Append
     )]
-    pub params: PathBuf,
+    pub params: Vec<PathBuf>,
     /// Override one value, KEY relative to ros__parameters (repeatable),
     /// e.g. --set vehicle.speed_mps=22.2 --set track.pad.k0_n_per_m=2e7.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
+}
+
+impl ParamArgs {
+    /// The first (base) parameter file.
+    pub fn primary(&self) -> &Path {
+        self.params
+            .first()
+            .map(PathBuf::as_path)
+            .unwrap_or(Path::new("config/paper.yaml"))
+    }
 }
 
 #[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
@@ -235,11 +254,13 @@ fn run(cli: Cli) -> CliResult<()> {
     match cli.command {
         Command::Predict(a) => cmd_predict(a),
         Command::Modes(a) => cmd_modes(a),
-        Command::Compare(a) => compare::run(&a.params.params, &a.params.set, a.json),
+        Command::Compare(a) => compare::run(a.params.primary(), &a.params.set, a.json),
         Command::Config(a) => cmd_config(a),
         Command::Check(a) => check::run(a),
         Command::Replay(a) => replay::run(a),
         Command::Bag(a) => bag::run(a),
+        Command::Identify(a) => identify::run(a),
+        Command::Calibrate(a) => calibrate::run(a),
         Command::Simulate(a) => simulate::run(a),
         #[cfg(feature = "node")]
         Command::Node(a) => node::run(a),
@@ -249,7 +270,7 @@ fn run(cli: Cli) -> CliResult<()> {
 pub(crate) fn load(p: &ParamArgs, extra: &[String]) -> CliResult<LoadedParams> {
     let mut o = p.set.clone();
     o.extend_from_slice(extra);
-    Ok(config::load(&p.params, &o)?)
+    Ok(config::load_layered(&p.params, &o)?)
 }
 
 /// Parses "V" or "START:STOP:STEP" into speeds (m/s).
@@ -534,7 +555,7 @@ fn cmd_config(a: ConfigArgs) -> CliResult<()> {
     if !a.resolved {
         println!(
             "{}: valid (use --resolved to print it)",
-            a.params.params.display()
+            a.params.primary().display()
         );
         return Ok(());
     }

@@ -52,7 +52,7 @@ pub fn run(a: NodeArgs) -> CliResult<()> {
     if loaded.params.node.all_sensor_ids().is_empty() {
         return Err(CliError::Usage(format!(
             "node.sensors = [] in {}: the node needs at least one sensor (node.sensors, or node.imu.<id>; see config/site.yaml)",
-            a.params.params.display()
+            a.params.primary().display()
         )));
     }
     let rc = &loaded.params.node.recording;

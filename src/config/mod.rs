@@ -56,18 +56,64 @@ pub fn load(path: &Path, overrides: &[String]) -> Result<LoadedParams, ConfigErr
     load_str(&text, overrides, &base_dir)
 }
 
+/// Several parameter files layered in order: each later file overrides the earlier ones key
+/// by key (YAML mappings are merged recursively; scalars and sequences are replaced whole),
+/// e.g. `paper.yaml` then a `site.yaml` overlay written by `symtrack calibrate`. Then
+/// `overrides` apply and the result is validated once. Relative table paths resolve against
+/// the first file's directory. One path is [`load`].
+pub fn load_layered(paths: &[PathBuf], overrides: &[String]) -> Result<LoadedParams, ConfigError> {
+    let Some(first) = paths.first() else {
+        return Err(ConfigError::Parse {
+            path: "(file)".into(),
+            message: "no parameter file given".into(),
+        });
+    };
+    if paths.len() == 1 {
+        return load(first, overrides);
+    }
+    let mut root: Option<Value> = None;
+    for path in paths {
+        let text = std::fs::read_to_string(path).map_err(|e| ConfigError::Io {
+            path: path.display().to_string(),
+            message: e.to_string(),
+        })?;
+        let v = parse_root(&text)?;
+        root = Some(match root {
+            None => v,
+            Some(mut base) => {
+                node::merge(&mut base, v);
+                base
+            }
+        });
+    }
+    let base_dir = first.parent().map(Path::to_path_buf).unwrap_or_default();
+    load_value(root.unwrap_or(Value::Null), overrides, &base_dir)
+}
+
+fn parse_root(text: &str) -> Result<Value, ConfigError> {
+    let root: Value = serde_norway::from_str(text).map_err(|e| ConfigError::Parse {
+        path: "(file)".into(),
+        message: e.to_string(),
+    })?;
+    reject_tags(&root, "")?;
+    Ok(root)
+}
+
 /// As [`load`] from YAML text; relative paths in it resolve against `base_dir`.
 pub fn load_str(
     text: &str,
     overrides: &[String],
     base_dir: &Path,
 ) -> Result<LoadedParams, ConfigError> {
-    let mut root: Value = serde_norway::from_str(text).map_err(|e| ConfigError::Parse {
-        path: "(file)".into(),
-        message: e.to_string(),
-    })?;
-    reject_tags(&root, "")?;
-    root = node::select_node_sections(root, overrides)?;
+    load_value(parse_root(text)?, overrides, base_dir)
+}
+
+fn load_value(
+    root: Value,
+    overrides: &[String],
+    base_dir: &Path,
+) -> Result<LoadedParams, ConfigError> {
+    let mut root = node::select_node_sections(root, overrides)?;
     for o in overrides {
         apply_override(&mut root, o)?;
     }

@@ -538,7 +538,7 @@ fn glob(p: &[String], n: &[String]) -> bool {
 }
 
 /// Deep merge: maps key by key, anything else replaced by `v`.
-fn merge(into: &mut Value, v: Value) {
+pub(super) fn merge(into: &mut Value, v: Value) {
     match (into, v) {
         (Value::Mapping(a), Value::Mapping(b)) => {
             for (k, v) in b {

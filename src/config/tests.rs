@@ -188,3 +188,53 @@ fn span_model_is_selectable_and_exact_spans_agree_with_the_element_chain() {
             .contains("track.span_model")
     );
 }
+
+/// `load_layered`: a later file overrides the earlier key by key (only the keys it names),
+/// a third file overrides the second, `--set` overrides all files, and a bad value in an
+/// overlay is reported with its key path like any other.
+#[test]
+fn later_parameter_files_override_earlier_ones() {
+    let dir = std::env::temp_dir().join(format!("symtrack_layered_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let paper = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/config/paper.yaml"));
+    let site = dir.join("site.yaml");
+    std::fs::write(
+        &site,
+        "symtrack:\n  ros__parameters:\n    track:\n      calibration:\n        method: none\n      pad:\n        k0_n_per_m: 1.3e7\n      generator:\n        enabled: true\n",
+    )
+    .unwrap();
+    let later = dir.join("later.yaml");
+    std::fs::write(
+        &later,
+        "symtrack:\n  ros__parameters:\n    track:\n      pad:\n        k0_n_per_m: 1.2e7\n",
+    )
+    .unwrap();
+    let base = load(&paper, &[]).unwrap();
+    let l = load_layered(&[paper.clone(), site.clone()], &[]).unwrap();
+    assert_eq!(l.params.track.pad.k0_n_per_m, 1.3e7);
+    assert!(l.params.track.generator.enabled);
+    assert_eq!(l.params.track.pad.exponent, base.params.track.pad.exponent);
+    assert_eq!(
+        l.params.track.support_spacing_m,
+        base.params.track.support_spacing_m
+    );
+    assert_eq!(l.params.vehicle, base.params.vehicle);
+    let l = load_layered(&[paper.clone(), site.clone(), later.clone()], &[]).unwrap();
+    assert_eq!(l.params.track.pad.k0_n_per_m, 1.2e7);
+    assert!(l.params.track.generator.enabled);
+    let l = load_layered(
+        &[paper.clone(), site.clone()],
+        &["track.pad.k0_n_per_m=1.1e7".to_string()],
+    )
+    .unwrap();
+    assert_eq!(l.params.track.pad.k0_n_per_m, 1.1e7);
+    std::fs::write(
+        &later,
+        "symtrack:\n  ros__parameters:\n    track:\n      pad:\n        k0_n_per_m: -1.0\n",
+    )
+    .unwrap();
+    let e = load_layered(&[paper, later], &[]).unwrap_err().to_string();
+    assert!(e.contains("track.pad.k0_n_per_m"), "{e}");
+    assert!(load_layered(&[], &[]).is_err());
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -32,7 +32,8 @@ pub fn passage_data(
     let mut skipped = Vec::new();
     for s in &result.sensors {
         let rate_ok = (s.sample_rate_hz - spec.sample_rate_hz).abs() <= 1e-6 * spec.sample_rate_hz;
-        let r = if !rate_ok || welch.segment_len != spec.segment_len || welch.window != spec.window {
+        let r = if !rate_ok || welch.segment_len != spec.segment_len || welch.window != spec.window
+        {
             Err(IdentifyError::Mismatch(format!(
                 "sensor at {} Hz with {}-sample segments, grid for {} Hz and {}",
                 s.sample_rate_hz, welch.segment_len, spec.sample_rate_hz, spec.segment_len
