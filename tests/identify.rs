@@ -300,15 +300,14 @@ fn joint(grid: &TrackGrid, m: &ModelSpectrum, duration_s: f64, seed: u64, n: u64
     fit(grid, &data, &IdentifyConfig::default()).unwrap()
 }
 
-/// Statistics report (ignored: ~minutes). Prints the figures recorded in docs/model.md,
-/// "Identification": false alarms on 200 healthy "6-car" passages at each of 3 speeds
-/// (60, 80, 100 km/h); detection and K0 bias/spread at 80 km/h for K0 × 0.8, × 1.25 and a
-/// generator added (100 passages each); for a single car (0.9 s over the sensor) the power
-/// per passage and the number of passages a joint test needs. Asserts only the issue's
-/// targets that the bounded tests above do not already cover: false alarms ≤ 1.5 % per speed.
+/// False-alarm report (ignored: ~2 min): 200 healthy "6-car" passages at each of 3 speeds
+/// (60, 80, 100 km/h), figures recorded in docs/model.md, "Identification". Asserts the
+/// issue's target, ≤ 1.5 % (3/200) per speed at the nominal 1 %. Measured 06:20 UTC: 3/200,
+/// 3/200 and 5/200 — **fails at 100 km/h** (mean Λ 1.19 instead of χ²₁'s 1: the likelihood
+/// is slightly over-confident there); kept failing on purpose, the target is not met.
 #[test]
 #[ignore]
-fn statistics_report() {
+fn false_alarm_report() {
     let g = grid();
     for (kmh, speed) in [(60, 16.67), (80, SPEED), (100, 27.78)] {
         let m = model(&healthy(), speed);
@@ -324,6 +323,19 @@ fn statistics_report() {
         );
         assert!(alarms <= 3, "{kmh} km/h: {alarms}/200");
     }
+}
+
+/// Detection report (ignored: minutes): at 80 km/h for K0 × 0.8, × 1.25 and a generator
+/// added, 100 "6-car" passages each (detection, K0 bias/spread, interval coverage); for a
+/// single car (one Welch segment over the sensor) the power per passage and how many
+/// passages a joint test needs (20 repetitions per count: "needed" = first count detected
+/// ≥ 19/20), and the joint test's false alarms on 100 healthy 5-passage sets. Asserts the
+/// issue's 6-car detection target (≥ 95/100). Measured 06:26 UTC: see docs/model.md,
+/// "Identification".
+#[test]
+#[ignore]
+fn detection_report() {
+    let g = grid();
     let cases = [
         ("K0 x 0.8", scaled_k0(0.8), 0.8),
         ("K0 x 1.25", scaled_k0(1.25), 1.25),
@@ -353,6 +365,7 @@ fn statistics_report() {
         eprintln!(
             "6-car 80 km/h {label}: detected {detected}/100, K0 estimate/truth {mean:.4} ± {sd:.4}, 95 % interval covers {cover}/100"
         );
+        assert!(detected >= 95, "{label}: {detected}/100");
     }
     let car_s = 19.6 / SPEED;
     let car_s = car_s.max(SEG as f64 / FS + 1e-3);
