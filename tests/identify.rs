@@ -399,7 +399,8 @@ fn detection_report() {
 /// × 1.5 or contact stiffness × 1.3 relative to the configured one. Prints the false alarms
 /// of 100 healthy "6-car" passages before calibration, the K0 scale calibration finds on 10
 /// healthy passages, and the false alarms after calibrating (grid rebuilt around the
-/// calibrated K0) — what docs/model.md, "Identification" records.
+/// calibrated K0) — what docs/model.md, "Identification" records — and asserts the issue's
+/// "no alarm after calibration" at the nominal rate.
 #[test]
 #[ignore]
 fn misspecification_report() {
@@ -432,5 +433,8 @@ fn misspecification_report() {
             "{label}: alarms before calibration {before}/100; calibrated K0 x {:.4} [{:.4}, {:.4}] (deviance/bin {:.3}); alarms after {after}/100, deviance/bin {dev:.3}",
             cal.k0_scale, cal.k0_scale_interval.0, cal.k0_scale_interval.1, cal.deviance_per_bin
         );
+        // Issue target: no alarm after calibration beyond the nominal 1 % (≤ 4/100: a correct
+        // 1 % test exceeds it with probability 0.003). Measured: 2/100 and 2/100.
+        assert!(after <= 4, "{label}: {after}/100 after calibration");
     }
 }
