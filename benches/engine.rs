@@ -5,7 +5,8 @@
 //!   paper's 7-element spans (what config/paper.yaml builds);
 //! - receptance of the 4 contacts + sensor over the same grid, symplectic vs a
 //!   finite-element rail just long enough for ≤ 1 % agreement (target ratio ≥ 100×);
-//! - natural frequencies, 20 modes with the fixed-point iteration (target ≤ 5 ms);
+//! - natural frequencies, 20 modes with the fixed-point iteration (target ≤ 5 ms), rail
+//!   alone and with the sleeper DOFs, against the plain-bisection fixed point it replaced;
 //! - the coupled solve over the grid on 1 and 2 threads (`condense_grid_threads`, what
 //!   the `parallel` feature uses; bit for bit the same values, tests/pem.rs);
 //! - peak heap memory of one full prediction, from a counting global allocator (printed
@@ -18,7 +19,8 @@ use std::path::Path;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use symtrack::config;
 use symtrack::model::fem::FiniteTrack;
-use symtrack::model::modes::natural_frequencies;
+use symtrack::model::modes::{FiniteRail, ModeSettings, natural_frequencies};
+use symtrack::model::pad::{SleeperLayer, storage_law};
 use symtrack::model::symplectic::InfiniteTrack;
 use symtrack::model::track::SpanModel;
 use symtrack::predict::{
@@ -203,12 +205,48 @@ fn bench_receptance(c: &mut Criterion) {
     g.finish();
 }
 
+/// The fixed point as it was before the fast path (every pass a plain Sturm bisection,
+/// `FiniteRail::frequency_hz`): the same-run reference of the modes ratio.
+fn bisection_fixed_point(track: &symtrack::model::track::Track, s: &ModeSettings) -> Vec<f64> {
+    let rail = FiniteRail::new(track, s);
+    let (k0, k) = track.pad.effective_k0_and_exponent();
+    let f0 = track.pad.f0_hz;
+    (0..s.count)
+        .map(|i| {
+            let mut f = f0;
+            loop {
+                let f_new = rail.frequency_hz(storage_law(k0, f0, k, f), i);
+                let change = (f_new - f).abs();
+                f = f_new;
+                if change < s.tolerance_hz {
+                    return f;
+                }
+            }
+        })
+        .collect()
+}
+
 fn bench_modes(c: &mut Criterion) {
     let inp = inputs(SpanModel::Exact);
+    let mut sleepers = inp.track.clone();
+    sleepers.sleeper = Some(SleeperLayer {
+        mass_kg: 120.0,
+        foundation_stiffness_n_per_m: 6e7,
+        foundation_damping_n_s_per_m: 0.0,
+    });
     let mut g = c.benchmark_group("modes");
     g.sample_size(20);
     g.bench_function("20_modes_fixed_point", |b| {
         b.iter(|| black_box(natural_frequencies(&inp.track, &inp.modes).unwrap()))
+    });
+    g.bench_function("20_modes_fixed_point_sleepers", |b| {
+        b.iter(|| black_box(natural_frequencies(&sleepers, &inp.modes).unwrap()))
+    });
+    g.bench_function("20_modes_plain_bisection", |b| {
+        b.iter(|| black_box(bisection_fixed_point(&inp.track, &inp.modes)))
+    });
+    g.bench_function("20_modes_plain_bisection_sleepers", |b| {
+        b.iter(|| black_box(bisection_fixed_point(&sleepers, &inp.modes)))
     });
     g.finish();
 }

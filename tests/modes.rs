@@ -208,3 +208,213 @@ fn dense_rail(
     }));
     (&t * kg * &t, &t * mg * &t)
 }
+
+/// A track with a sleeper layer (sleeper mass and ballast per rail seat of a metro track),
+/// undamped foundation.
+fn sleeper_track(generator: bool) -> symtrack::model::track::Track {
+    let mut t = paper_track(PAPER_SPACING_M, generator);
+    t.sleeper = Some(symtrack::model::pad::SleeperLayer {
+        mass_kg: 120.0,
+        foundation_stiffness_n_per_m: 6e7,
+        foundation_damping_n_s_per_m: 0.0,
+    });
+    t
+}
+
+/// Today's fixed point (K(f) re-substituted until the change is below the tolerance) with
+/// every eigenvalue by plain Sturm bisection (`FiniteRail::frequency_hz`), written out here.
+fn bisection_fixed_point(
+    track: &symtrack::model::track::Track,
+    s: &ModeSettings,
+) -> (Vec<f64>, Vec<f64>, Vec<usize>) {
+    let rail = FiniteRail::new(track, s);
+    let (k0, k) = track.pad.effective_k0_and_exponent();
+    let f0 = track.pad.f0_hz;
+    let (mut fc, mut fd, mut its) = (Vec::new(), Vec::new(), Vec::new());
+    for i in 0..s.count {
+        let mut f = f0;
+        let mut it = 0;
+        loop {
+            it += 1;
+            let f_new = rail.frequency_hz(symtrack::model::pad::storage_law(k0, f0, k, f), i);
+            if it == 1 {
+                fc.push(f_new);
+            }
+            let change = (f_new - f).abs();
+            f = f_new;
+            if change < s.tolerance_hz {
+                break;
+            }
+        }
+        fd.push(f);
+        its.push(it);
+    }
+    (fc, fd, its)
+}
+
+/// The fast path (isolating counts, regula falsi on the determinant, warm brackets) against
+/// the plain bisection it replaced, on the paper set with and without generator and with
+/// the sleeper layer: same iterations, same frequencies within 1e-10 relative (both
+/// bracket ω² to 1e-12 relative, so they differ by ≤ 1e-12 in ω²; 1e-10 leaves room for the
+/// fixed-point re-substitution amplifying it by ≤ 1/(1 − k/2)). Plumbing (same matrices and
+/// count function): it checks the accelerated root-finder, not the model.
+#[test]
+fn fast_fixed_point_equals_plain_bisection() {
+    let s = ModeSettings::default();
+    for (name, track) in [
+        ("paper", paper_track(PAPER_SPACING_M, false)),
+        ("generator", paper_track(PAPER_SPACING_M, true)),
+        ("sleepers", sleeper_track(false)),
+        ("sleepers+generator", sleeper_track(true)),
+    ] {
+        let fast = natural_frequencies(&track, &s).unwrap();
+        let (fc, fd, its) = bisection_fixed_point(&track, &s);
+        assert_eq!(fast.iterations, its, "{name}");
+        for i in 0..s.count {
+            for (a, b) in [
+                (fast.constant_hz[i], fc[i]),
+                (fast.frequency_dependent_hz[i], fd[i]),
+            ] {
+                assert!(
+                    (a / b - 1.0).abs() < 1e-10,
+                    "{name} mode {}: {a} vs {b}",
+                    i + 1
+                );
+            }
+        }
+    }
+}
+
+/// Sleeper DOFs against a dense symmetric-definite eigen-decomposition of independently
+/// assembled matrices (rail from the textbook Hermite matrices, the sleepers appended as
+/// extra DOFs — a different numbering from the solver's banded one): first 30 modes with
+/// constant pad stiffness, both boundary conditions; 1e-7 relative as for the rail alone.
+#[test]
+fn sleeper_dofs_match_dense_eigensolver() {
+    let mut track = sleeper_track(false);
+    track.spacing_m = 0.6;
+    let sl = track.sleeper.unwrap();
+    for boundary in [Boundary::FreeOverhang, Boundary::SupportedEnds] {
+        let s = ModeSettings {
+            spans: 12,
+            boundary,
+            ..ModeSettings::default()
+        };
+        let rail = FiniteRail::new(&track, &s);
+        assert!(rail.has_sleepers());
+        let kk = 2.3e7;
+        let (kr, mr) = dense_rail(&track, &s, 0.0);
+        let nr = kr.nrows();
+        let le = track.spacing_m / s.elements_per_span as f64;
+        let support_x: Vec<f64> = match boundary {
+            Boundary::FreeOverhang => (0..s.spans)
+                .map(|i| (i as f64 + 0.5) * track.spacing_m)
+                .collect(),
+            Boundary::SupportedEnds => (0..=s.spans).map(|i| i as f64 * track.spacing_m).collect(),
+        };
+        let n = nr + support_x.len();
+        assert_eq!(rail.dof_count(), n);
+        let mut k = DMatrix::zeros(n, n);
+        let mut m = DMatrix::zeros(n, n);
+        k.view_mut((0, 0), (nr, nr)).copy_from(&kr);
+        m.view_mut((0, 0), (nr, nr)).copy_from(&mr);
+        for (j, x) in support_x.iter().enumerate() {
+            let z = 2 * (x / le).round() as usize;
+            let sd = nr + j;
+            k[(z, z)] += kk;
+            k[(sd, sd)] += kk + sl.foundation_stiffness_n_per_m;
+            k[(z, sd)] -= kk;
+            k[(sd, z)] -= kk;
+            m[(sd, sd)] += sl.mass_kg;
+        }
+        let chol = m.clone().cholesky().unwrap();
+        let linv = chol.l().try_inverse().unwrap();
+        let a = &linv * k * linv.transpose();
+        let mut ev: Vec<f64> = a.symmetric_eigen().eigenvalues.iter().copied().collect();
+        ev.sort_by(f64::total_cmp);
+        for i in 0..30 {
+            let dense = ev[i].max(0.0).sqrt() / (2.0 * std::f64::consts::PI);
+            let bis = rail.frequency_hz(kk, i);
+            assert!(
+                (bis / dense - 1.0).abs() < 1e-7,
+                "{boundary:?} mode {i}: {bis} vs {dense}"
+            );
+        }
+    }
+}
+
+/// Local maxima of |H(0, 0)| (rail over a support) of the infinite track between `lo_hz`
+/// and `hi_hz`: a 0.05 Hz scan, each maximum refined by golden section to 1e-6 Hz.
+fn receptance_peaks(track: &symtrack::model::track::Track, lo_hz: f64, hi_hz: f64) -> Vec<f64> {
+    let inf = symtrack::model::symplectic::InfiniteTrack::new(track, &[0.0]);
+    let h = |f: f64| inf.receptance(f, &[0]).unwrap()[(0, 0)].norm();
+    let step = 0.05;
+    let n = ((hi_hz - lo_hz) / step) as usize;
+    let v: Vec<f64> = (0..=n).map(|i| h(lo_hz + i as f64 * step)).collect();
+    let mut peaks = Vec::new();
+    for i in 1..n {
+        if v[i] > v[i - 1] && v[i] >= v[i + 1] {
+            let (mut a, mut b) = (lo_hz + (i - 1) as f64 * step, lo_hz + (i + 1) as f64 * step);
+            let g = (5f64.sqrt() - 1.0) / 2.0;
+            while b - a > 1e-6 {
+                let (c, d) = (b - g * (b - a), a + g * (b - a));
+                if h(c) > h(d) {
+                    b = d;
+                } else {
+                    a = c;
+                }
+            }
+            peaks.push(0.5 * (a + b));
+        }
+    }
+    peaks
+}
+
+/// Independent check of the sleeper DOFs and of the K(f) fixed point: the infinite periodic
+/// track of the frequency-domain engine (symplectic transfer, the sleeper condensed into the
+/// support stiffness k_s k_f/(k_s + k_f), the pad law evaluated at every frequency) peaks at
+/// the cut-on frequencies of its pass bands. Those are the wavenumber-0 waves, symmetric
+/// about mid-span, hence also exact modes of the free-overhang finite rail (its ends are at
+/// mid-span). Each peak must sit on one of the finite rail's fixed-point frequencies.
+/// Tolerance 0.01 Hz: the fixed point is run to 1e-6 Hz; what remains is the Hermite mesh of
+/// the finite rail (4 elements per span) and the shift of a band-edge peak by the 1e-3 pad
+/// loss factor the peak needs (printed; measured well below the tolerance). Also checks that
+/// the sleeper layer matters: the rail-only finite rail misses the lowest peak by > 10 Hz.
+#[test]
+fn sleeper_modes_sit_on_the_infinite_track_receptance_peaks() {
+    let mut track = sleeper_track(false);
+    track.pad.damping = symtrack::model::pad::PadDamping::ViscousHysteretic {
+        viscous_n_s_per_m: 0.0,
+        loss_factor: 1e-3,
+    };
+    let s = ModeSettings {
+        count: 60,
+        tolerance_hz: 1e-6,
+        ..ModeSettings::default()
+    };
+    let modes = natural_frequencies(&track, &s).unwrap();
+    let fd = &modes.frequency_dependent_hz;
+    let peaks = receptance_peaks(&track, 40.0, fd[s.count - 1]);
+    println!("peaks {peaks:?}");
+    println!("modes {fd:?}");
+    assert!(!peaks.is_empty());
+    for p in &peaks {
+        let nearest = fd
+            .iter()
+            .copied()
+            .min_by(|a, b| (a - p).abs().total_cmp(&(b - p).abs()))
+            .unwrap();
+        println!(
+            "peak {p:.5} Hz, nearest mode {nearest:.5} Hz, diff {:.2e} Hz",
+            p - nearest
+        );
+        assert!(
+            (p - nearest).abs() < 0.01,
+            "peak {p} Hz vs mode {nearest} Hz"
+        );
+    }
+    let mut rail_only = track.clone();
+    rail_only.sleeper = None;
+    let r = natural_frequencies(&rail_only, &s).unwrap();
+    assert!((r.frequency_dependent_hz[0] - peaks[0]).abs() > 10.0);
+}

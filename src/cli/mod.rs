@@ -21,7 +21,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use symtrack::config::{self, ConfigError, LoadedParams};
 use symtrack::model::modes::natural_frequencies;
-use symtrack::predict::{FrequencyGrid, Prediction, RESPONSES, predict};
+use symtrack::predict::{FrequencyGrid, Prediction, RESPONSES, predict_position_averaged};
 
 #[derive(Parser, Debug)]
 #[command(
@@ -119,6 +119,10 @@ struct PredictArgs {
     /// Track solver.
     #[arg(long, value_enum)]
     track_method: Option<TrackMethodArg>,
+    /// Average the vehicle-frame PSDs over N wheel phases within the span (overrides
+    /// analysis.position_average_phases; 1 = the single configured phase).
+    #[arg(long, value_name = "N")]
+    position_average: Option<usize>,
     /// Print the full result as JSON (schema symtrack.predict/1).
     #[arg(long)]
     json: bool,
@@ -294,6 +298,9 @@ fn predict_overrides(a: &PredictArgs) -> Vec<String> {
     if a.log {
         o.push("analysis.spacing=log".into());
     }
+    if let Some(n) = a.position_average {
+        o.push(format!("analysis.position_average_phases={n}"));
+    }
     if let Some(m) = a.track_method {
         o.push(format!(
             "analysis.track_method={}",
@@ -318,11 +325,12 @@ fn run_prediction(p: &ParamArgs, overrides: &[String]) -> CliResult<Prediction> 
         points: a.points,
         log: a.spacing == config::GridSpacing::Log,
     };
-    predict(
+    predict_position_averaged(
         &inputs,
         inputs.speed_mps,
         &grid,
         loaded.params.track.pad.valid_max_hz,
+        a.position_average_phases,
     )
     .map_err(runtime("prediction failed"))
 }
@@ -515,6 +523,7 @@ fn cmd_modes(a: ModesArgs) -> CliResult<()> {
         let v = serde_json::json!({
             "schema": "symtrack.modes/1",
             "generator": inputs.track.generator.is_some(),
+            "sleepers": inputs.track.sleeper.is_some(),
             "constant_hz": r.constant_hz,
             "frequency_dependent_hz": r.frequency_dependent_hz,
             "iterations": r.iterations,

@@ -144,10 +144,11 @@ pub fn modes_table(r: &ModesResult, inputs: &EngineInputs) -> String {
         "\nclosed forms: uniform mode √(K0/(m l))/2π = {:.2} Hz, its K(f) fixed point = {:.2} Hz, pinned–pinned = {:.1} Hz",
         r.uniform_mode_hz, r.uniform_mode_fixed_point_hz, r.pinned_pinned_hz
     );
-    if inputs.track.sleeper.is_some() {
+    if let Some(sl) = &inputs.track.sleeper {
         let _ = writeln!(
             s,
-            "note: the sleeper layer is not part of this rail-on-pads model (pads on a rigid foundation)"
+            "sleeper layer: one {:.1} kg sleeper DOF per rail seat on {:.3e} N/m (pad K(f) between rail and sleeper)",
+            sl.mass_kg, sl.foundation_stiffness_n_per_m
         );
     }
     s

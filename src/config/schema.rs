@@ -439,6 +439,11 @@ pub struct AnalysisConfig {
     pub contact_phase_fraction: f64,
     /// Rail sensor position relative to wheel 1, positive forward (m, default 0).
     pub sensor_offset_m: f64,
+    /// Vehicle-frame outputs averaged over this many wheel phases within the span (default
+    /// 1 = the single phase `contact_phase_fraction`, today's result bit for bit); N > 1
+    /// averages the PSDs at phases contact_phase_fraction + j/N of the spacing, j = 0…N−1
+    /// (docs/model.md, "Position averaging over the support period").
+    pub position_average_phases: usize,
 }
 
 impl Default for AnalysisConfig {
@@ -452,6 +457,7 @@ impl Default for AnalysisConfig {
             fem_spans: 400,
             contact_phase_fraction: 0.5,
             sensor_offset_m: 0.0,
+            position_average_phases: 1,
         }
     }
 }

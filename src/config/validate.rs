@@ -298,6 +298,12 @@ impl Params {
         c.range("analysis.fmax_hz", a.fmax_hz, 0.0, 20000.0, "Hz");
         c.count("analysis.points", a.points, 2, 1_000_000);
         c.count("analysis.fem_spans", a.fem_spans, 10, 100_000);
+        c.count(
+            "analysis.position_average_phases",
+            a.position_average_phases,
+            1,
+            1024,
+        );
         c.range(
             "analysis.contact_phase_fraction",
             a.contact_phase_fraction,

@@ -51,6 +51,49 @@ pub fn coupled_model(inputs: &EngineInputs, speed_mps: f64) -> Result<CoupledMod
     )
 }
 
+/// [`predict`] with the vehicle-frame PSDs averaged over `phases` positions of the vehicle
+/// within the support period (docs/model.md, "Position averaging over the support period"):
+/// wheel 1 at ξ_j = contact_phase_m + j·l/phases (wrapped into the span), j = 0…phases−1,
+/// the wheels keeping their spacings and the sensor its offset; every PSD is the mean of the
+/// frozen-phase PSDs, then peaks, bands and RMS are taken of the mean. `phases ≤ 1` is
+/// [`predict`] itself, bit for bit.
+pub fn predict_position_averaged(
+    inputs: &EngineInputs,
+    speed_mps: f64,
+    grid: &FrequencyGrid,
+    pad_valid_max_hz: f64,
+    phases: usize,
+) -> Result<Prediction, PredictError> {
+    if phases <= 1 {
+        return predict(inputs, speed_mps, grid, pad_valid_max_hz);
+    }
+    let freq = grid.frequencies();
+    let l = inputs.track.spacing_m;
+    let mut sum = PsdTable::with_capacity(freq.len());
+    for j in 0..phases {
+        let mut at = inputs.clone();
+        let xi = inputs.contact_phase_m + j as f64 * l / phases as f64;
+        at.contact_phase_m = if xi >= l { xi - l } else { xi };
+        let model = coupled_model(&at, speed_mps)?;
+        let mut table = PsdTable::with_capacity(freq.len());
+        model.condense_grid(&freq, |c| table.push(&c, &at, speed_mps))?;
+        if j == 0 {
+            sum = table;
+        } else {
+            sum.accumulate(&table);
+        }
+    }
+    sum.scale(1.0 / phases as f64);
+    Ok(summarise(
+        inputs,
+        speed_mps,
+        grid,
+        pad_valid_max_hz,
+        freq,
+        sum.into_named(),
+    ))
+}
+
 /// Runs the prediction at `speed_mps` on `grid`; `pad_valid_max_hz` is the upper end of the
 /// pad law's measured range (only for the warning).
 pub fn predict(

@@ -179,6 +179,24 @@ impl PsdTable {
         }
     }
 
+    /// Adds `other` into this table, frequency by frequency (both on the same grid).
+    pub fn accumulate(&mut self, other: &PsdTable) {
+        for (a, b) in self.psd.iter_mut().zip(&other.psd) {
+            for (x, y) in a.iter_mut().zip(b) {
+                *x += y;
+            }
+        }
+    }
+
+    /// Multiplies every PSD by `factor` (1/N of an N-term sum).
+    pub fn scale(&mut self, factor: f64) {
+        for a in &mut self.psd {
+            for x in a.iter_mut() {
+                *x *= factor;
+            }
+        }
+    }
+
     /// The PSD arrays named after their responses, in [`RESPONSES`] order.
     pub fn into_named(self) -> Vec<(String, Vec<f64>)> {
         RESPONSES
