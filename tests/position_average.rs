@@ -77,12 +77,15 @@ fn one_phase_is_todays_prediction_bit_for_bit() {
 
 /// The average converges as N_ξ grows, and smoothly: the error against N_ξ = 64 (largest
 /// relative band-mean difference over rail, wheel, contact force and car body, 1–1500 Hz)
-/// falls with every doubling of N_ξ, and is below 1e-3 from N_ξ = 8 on. The frozen-phase
-/// PSD is a smooth periodic function of the phase, so the equally spaced average is the
-/// trapezoid rule of a periodic integrand, which converges faster than any power of 1/N_ξ
-/// (measured: printed). Evidence: convergence of the quadrature, a property of the
-/// integrand the averaging does not share code with. Also the average is not trivially
-/// the one-phase value (the support modulation is present at the paper spacing: > 1 %).
+/// falls with every doubling of N_ξ until it reaches the engine's own round-off floor with
+/// respect to the wheel position (measured 6e-7; "falls" is therefore asserted only above
+/// 1e-6), and is below 1e-4 from N_ξ = 4 and 1e-5 from N_ξ = 8 on (measured 7.3e-5 and
+/// 5.5e-6). The frozen-phase PSD is a smooth periodic function of the phase, so the equally
+/// spaced average is the trapezoid rule of a periodic integrand, which converges faster
+/// than any power of 1/N_ξ (measured: 5.7e-2, 2.7e-3, 7.3e-5, 5.5e-6, 6.3e-7, 6.0e-7 for
+/// N_ξ = 1…32). Evidence: convergence of the quadrature, a property of the integrand the
+/// averaging does not share code with. Also the average is not trivially the one-phase
+/// value (the support modulation is present at the paper spacing: > 1 %).
 #[test]
 fn average_converges_smoothly_in_the_phase_count() {
     let inp = paper();
@@ -95,11 +98,14 @@ fn average_converges_smoothly_in_the_phase_count() {
     }
     assert!(errors[0].1 > 1e-2, "{errors:?}");
     for w in errors.windows(2) {
-        assert!(w[1].1 < w[0].1, "{errors:?}");
+        assert!(w[1].1 < w[0].1 || w[1].1 < 1e-6, "{errors:?}");
     }
     for &(n, e) in &errors {
+        if n >= 4 {
+            assert!(e < 1e-4, "{errors:?}");
+        }
         if n >= 8 {
-            assert!(e < 1e-3, "{errors:?}");
+            assert!(e < 1e-5, "{errors:?}");
         }
     }
 }
@@ -107,9 +113,10 @@ fn average_converges_smoothly_in_the_phase_count() {
 /// Winkler limit: with the supports 8× closer (0.0536 m) and each carrying 1/8 of the pad
 /// (same stiffness and damping per metre of rail), the rail is effectively continuously
 /// supported below 1.5 kHz (pinned–pinned at 181 kHz), so where the wheels stand within
-/// the span no longer matters and the 16-phase average equals the single-phase result. The
-/// tolerance 1e-3 is measured against the paper spacing, where the same comparison differs
-/// by more than 1 % (asserted, so the test can tell a position-dependent track from a
+/// the span no longer matters and the 16-phase average equals the single-phase result.
+/// Tolerance 1e-3: the residual support modulation at l/8 (measured 2.8e-4, in the top
+/// bands) against 6.0e-2 at the paper spacing, where the same comparison must differ by more
+/// than 1 % (asserted, so the test can tell a position-dependent track from a
 /// position-independent one). Evidence: a limit case of the physics.
 #[test]
 fn winkler_limit_average_equals_single_phase() {
