@@ -150,6 +150,10 @@ struct PredictArgs {
     /// Track solver.
     #[arg(long, value_enum)]
     track_method: Option<TrackMethodArg>,
+    /// Average the vehicle-frame PSDs over N wheel phases within the span (overrides
+    /// analysis.position_average_phases; 1 = the single configured phase).
+    #[arg(long, value_name = "N")]
+    position_average: Option<usize>,
     /// Print the full result as JSON (schema symtrack.predict/1).
     #[arg(long)]
     json: bool,
@@ -332,6 +336,9 @@ fn predict_overrides(a: &PredictArgs) -> Vec<String> {
     }
     if a.log {
         o.push("analysis.spacing=log".into());
+    }
+    if let Some(n) = a.position_average {
+        o.push(format!("analysis.position_average_phases={n}"));
     }
     if let Some(m) = a.track_method {
         o.push(format!(
@@ -558,6 +565,7 @@ fn cmd_modes(a: ModesArgs) -> CliResult<()> {
         let v = serde_json::json!({
             "schema": "symtrack.modes/1",
             "generator": inputs.track.generator.is_some(),
+            "sleepers": inputs.track.sleeper.is_some(),
             "constant_hz": r.constant_hz,
             "frequency_dependent_hz": r.frequency_dependent_hz,
             "iterations": r.iterations,
