@@ -7,7 +7,6 @@ use std::fmt::Write as _;
 use std::io::Write;
 use std::path::Path;
 use symtrack::config;
-use symtrack::predict::FrequencyGrid;
 use symtrack::predict::wayside::{self, PreparedSensor, PreparedTrain, WaysidePrediction};
 
 /// Output options of the wayside prediction.
@@ -37,13 +36,7 @@ pub(crate) fn run(p: &ParamArgs, overrides: &[String], id: &str, out: Outputs) -
         .wayside_settings(id)
         .ok_or_else(|| CliError::Usage(format!("--wayside {id}: not configured")))?;
     let inputs = loaded.build(None);
-    let a = &loaded.params.analysis;
-    let grid = FrequencyGrid {
-        fmin_hz: a.fmin_hz,
-        fmax_hz: a.fmax_hz,
-        points: a.points,
-        log: a.spacing == config::GridSpacing::Log,
-    };
+    let grid = loaded.frequency_grid();
     let consist = loaded.consist().map_err(CliError::Config)?;
     let pt = PreparedTrain::new(&inputs, &consist, &grid).map_err(runtime("prediction failed"))?;
     let ps = PreparedSensor::new(&inputs.track, &sensor, &grid, &w.sensor_settings())
