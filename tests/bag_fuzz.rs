@@ -29,6 +29,7 @@ mod bag_damage_corpus;
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::collections::{BTreeMap, HashMap};
+use std::hash::{BuildHasherDefault, Hasher};
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -103,24 +104,115 @@ static ALLOC: Counting = Counting;
 // ---------------------------------------------------------------------------------------
 // Bases and mutations.
 
-/// Fuzz bases: the first 40 demo messages with 8 KiB chunks (zstd, lz4, none), without
-/// chunks, and the zstd one cut inside its last chunk with the writer's placeholder header.
+/// A small recording written by the crate's own [`Recorder`] (the writer behind the node and
+/// `simulate`): a track state, a passage and 12 acceleration blocks of 16 samples on two
+/// sensors, in chunks of about `chunk_bytes` (uncompressed) — 2 to 4 KiB, 3 to 5 chunks. Small
+/// bases make a case cheap (every case opens, reads, recovers and re-reads its file) while
+/// keeping every record kind of a real bag (schemas, channels with QoS metadata, chunks,
+/// message indexes, summary).
+fn small_recording(dir: &Path, compression: BagCompression, chunk_bytes: u64) -> Vec<u8> {
+    use symtrack::monitor::topics;
+    use symtrack::msgs::qos::QosProfile;
+    use symtrack::msgs::{AccelerationBlock, Header, RosMessage, Time, TrackState, TrainPassage};
+    let mut cfg = RecorderConfig::new(dir, format!("base-{}", compression.mcap_name()));
+    cfg.compression = compression;
+    cfg.chunk_size_bytes = chunk_bytes;
+    cfg.flush_interval = None;
+    cfg.fsync_on_close = false;
+    let mut rec = Recorder::new(cfg).unwrap();
+    rec.add_topic(
+        topics::ACCELERATION,
+        AccelerationBlock::type_info(),
+        &[QosProfile::sensor_data()],
+    )
+    .unwrap();
+    let t0: u64 = 1_780_000_000_000_000_000;
+    let header = |t: u64| Header {
+        stamp: Time::from_nanos(t as i64),
+        frame_id: "rail".into(),
+    };
+    let state = TrackState {
+        header: header(t0),
+        generator_installed: true,
+        irregularity_class: "aar5".into(),
+        pad_temperature_c: 12.5,
+        ..Default::default()
+    };
+    rec.write_msg(topics::TRACK_STATE, t0, t0, &state).unwrap();
+    let passage = TrainPassage {
+        header: header(t0 + 1_000),
+        passage_id: "p1".into(),
+        speed_mps: 22.0,
+        passage_start: Time::from_nanos(t0 as i64),
+        passage_end: Time::from_nanos(t0 as i64 + 60_000_000),
+        ..Default::default()
+    };
+    rec.write_msg(topics::PASSAGE, t0 + 1_000, t0 + 1_000, &passage)
+        .unwrap();
+    for k in 0..12u64 {
+        let t = t0 + 2_000 + k * 6_250_000;
+        let b = AccelerationBlock {
+            header: header(t),
+            sensor_id: ["a", "b"][(k % 2) as usize].into(),
+            axis: 2,
+            sample_rate_hz: 2560.0,
+            sequence: k / 2,
+            full_scale_mps2: 0.0,
+            samples_mps2: (0..32)
+                .map(|j| ((k * 32 + j) as f32 * 0.37).sin())
+                .collect(),
+        };
+        rec.write_msg(topics::ACCELERATION, t, t, &b).unwrap();
+    }
+    let summary = rec.finish().unwrap();
+    let path = &summary.files[0].path;
+    let bytes = std::fs::read(path).unwrap();
+    std::fs::remove_file(path).unwrap();
+    bytes
+}
+
+/// `src` (read by the mcap crate) written again without summary records: a finished file
+/// whose footer points to no summary (readers must rebuild everything from the data section).
+fn without_summary(src: &[u8]) -> Vec<u8> {
+    let mut w = mcap::WriteOptions::new()
+        .profile("ros2")
+        .compression(Some(mcap::Compression::Zstd))
+        .chunk_size(Some(1024))
+        .emit_summary_records(false)
+        .emit_summary_offsets(false)
+        .create(std::io::Cursor::new(Vec::new()))
+        .unwrap();
+    for m in mcap::MessageStream::new(src).unwrap() {
+        w.write(&m.unwrap()).unwrap();
+    }
+    w.finish().unwrap();
+    w.into_inner().into_inner()
+}
+
+/// Fuzz bases (all a few KB but one): small recordings of the crate's [`Recorder`] with
+/// zstd, lz4 and no compression (3–5 chunks each), the zstd one without chunks, without
+/// summary, and cut inside its last chunk with the writer's placeholder header (a crash),
+/// plus the first 40 demo messages in 8 KiB zstd chunks (full-size 256-sample blocks).
 fn fuzz_bases() -> Vec<RawBag> {
-    let demo = std::fs::read(demo_path()).unwrap();
-    let z = rewrite(
-        &demo,
-        Some(mcap::Compression::Zstd),
-        Some(8 << 10),
-        true,
-        40,
-    );
+    let dir = scratch_dir("bag-fuzz-bases");
+    let z = small_recording(&dir, BagCompression::Zstd, 512);
     let zstd = RawBag::parse("fz-zstd", z.clone());
-    let lz4 = RawBag::parse(
-        "fz-lz4",
-        rewrite(&demo, Some(mcap::Compression::Lz4), Some(8 << 10), true, 40),
+    let lz4 = RawBag::parse("fz-lz4", small_recording(&dir, BagCompression::Lz4, 768));
+    let none = RawBag::parse("fz-none", small_recording(&dir, BagCompression::None, 1024));
+    let loose = RawBag::parse("fz-unchunked", rewrite(&z, None, None, false, usize::MAX));
+    let nosummary = RawBag::parse("fz-nosummary", without_summary(&z));
+    let _ = std::fs::remove_dir_all(&dir);
+    let demo = std::fs::read(demo_path()).unwrap();
+    let big = RawBag::parse(
+        "fz-demo-zstd",
+        rewrite(
+            &demo,
+            Some(mcap::Compression::Zstd),
+            Some(8 << 10),
+            true,
+            40,
+        ),
     );
-    let none = RawBag::parse("fz-none", rewrite(&demo, None, Some(8 << 10), true, 40));
-    let loose = RawBag::parse("fz-unchunked", rewrite(&demo, None, None, false, 40));
     let cut = {
         let c = zstd.chunks.last().unwrap();
         let mut b = z[..c.data_offset + c.compressed_size as usize / 2].to_vec();
@@ -136,7 +228,24 @@ fn fuzz_bases() -> Vec<RawBag> {
             .retain(|r| r.offset + 9 + r.len as usize <= raw.bytes.len());
         raw
     };
-    vec![zstd, lz4, none, loose, cut]
+    vec![zstd, lz4, none, loose, nosummary, cut, big]
+}
+
+/// A fresh scratch directory for case files: in /dev/shm (tmpfs) when there is one — the
+/// run writes and reads two small files per case, 10^6 times — else under cargo's temp dir.
+fn scratch_dir(name: &str) -> PathBuf {
+    let shm = Path::new("/dev/shm");
+    if shm.is_dir() {
+        let nanos = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .unwrap()
+            .as_nanos();
+        let d = shm.join(format!("symtrack-{name}-{}-{nanos}", std::process::id()));
+        if std::fs::create_dir_all(&d).is_ok() {
+            return d;
+        }
+    }
+    bag_common::fresh_dir(name)
 }
 
 /// Values a size or length field is set to.
@@ -375,8 +484,33 @@ fn ids(r: BagReader) -> Result<Vec<Id>, BagError> {
     .collect()
 }
 
+/// A multiply-rotate hasher (FxHash's step) for the message multisets of [`missing`]: std's
+/// SipHash over every payload was a tenth of a case's time. Collisions cost only speed
+/// (equality still decides).
+#[derive(Default)]
+struct FastHash(u64);
+
+impl Hasher for FastHash {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        let mut it = bytes.chunks_exact(8);
+        for w in &mut it {
+            self.write_u64(u64::from_le_bytes(w.try_into().unwrap()));
+        }
+        for &b in it.remainder() {
+            self.write_u64(b as u64);
+        }
+    }
+    fn write_u64(&mut self, x: u64) {
+        self.0 = (self.0.rotate_left(5) ^ x).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    }
+}
+
+/// How many of `a` are not in `b` (multisets).
 fn missing(a: &[Id], b: &[Id]) -> usize {
-    let mut cb: HashMap<&Id, usize> = HashMap::new();
+    let mut cb: HashMap<&Id, usize, BuildHasherDefault<FastHash>> = HashMap::default();
     for x in b {
         *cb.entry(x).or_default() += 1;
     }
@@ -394,7 +528,24 @@ fn missing(a: &[Id], b: &[Id]) -> usize {
 /// hostile claim can make the reader buffer up to this much.
 const FUZZ_LIMIT: u64 = 16 << 20;
 
-fn run_case(spec: &CaseSpec, bases: &[RawBag], dir: &Path) -> Verdict {
+/// Output compression of `recover` in case `i`: the three kinds in turn (the output is
+/// re-read strictly, so each of the writer's paths is checked too).
+fn out_compression(i: u64) -> BagCompression {
+    [
+        BagCompression::Zstd,
+        BagCompression::Lz4,
+        BagCompression::None,
+    ][(i % 3) as usize]
+}
+
+/// Runs one case: `all[b]` is every message of base `b` (computed once per run).
+fn run_case(
+    spec: &CaseSpec,
+    bases: &[RawBag],
+    all: &[Vec<Id>],
+    dir: &Path,
+    compression: BagCompression,
+) -> Verdict {
     use Verdict::*;
     let bytes = case_bytes(spec, bases);
     let path = dir.join("case.mcap");
@@ -402,7 +553,7 @@ fn run_case(spec: &CaseSpec, bases: &[RawBag], dir: &Path) -> Verdict {
     std::fs::write(&path, &bytes).unwrap();
     let _ = std::fs::remove_file(&out);
     let base = &bases[spec.base];
-    let all = base.messages();
+    let all = &all[spec.base];
     let must = if spec.muts.iter().any(|m| matches!(m, Mutation::Whole(_))) {
         Vec::new()
     } else {
@@ -414,6 +565,7 @@ fn run_case(spec: &CaseSpec, bases: &[RawBag], dir: &Path) -> Verdict {
     };
     let ropts = RecoverOptions {
         sync: false,
+        compression,
         max_record_bytes: FUZZ_LIMIT,
         ..Default::default()
     };
@@ -485,7 +637,7 @@ fn run_case(spec: &CaseSpec, bases: &[RawBag], dir: &Path) -> Verdict {
             })
         });
     if trusted {
-        let foreign = missing(&read, &all);
+        let foreign = missing(&read, all);
         if foreign > 0 {
             return Violation(format!(
                 "{foreign} messages read that are not in the original"
@@ -588,6 +740,7 @@ fn fuzz_worker() {
     let dir = PathBuf::from(v[3]);
     std::fs::create_dir_all(&dir).unwrap();
     let bases = fuzz_bases();
+    let all: Vec<Vec<Id>> = bases.iter().map(|b| b.messages()).collect();
     std::panic::set_hook(Box::new(|_| {})); // panics are reported by the result line
     CAP.store(1 << 30, Ordering::Relaxed);
     for i in start..end {
@@ -597,7 +750,7 @@ fn fuzz_worker() {
         PEAK.store(base_level, Ordering::Relaxed);
         let t = Instant::now();
         let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-            run_case(&spec, &bases, &dir)
+            run_case(&spec, &bases, &all, &dir, out_compression(i))
         }));
         let peak = PEAK.load(Ordering::Relaxed).saturating_sub(base_level);
         let ms = t.elapsed().as_secs_f64() * 1e3;
@@ -632,6 +785,8 @@ struct Totals {
     peak_case: u64,
     max_ms: f64,
     examples: BTreeMap<String, Vec<u64>>,
+    /// Stopped at the deadline before all cases ran.
+    stopped: bool,
 }
 
 impl Totals {
@@ -643,10 +798,32 @@ impl Totals {
     }
 }
 
-/// Runs cases `start..end` of `seed` in worker processes (restarted after a crash or hang).
-fn drive(seed: u64, start: u64, end: u64, dir: &Path, t: &mut Totals) {
+/// Deadline of a long run (`SYMTRACK_FUZZ_DEADLINE_UNIX`, seconds since the epoch): no case
+/// starts after it, and the counts written are those of the cases that ran.
+fn deadline() -> Option<std::time::SystemTime> {
+    std::env::var("SYMTRACK_FUZZ_DEADLINE_UNIX")
+        .ok()?
+        .parse()
+        .ok()
+        .map(|s| std::time::UNIX_EPOCH + Duration::from_secs(s))
+}
+
+/// Runs cases `start..end` of `seed` in worker processes (restarted after a crash or hang),
+/// until `stop_at` if given.
+fn drive(
+    seed: u64,
+    start: u64,
+    end: u64,
+    dir: &Path,
+    t: &mut Totals,
+    stop_at: Option<std::time::SystemTime>,
+) {
     let mut next = start;
     while next < end {
+        if stop_at.is_some_and(|d| std::time::SystemTime::now() >= d) {
+            t.stopped = true;
+            return;
+        }
         let mut child = Command::new(std::env::current_exe().unwrap())
             .args([
                 "--exact",
@@ -702,6 +879,13 @@ fn drive(seed: u64, start: u64, end: u64, dir: &Path, t: &mut Totals) {
                         }
                         current = None;
                         next = i + 1;
+                        if next < end && stop_at.is_some_and(|d| std::time::SystemTime::now() >= d)
+                        {
+                            // The worker may be inside case `next`: it is not counted.
+                            let _ = child.kill();
+                            t.stopped = true;
+                            break;
+                        }
                         if (i + 1 - start) % 100_000 == 0 {
                             eprintln!(
                                 "fuzz: cases {start}..{} of this worker done, {} failures so far",
@@ -741,12 +925,20 @@ fn drive(seed: u64, start: u64, end: u64, dir: &Path, t: &mut Totals) {
         }
         let _ = child.wait();
         let _ = reader.join();
+        if t.stopped {
+            return;
+        }
     }
 }
 
-/// Runs `cases` cases of `seed` on `jobs` workers in parallel.
-fn fuzz(seed: u64, cases: u64, jobs: u64) -> (Totals, Duration) {
-    let dir = bag_common::fresh_dir("bag-fuzz");
+/// Runs `cases` cases of `seed` on `jobs` workers in parallel (until `stop_at` if given).
+fn fuzz(
+    seed: u64,
+    cases: u64,
+    jobs: u64,
+    stop_at: Option<std::time::SystemTime>,
+) -> (Totals, Duration) {
+    let dir = scratch_dir("bag-fuzz");
     let t0 = Instant::now();
     let per = cases.div_ceil(jobs.max(1));
     let totals: Vec<Totals> = std::thread::scope(|s| {
@@ -757,7 +949,7 @@ fn fuzz(seed: u64, cases: u64, jobs: u64) -> (Totals, Duration) {
                     let mut t = Totals::default();
                     let (a, b) = (j * per, ((j + 1) * per).min(cases));
                     if a < b {
-                        drive(seed, a, b, &dir, &mut t);
+                        drive(seed, a, b, &dir, &mut t, stop_at);
                     }
                     t
                 })
@@ -779,6 +971,7 @@ fn fuzz(seed: u64, cases: u64, jobs: u64) -> (Totals, Duration) {
             t.peak_case = x.peak_case;
         }
         t.max_ms = t.max_ms.max(x.max_ms);
+        t.stopped |= x.stopped;
         for (k, v) in x.examples {
             t.examples.entry(k).or_default().extend(v);
         }
@@ -795,7 +988,11 @@ fn env_u64(name: &str, default: u64) -> u64 {
 }
 
 fn assert_clean(t: &Totals, cases: u64) {
-    assert_eq!(t.tried, cases, "{t:?}");
+    if t.stopped {
+        assert!(t.tried <= cases, "{t:?}");
+    } else {
+        assert_eq!(t.tried, cases, "{t:?}");
+    }
     assert_eq!(
         (t.violation, t.panic, t.crash, t.hang),
         (0, 0, 0, 0),
@@ -812,16 +1009,16 @@ fn assert_clean(t: &Totals, cases: u64) {
     );
 }
 
-/// CI run: `SYMTRACK_FUZZ_CASES` cases (default 3000) of seed `SYMTRACK_FUZZ_SEED` (default
+/// CI run: `SYMTRACK_FUZZ_CASES` cases (default 6000) of seed `SYMTRACK_FUZZ_SEED` (default
 /// 1) on 2 workers: no panic, abort, hang or property violation; peak heap per case under
-/// 64 MiB. Bounded at about a minute on 2 shared cores.
+/// 64 MiB. About 5 s on 2 shared cores (load 4).
 #[test]
 fn fuzz_bags_bounded() {
     let (seed, cases) = (
         env_u64("SYMTRACK_FUZZ_SEED", 1),
-        env_u64("SYMTRACK_FUZZ_CASES", 3000),
+        env_u64("SYMTRACK_FUZZ_CASES", 6000),
     );
-    let (t, wall) = fuzz(seed, cases, 2);
+    let (t, wall) = fuzz(seed, cases, 2, None);
     eprintln!(
         "fuzz seed {seed}: {cases} cases in {:.1} s: {t:?}",
         wall.as_secs_f64()
@@ -850,7 +1047,8 @@ fn fuzz_one_case() {
         bases[spec.base].name
     );
     let dir = bag_common::fresh_dir("bag-fuzz-one");
-    let v = run_case(&spec, &bases, &dir);
+    let all: Vec<Vec<Id>> = bases.iter().map(|b| b.messages()).collect();
+    let v = run_case(&spec, &bases, &all, &dir, out_compression(i));
     eprintln!("{v:?}");
     let bytes = case_bytes(&spec, &bases);
     std::fs::write(dir.join("case.mcap"), bytes).unwrap();
@@ -859,15 +1057,17 @@ fn fuzz_one_case() {
 }
 
 /// The long run behind docs/robustness.md ("MCAP bags"): `SYMTRACK_FUZZ_CASES` cases
-/// (default 10^6) on `SYMTRACK_FUZZ_JOBS` workers (default 2); writes the counts into
-/// docs/robustness.md between the `fuzz-bags` markers. Run through scripts/fuzz_bags.sh.
+/// (default 10^6) on `SYMTRACK_FUZZ_JOBS` workers (default 2), stopping early at
+/// `SYMTRACK_FUZZ_DEADLINE_UNIX` if set (the table then says how many of the planned cases
+/// ran); writes the counts into docs/robustness.md between the `fuzz-bags` markers. Run
+/// through scripts/fuzz_bags.sh.
 #[test]
 #[ignore = "long fuzz run: scripts/fuzz_bags.sh"]
 fn fuzz_bags_many() {
     let seed = env_u64("SYMTRACK_FUZZ_SEED", 1);
     let cases = env_u64("SYMTRACK_FUZZ_CASES", 1_000_000);
     let jobs = env_u64("SYMTRACK_FUZZ_JOBS", 2);
-    let (t, wall) = fuzz(seed, cases, jobs);
+    let (t, wall) = fuzz(seed, cases, jobs, deadline());
     eprintln!(
         "fuzz seed {seed}: {cases} cases in {:.1} s: {t:?}",
         wall.as_secs_f64()
@@ -883,7 +1083,7 @@ fn fuzz_bags_many() {
     let block = format!(
         "{begin}\n\
          | | |\n|---|---|\n\
-         | cases tried | {} |\n\
+         | cases tried | {}{} |\n\
          | read (damage, if any, reported) | {} |\n\
          | clean error (not MCAP / unreadable) | {} |\n\
          | property violations | {} |\n\
@@ -895,6 +1095,11 @@ fn fuzz_bags_many() {
          Seed {seed}, {jobs} workers, {:.0} s wall ({:.2} ms per case per worker); `cargo test \
          --release --test bag_fuzz fuzz_bags_many -- --ignored` via scripts/fuzz_bags.sh, {}.\n{}{end}",
         t.tried,
+        if t.stopped {
+            format!(" of {cases} planned (partial run: stopped at the deadline)")
+        } else {
+            String::new()
+        },
         t.read,
         t.clean_error,
         t.violation,
@@ -905,7 +1110,7 @@ fn fuzz_bags_many() {
         t.peak_case,
         t.max_ms,
         wall.as_secs_f64(),
-        wall.as_secs_f64() * 1e3 * jobs as f64 / cases.max(1) as f64,
+        wall.as_secs_f64() * 1e3 * jobs as f64 / t.tried.max(1) as f64,
         std::env::var("SYMTRACK_FUZZ_CONDITIONS")
             .unwrap_or_else(|_| "conditions not stated".into()),
         if examples.is_empty() {
@@ -946,13 +1151,78 @@ fn fuzz_cases_are_reproducible_and_varied() {
         })
         .collect();
     assert!(kinds.len() >= 7, "{kinds:?}");
-    for base in &bases[..4] {
+    for base in &bases {
+        eprintln!(
+            "{}: {} bytes, {} chunks ({:?} messages), {} messages, summary {}",
+            base.name,
+            base.bytes.len(),
+            base.chunks.len(),
+            base.chunks
+                .iter()
+                .map(|c| c.messages.len())
+                .collect::<Vec<_>>(),
+            base.messages().len(),
+            base.summary_start != 0
+        );
+    }
+    // The small bases: a few KB, several chunks (chunked ones), every message kind.
+    for base in &bases[..6] {
         assert!(
-            base.bytes.len() < 200_000,
+            base.bytes.len() < 16_000,
             "{}: {} bytes",
             base.name,
             base.bytes.len()
         );
     }
+    for base in &bases[..3] {
+        assert!(
+            base.chunks.len() >= 3,
+            "{}: {} chunks",
+            base.name,
+            base.chunks.len()
+        );
+    }
+    assert!(bases[3].chunks.is_empty() && bases[3].loose.len() == 14);
+    assert!(bases[4].summary_start == 0 && bases[4].footer != 0);
     assert!(op::CHUNK == 6);
+}
+
+/// Cases the long runs found, with their mutations written out (so they stay the same case
+/// when the bases or the mutator change); each must now pass every check of a fuzz case.
+/// Evidence: regression (the expected outcome is the property, not a recorded output).
+#[test]
+fn fuzz_found_regressions() {
+    let bases = fuzz_bases();
+    let all: Vec<Vec<Id>> = bases.iter().map(|b| b.messages()).collect();
+    let base = |name: &str| bases.iter().position(|b| b.name == name).unwrap();
+    let unfinished = base("fz-unfinished");
+    let cases: Vec<(&str, usize, Vec<Mutation>)> = vec![(
+        // Seed 1 case 101227 (first small-base run): one start-magic byte and the header
+        // length (past the end) damaged in a crash-cut file: refused as "not an MCAP
+        // file" although its chunks were intact.
+        "magic and header length damaged",
+        unfinished,
+        vec![
+            Mutation::Xor { at: 0, mask: 0xc3 },
+            Mutation::SetU64 {
+                at: 9,
+                value: bases[unfinished].bytes.len() as u64 + 1,
+            },
+        ],
+    )];
+    let dir = scratch_dir("bag-fuzz-regressions");
+    for (what, b, muts) in cases {
+        let spec = CaseSpec {
+            name: what.into(),
+            class: "fuzz regression",
+            base: b,
+            muts,
+            expect: Expect::Read,
+        };
+        for i in 0..3 {
+            let v = run_case(&spec, &bases, &all, &dir, out_compression(i));
+            assert_eq!(v, Verdict::Read, "{what}");
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
 }

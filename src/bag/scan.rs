@@ -895,12 +895,18 @@ fn scan_bytes(fb: &mut FileBytes, limit: u64) -> Result<Layout, BagError> {
     let start = fb.get(0, 64).map_err(io)?.to_vec();
     let mut parts = Vec::new();
     if start.len() < MAGIC.len() || &start[..MAGIC.len()] != MAGIC {
-        // A damaged magic before an intact header record still reads; anything else is not MCAP.
+        // A damaged magic before an intact header record still reads, and so does a magic
+        // with at most 2 of its 8 bytes wrong (whatever follows: the walk finds the intact
+        // records, or reports nothing readable); anything else is not MCAP. (Fuzzing found
+        // a crash-cut file with one magic byte and the header length both damaged refused
+        // as "not an MCAP file" although its chunks were intact.)
         let header_follows = start.len() >= 17 && start[8] == op::HEADER && {
             let l = u64_le(&start, 9);
             l <= len - 17 && l <= 1 << 20
         };
-        if !header_follows {
+        let near_magic = start.len() > MAGIC.len()
+            && start.iter().zip(MAGIC).filter(|(a, b)| a != b).count() <= 2;
+        if !header_follows && !near_magic {
             return Err(BagError::NotMcap {
                 path: Default::default(),
                 why: describe_start(&start),
