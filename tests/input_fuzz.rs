@@ -322,6 +322,59 @@ fn extreme(rng: &mut StdRng) -> String {
     }
 }
 
+/// `n` samples in (−1, 1) m/s²: the first 256 drawn, the rest repeating them (a long block
+/// tests lengths and limits, not values; drawing each of up to 200 000 samples was a tenth
+/// of the run).
+fn samples(rng: &mut StdRng, n: usize) -> Vec<f32> {
+    let head: Vec<f32> = (0..n.min(256))
+        .map(|_| rng.random_range(-1.0..1.0))
+        .collect();
+    (0..n).map(|j| head[j % 256]).collect()
+}
+
+/// The CDR of `head` with `samples` as its `samples_mps2` — the bytes `to_cdr` gives (checked
+/// by `block_cdr_is_to_cdr`), built by appending to the encoding of the sample-less block
+/// (the sequence is the last field): serde's per-element encoding of blocks of up to 200 000
+/// samples, and decoding them back, was half of an event-sequence case.
+fn block_cdr(head: &AccelerationBlock, samples: &[f32]) -> Vec<u8> {
+    assert!(head.samples_mps2.is_empty());
+    let mut out = head.to_cdr();
+    let n = out.len();
+    out[n - 4..].copy_from_slice(&(samples.len() as u32).to_le_bytes());
+    out.reserve(samples.len() * 4);
+    for x in samples {
+        out.extend_from_slice(&x.to_le_bytes());
+    }
+    out
+}
+
+#[test]
+fn block_cdr_is_to_cdr() {
+    let mut rng = StdRng::seed_from_u64(3);
+    for n in [0, 1, 2, 3, 7, 256, 1001, 30_000] {
+        for id in ["", "a", "abc", "sensor-12"] {
+            let head = AccelerationBlock {
+                header: Header {
+                    stamp: Time::from_nanos(rng.random()),
+                    frame_id: "f".repeat(n % 5),
+                },
+                sensor_id: id.into(),
+                axis: rng.random(),
+                sample_rate_hz: rng.random(),
+                sequence: rng.random(),
+                full_scale_mps2: rng.random(),
+                samples_mps2: Vec::new(),
+            };
+            let s = samples(&mut rng, n);
+            let full = AccelerationBlock {
+                samples_mps2: s.clone(),
+                ..head.clone()
+            };
+            assert_eq!(block_cdr(&head, &s), full.to_cdr(), "n {n}, id {id:?}");
+        }
+    }
+}
+
 /// A shared monitor setup (loading and validating the paper file per case would dominate).
 fn loaded() -> &'static config::LoadedParams {
     static L: std::sync::OnceLock<config::LoadedParams> = std::sync::OnceLock::new();
@@ -407,9 +460,13 @@ fn pipeline_case(rng: &mut StdRng) -> Verdict {
                     sample_rate_hz: rate,
                     sequence: seq,
                     full_scale_mps2: 0.0,
-                    samples_mps2: (0..n).map(|_| rng.random_range(-1.0..1.0)).collect(),
+                    samples_mps2: Vec::new(),
                 };
-                ("/a", AccelerationBlock::TYPE_NAME, b.to_cdr())
+                (
+                    "/a",
+                    AccelerationBlock::TYPE_NAME,
+                    block_cdr(&b, &samples(rng, n)),
+                )
             }
             5 => {
                 let dur = match rng.random_range(0..6) {
@@ -500,6 +557,8 @@ struct Totals {
     peak: usize,
     max_ms: f64,
     examples: Vec<(u64, String)>,
+    /// Stopped at the deadline before all cases ran.
+    stopped: bool,
 }
 
 const TARGETS: [(&str, fn(&mut StdRng) -> Verdict); 3] = [
@@ -549,7 +608,18 @@ fn watchdog() {
     });
 }
 
-fn fuzz(target: usize, seed: u64, cases: u64) -> Totals {
+/// Deadline of a long run (`SYMTRACK_FUZZ_DEADLINE_UNIX`, seconds since the epoch): no case
+/// starts after it, and the counts written are those of the cases that ran.
+fn deadline() -> Option<std::time::SystemTime> {
+    std::env::var("SYMTRACK_FUZZ_DEADLINE_UNIX")
+        .ok()?
+        .parse()
+        .ok()
+        .map(|s| std::time::UNIX_EPOCH + Duration::from_secs(s))
+}
+
+/// Runs cases `0..cases` of `target` (until `stop_at` if given).
+fn fuzz(target: usize, seed: u64, cases: u64, stop_at: Option<std::time::SystemTime>) -> Totals {
     let start = epoch();
     watchdog();
     let hook = std::panic::take_hook();
@@ -557,6 +627,10 @@ fn fuzz(target: usize, seed: u64, cases: u64) -> Totals {
     let mut t = Totals::default();
     let f = TARGETS[target].1;
     for i in 0..cases {
+        if i % 64 == 0 && stop_at.is_some_and(|d| std::time::SystemTime::now() >= d) {
+            t.stopped = true;
+            break;
+        }
         let mut rng = case_rng(target, seed, i);
         let base = CURRENT.load(Ordering::Relaxed);
         PEAK.store(base, Ordering::Relaxed);
@@ -615,14 +689,14 @@ fn assert_clean(name: &str, t: &Totals) {
     assert!(t.peak < 64 << 20, "{name}: peak heap {} bytes", t.peak);
 }
 
-/// CI: 100 000 CDR, 5000 YAML and 500 event-sequence cases of seed `SYMTRACK_FUZZ_SEED`
+/// CI: 100 000 CDR, 5000 YAML and 1000 event-sequence cases of seed `SYMTRACK_FUZZ_SEED`
 /// (default 1); about 15 s in release on 2 shared cores.
 #[test]
 fn fuzz_inputs_bounded() {
     let seed = env_u64("SYMTRACK_FUZZ_SEED", 1);
-    for (k, cases) in [(0, 100_000), (1, 5000), (2, 500)] {
+    for (k, cases) in [(0, 100_000), (1, 5000), (2, 1000)] {
         let t0 = Instant::now();
-        let t = fuzz(k, seed, cases);
+        let t = fuzz(k, seed, cases, None);
         eprintln!(
             "{}: {cases} cases in {:.1} s: {t:?}",
             TARGETS[k].0,
@@ -655,7 +729,9 @@ fn fuzz_one_input() {
 /// The long run behind docs/robustness.md ("Messages, parameters and event sequences"):
 /// `SYMTRACK_FUZZ_CASES` cases (default 10^6 in total, split 60/20/20 between cdr, yaml and
 /// pipeline; `SYMTRACK_FUZZ_CASES_CDR` / `_YAML` / `_PIPELINE` set one target's count); writes
-/// the counts between the `fuzz-inputs` markers. Run through scripts/fuzz_inputs.sh.
+/// the counts between the `fuzz-inputs` markers; with `SYMTRACK_FUZZ_DEADLINE_UNIX` no case
+/// starts after that time and a row says how many of its planned cases ran. Run through
+/// scripts/fuzz_inputs.sh.
 #[test]
 #[ignore = "long fuzz run: scripts/fuzz_inputs.sh"]
 fn fuzz_inputs_many() {
@@ -673,13 +749,18 @@ fn fuzz_inputs_many() {
     let mut all = Vec::new();
     for (k, &cases) in split.iter().enumerate() {
         let t0 = Instant::now();
-        let t = fuzz(k, seed, cases);
+        let t = fuzz(k, seed, cases, deadline());
         let wall = t0.elapsed().as_secs_f64();
         eprintln!("{}: {cases} cases in {wall:.0} s: {t:?}", TARGETS[k].0);
         rows.push(format!(
-            "| {} | {} | {} | {} | {} | {} | 0 | {:.1} MiB | {:.0} ms | {:.0} s |",
+            "| {} | {}{} | {} | {} | {} | {} | 0 | {:.1} MiB | {:.0} ms | {:.0} s |",
             TARGETS[k].0,
             t.tried,
+            if t.stopped {
+                format!(" of {cases} planned (partial: stopped at the deadline)")
+            } else {
+                String::new()
+            },
             t.accepted,
             t.clean_error,
             t.violation,
