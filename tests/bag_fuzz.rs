@@ -1052,6 +1052,39 @@ fn fuzz_one_case() {
     eprintln!("{v:?}");
     let bytes = case_bytes(&spec, &bases);
     std::fs::write(dir.join("case.mcap"), bytes).unwrap();
+    let base = &bases[spec.base];
+    eprintln!(
+        "base records: {:?}",
+        base.records
+            .iter()
+            .map(|r| (r.offset, r.opcode, r.len))
+            .collect::<Vec<_>>()
+    );
+    eprintln!(
+        "base chunks (offset, data offset, messages): {:?}",
+        base.chunks
+            .iter()
+            .map(|c| (c.offset, c.data_offset, c.messages.len()))
+            .collect::<Vec<_>>()
+    );
+    match BagReader::open_with(
+        [dir.join("case.mcap")],
+        &ReadOptions {
+            max_record_bytes: Some(FUZZ_LIMIT),
+            ..Default::default()
+        },
+    ) {
+        Ok(r) => {
+            eprintln!("unverified {:?}", r.unverified());
+            for d in r.damage() {
+                for p in &d.parts {
+                    eprintln!("damage: {p:?}");
+                }
+            }
+            eprintln!("read {}", r.count());
+        }
+        Err(e) => eprintln!("open: {e}"),
+    }
     eprintln!("file: {}", dir.join("case.mcap").display());
     assert!(!matches!(v, Verdict::Violation(_)));
 }
@@ -1210,7 +1243,71 @@ fn fuzz_found_regressions() {
             },
         ],
     )];
+    let nosummary = base("fz-nosummary");
+    let none = base("fz-none");
+    let demo = base("fz-demo-zstd");
+    let ns = &bases[nosummary];
+    // The chunk defining the acceleration channel in the base without summary (the mcap
+    // crate's writer puts a channel in the chunk of its first message).
+    let accel_chunk = ns
+        .chunks
+        .iter()
+        .position(|c| c.messages.len() == 1 && c.offset > ns.chunks[1].offset)
+        .unwrap();
+    let mut cases = cases;
+    cases.extend([
+        (
+            // Seed 1 case 37191: a chunk's opcode byte damaged into a private opcode (0xe7,
+            // a valid record the walk skips) and another chunk corrupted: its message
+            // count went unreported while the loss was claimed exact (13 of 14).
+            "chunk opcode damaged into a private one, without summary",
+            nosummary,
+            vec![
+                Mutation::Xor {
+                    at: ns.chunks[accel_chunk].offset,
+                    mask: 0xe1,
+                },
+                Mutation::Xor {
+                    at: ns.chunks[1].data_offset + ns.chunks[1].compressed_size as usize / 2,
+                    mask: 0x14,
+                },
+            ],
+        ),
+        (
+            // Seed 1 case 16824 (reduced): the same, 6 -> 0x8c, with an intact summary.
+            "chunk opcode damaged into a private one, with summary",
+            none,
+            vec![Mutation::Xor {
+                at: bases[none].chunks[3].offset,
+                mask: 0x8a,
+            }],
+        ),
+        (
+            // Seed 1 case 20174: a message index opcode damaged into data end (7 -> 0x0f)
+            // in a file cut inside its summary: the walk stopped there and the 12
+            // messages of the 3 intact chunks after it were lost unreported.
+            "message index opcode damaged into data end, no footer",
+            demo,
+            vec![
+                Mutation::Xor {
+                    at: bases[demo]
+                        .records
+                        .iter()
+                        .find(|r| {
+                            r.opcode == op::MESSAGE_INDEX && r.offset > bases[demo].chunks[6].offset
+                        })
+                        .unwrap()
+                        .offset,
+                    mask: 0x08,
+                },
+                Mutation::Truncate {
+                    len: bases[demo].summary_start + 2000,
+                },
+            ],
+        ),
+    ]);
     let dir = scratch_dir("bag-fuzz-regressions");
+    let mut failed = Vec::new();
     for (what, b, muts) in cases {
         let spec = CaseSpec {
             name: what.into(),
@@ -1221,8 +1318,24 @@ fn fuzz_found_regressions() {
         };
         for i in 0..3 {
             let v = run_case(&spec, &bases, &all, &dir, out_compression(i));
-            assert_eq!(v, Verdict::Read, "{what}");
+            if v != Verdict::Read {
+                failed.push(format!("{what}: {v:?}"));
+            }
+        }
+        // Where the file still says how many messages each lost part held (the message
+        // indexes are intact), read + reported lost is the original's count exactly (a
+        // stronger check than a fuzz case's, which allows unknown losses).
+        if !what.starts_with("magic") {
+            let path = dir.join("regression.mcap");
+            std::fs::write(&path, case_bytes(&spec, &bases)).unwrap();
+            let r = BagReader::open(&[&path]).unwrap();
+            let lost: MessagesLost = r.damage().iter().map(|d| d.messages_lost()).sum();
+            let read = r.count() as u64;
+            if read + lost.at_least != all[b].len() as u64 {
+                failed.push(format!("{what}: {read} read, {lost} (of {})", all[b].len()));
+            }
         }
     }
     let _ = std::fs::remove_dir_all(&dir);
+    assert!(failed.is_empty(), "{failed:#?}");
 }

@@ -584,6 +584,10 @@ impl Walker<'_> {
         let mut prev: Option<u64> = None;
         // Index (in self.blocks) of the chunk that message index records belong to.
         let mut last_chunk: Option<usize> = None;
+        // The previous record's opcode, and the part (in self.parts) reporting the run of
+        // message index records without their chunk that the walk is in, if any.
+        let mut prev_opcode: Option<u8> = None;
+        let mut orphans: Option<usize> = None;
         while pos < end {
             let Some((opcode, len)) = self.record_header(pos, end)? else {
                 self.skip(
@@ -668,6 +672,40 @@ impl Walker<'_> {
                         };
                         let b = &mut self.blocks[i];
                         b.indexed_messages = Some(b.indexed_messages.unwrap_or(0) + entries);
+                    } else {
+                        // Message index records follow their chunk; these follow something
+                        // else (a chunk whose opcode byte was damaged into a private one is
+                        // skipped as a valid record): the messages they list are lost.
+                        // (Found by fuzzing: such a loss went unreported while the count was
+                        // claimed exact.)
+                        let n = self.fb.get(pos + 9, 6)?;
+                        let entries = if n.len() == 6 {
+                            (u32_le(n, 2) as u64).min(len.saturating_sub(6)) / 16
+                        } else {
+                            0
+                        };
+                        match orphans {
+                            Some(k) => {
+                                let p = &mut self.parts[k];
+                                p.lost = MessagesLost::exact(p.lost.at_least + entries);
+                                p.length = Some(pos + 9 + len - p.offset);
+                            }
+                            None => {
+                                orphans = Some(self.parts.len());
+                                self.parts.push(DamagedPart {
+                                    offset: pos,
+                                    length: Some(9 + len),
+                                    what: format!(
+                                        "message index records without their chunk (the record \
+                                         before them has opcode {:#04x}): the chunk they index \
+                                         is lost",
+                                        prev_opcode.unwrap_or(0)
+                                    ),
+                                    lost: MessagesLost::exact(entries),
+                                    log_time_ns: None,
+                                });
+                            }
+                        }
                     }
                 }
                 op::SCHEMA | op::CHANNEL | op::MESSAGE => {
@@ -705,9 +743,32 @@ impl Walker<'_> {
                 op::HEADER if pos == start => {
                     self.header_record(pos, len)?;
                 }
-                op::DATA_END | op::FOOTER => break,
+                op::DATA_END | op::FOOTER => {
+                    // The data section ends here unless a chunk follows (none does in any
+                    // MCAP file: this record is damage, e.g. a message index whose opcode
+                    // byte became 0x0f; found by fuzzing, the chunks after it were lost
+                    // unreported in a file without a usable summary).
+                    if next + 9 > end || self.chunk_candidate(next, end)?.is_none() {
+                        break;
+                    }
+                    last_chunk = None;
+                    self.parts.push(DamagedPart {
+                        offset: pos,
+                        length: Some(9 + len),
+                        what: format!(
+                            "record with opcode {opcode:#04x} (data end or footer) followed by a \
+                             chunk: not the end of the data (a damaged record); read on"
+                        ),
+                        lost: MessagesLost::NONE,
+                        log_time_ns: None,
+                    });
+                }
                 _ => last_chunk = None,
             }
+            if opcode != op::MESSAGE_INDEX {
+                orphans = None;
+            }
+            prev_opcode = Some(opcode);
             prev = Some(pos);
             pos = next;
         }
