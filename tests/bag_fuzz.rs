@@ -1306,6 +1306,55 @@ fn fuzz_found_regressions() {
             ],
         ),
     ]);
+    let zstd = base("fz-zstd");
+    let z = &bases[zstd];
+    let n = &bases[none];
+    cases.extend([
+        (
+            // Seed 1 case 501593 (after the fixes above): a message index opcode damaged
+            // into data end, followed by another message index, with the summary unusable
+            // (CRC): the walk stopped there, the 10 messages after it lost unreported.
+            "message index opcode damaged into data end, summary unusable",
+            zstd,
+            vec![
+                Mutation::Xor {
+                    at: z
+                        .records
+                        .iter()
+                        .find(|r| r.opcode == op::MESSAGE_INDEX && r.offset > z.chunks[2].offset)
+                        .unwrap()
+                        .offset,
+                    mask: 0x08,
+                },
+                Mutation::Xor {
+                    at: z.summary_start + 10,
+                    mask: 0x01,
+                },
+            ],
+        ),
+        (
+            // Seed 1 case 529185 (after the fixes above): an uncompressed chunk's record
+            // length and compressed size damaged, the chunk read with the summary's sizes,
+            // while the walk went on through its records; its message indexes then counted
+            // as "without their chunk": 5 lost reported for messages that were read.
+            "uncompressed chunk sizes damaged, records walked, indexes not orphans",
+            none,
+            vec![
+                Mutation::SetU64 {
+                    at: n.chunks[3].offset + 1,
+                    value: 17_252_937_264_191_522_000,
+                },
+                Mutation::SetU32 {
+                    at: n.chunks[1].offset + 9 + 24,
+                    value: 1_411_505_235,
+                },
+                Mutation::SetU64 {
+                    at: n.chunks[3].data_offset - 8,
+                    value: 0,
+                },
+            ],
+        ),
+    ]);
     let dir = scratch_dir("bag-fuzz-regressions");
     let mut failed = Vec::new();
     for (what, b, muts) in cases {

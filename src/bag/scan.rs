@@ -575,6 +575,22 @@ impl Walker<'_> {
         Ok(true)
     }
 
+    /// Whether a record that only a data section holds (chunk, message index, message,
+    /// attachment, metadata) starts at `pos` and fits before `end`: after a data-end or
+    /// footer record, only damage puts one there.
+    fn data_record_at(&mut self, pos: u64, end: u64) -> io::Result<bool> {
+        if pos.saturating_add(9) > end {
+            return Ok(false);
+        }
+        Ok(match self.record_header(pos, end)? {
+            Some((op::CHUNK, _)) => self.chunk_candidate(pos, end)?.is_some(),
+            Some((op::MESSAGE_INDEX | op::MESSAGE | op::ATTACHMENT | op::METADATA, len)) => {
+                len <= end - pos - 9
+            }
+            _ => false,
+        })
+    }
+
     /// Walks records from `start` to `end` (exclusive), stopping at a data-end or footer
     /// record.
     fn walk(&mut self, start: u64, end: u64) -> io::Result<()> {
@@ -672,12 +688,14 @@ impl Walker<'_> {
                         };
                         let b = &mut self.blocks[i];
                         b.indexed_messages = Some(b.indexed_messages.unwrap_or(0) + entries);
-                    } else {
-                        // Message index records follow their chunk; these follow something
-                        // else (a chunk whose opcode byte was damaged into a private one is
-                        // skipped as a valid record): the messages they list are lost.
+                    } else if prev_opcode.is_some_and(|o| o >= 0x80) || orphans.is_some() {
+                        // Message index records follow their chunk; these follow a private
+                        // record, which a chunk whose opcode byte was damaged becomes (and
+                        // is skipped as a valid record): the messages they list are lost.
                         // (Found by fuzzing: such a loss went unreported while the count was
-                        // claimed exact.)
+                        // claimed exact. After other records — e.g. the records inside an
+                        // uncompressed chunk walked after a wrong size field — they may
+                        // belong to a chunk read in another way, so they count nothing.)
                         let n = self.fb.get(pos + 9, 6)?;
                         let entries = if n.len() == 6 {
                             (u32_le(n, 2) as u64).min(len.saturating_sub(6)) / 16
@@ -744,11 +762,11 @@ impl Walker<'_> {
                     self.header_record(pos, len)?;
                 }
                 op::DATA_END | op::FOOTER => {
-                    // The data section ends here unless a chunk follows (none does in any
-                    // MCAP file: this record is damage, e.g. a message index whose opcode
-                    // byte became 0x0f; found by fuzzing, the chunks after it were lost
-                    // unreported in a file without a usable summary).
-                    if next + 9 > end || self.chunk_candidate(next, end)?.is_none() {
+                    // The data section ends here unless a data-section record follows (none
+                    // does in any MCAP file: this record is damage, e.g. a message index
+                    // whose opcode byte became 0x0f; found by fuzzing, the chunks after it
+                    // were lost unreported in a file without a usable summary).
+                    if !self.data_record_at(next, end)? {
                         break;
                     }
                     last_chunk = None;
@@ -756,8 +774,8 @@ impl Walker<'_> {
                         offset: pos,
                         length: Some(9 + len),
                         what: format!(
-                            "record with opcode {opcode:#04x} (data end or footer) followed by a \
-                             chunk: not the end of the data (a damaged record); read on"
+                            "record with opcode {opcode:#04x} (data end or footer) followed by \
+                             data records: not the end of the data (a damaged record); read on"
                         ),
                         lost: MessagesLost::NONE,
                         log_time_ns: None,
