@@ -575,6 +575,22 @@ impl Walker<'_> {
         Ok(true)
     }
 
+    /// Whether a record that only a data section holds (chunk, message index, message,
+    /// attachment, metadata) starts at `pos` and fits before `end`: after a data-end or
+    /// footer record, only damage puts one there.
+    fn data_record_at(&mut self, pos: u64, end: u64) -> io::Result<bool> {
+        if pos.saturating_add(9) > end {
+            return Ok(false);
+        }
+        Ok(match self.record_header(pos, end)? {
+            Some((op::CHUNK, _)) => self.chunk_candidate(pos, end)?.is_some(),
+            Some((op::MESSAGE_INDEX | op::MESSAGE | op::ATTACHMENT | op::METADATA, len)) => {
+                len <= end - pos - 9
+            }
+            _ => false,
+        })
+    }
+
     /// Walks records from `start` to `end` (exclusive), stopping at a data-end or footer
     /// record.
     fn walk(&mut self, start: u64, end: u64) -> io::Result<()> {
@@ -584,6 +600,10 @@ impl Walker<'_> {
         let mut prev: Option<u64> = None;
         // Index (in self.blocks) of the chunk that message index records belong to.
         let mut last_chunk: Option<usize> = None;
+        // The previous record's opcode, and the part (in self.parts) reporting the run of
+        // message index records without their chunk that the walk is in, if any.
+        let mut prev_opcode: Option<u8> = None;
+        let mut orphans: Option<usize> = None;
         while pos < end {
             let Some((opcode, len)) = self.record_header(pos, end)? else {
                 self.skip(
@@ -668,6 +688,42 @@ impl Walker<'_> {
                         };
                         let b = &mut self.blocks[i];
                         b.indexed_messages = Some(b.indexed_messages.unwrap_or(0) + entries);
+                    } else if prev_opcode.is_some_and(|o| o >= 0x80) || orphans.is_some() {
+                        // Message index records follow their chunk; these follow a private
+                        // record, which a chunk whose opcode byte was damaged becomes (and
+                        // is skipped as a valid record): the messages they list are lost.
+                        // (Found by fuzzing: such a loss went unreported while the count was
+                        // claimed exact. After other records — e.g. the records inside an
+                        // uncompressed chunk walked after a wrong size field — they may
+                        // belong to a chunk read in another way, so they count nothing.)
+                        let n = self.fb.get(pos + 9, 6)?;
+                        let entries = if n.len() == 6 {
+                            (u32_le(n, 2) as u64).min(len.saturating_sub(6)) / 16
+                        } else {
+                            0
+                        };
+                        match orphans {
+                            Some(k) => {
+                                let p = &mut self.parts[k];
+                                p.lost = MessagesLost::exact(p.lost.at_least + entries);
+                                p.length = Some(pos + 9 + len - p.offset);
+                            }
+                            None => {
+                                orphans = Some(self.parts.len());
+                                self.parts.push(DamagedPart {
+                                    offset: pos,
+                                    length: Some(9 + len),
+                                    what: format!(
+                                        "message index records without their chunk (the record \
+                                         before them has opcode {:#04x}): the chunk they index \
+                                         is lost",
+                                        prev_opcode.unwrap_or(0)
+                                    ),
+                                    lost: MessagesLost::exact(entries),
+                                    log_time_ns: None,
+                                });
+                            }
+                        }
                     }
                 }
                 op::SCHEMA | op::CHANNEL | op::MESSAGE => {
@@ -705,9 +761,32 @@ impl Walker<'_> {
                 op::HEADER if pos == start => {
                     self.header_record(pos, len)?;
                 }
-                op::DATA_END | op::FOOTER => break,
+                op::DATA_END | op::FOOTER => {
+                    // The data section ends here unless a data-section record follows (none
+                    // does in any MCAP file: this record is damage, e.g. a message index
+                    // whose opcode byte became 0x0f; found by fuzzing, the chunks after it
+                    // were lost unreported in a file without a usable summary).
+                    if !self.data_record_at(next, end)? {
+                        break;
+                    }
+                    last_chunk = None;
+                    self.parts.push(DamagedPart {
+                        offset: pos,
+                        length: Some(9 + len),
+                        what: format!(
+                            "record with opcode {opcode:#04x} (data end or footer) followed by \
+                             data records: not the end of the data (a damaged record); read on"
+                        ),
+                        lost: MessagesLost::NONE,
+                        log_time_ns: None,
+                    });
+                }
                 _ => last_chunk = None,
             }
+            if opcode != op::MESSAGE_INDEX {
+                orphans = None;
+            }
+            prev_opcode = Some(opcode);
             prev = Some(pos);
             pos = next;
         }
@@ -895,12 +974,18 @@ fn scan_bytes(fb: &mut FileBytes, limit: u64) -> Result<Layout, BagError> {
     let start = fb.get(0, 64).map_err(io)?.to_vec();
     let mut parts = Vec::new();
     if start.len() < MAGIC.len() || &start[..MAGIC.len()] != MAGIC {
-        // A damaged magic before an intact header record still reads; anything else is not MCAP.
+        // A damaged magic before an intact header record still reads, and so does a magic
+        // with at most 2 of its 8 bytes wrong (whatever follows: the walk finds the intact
+        // records, or reports nothing readable); anything else is not MCAP. (Fuzzing found
+        // a crash-cut file with one magic byte and the header length both damaged refused
+        // as "not an MCAP file" although its chunks were intact.)
         let header_follows = start.len() >= 17 && start[8] == op::HEADER && {
             let l = u64_le(&start, 9);
             l <= len - 17 && l <= 1 << 20
         };
-        if !header_follows {
+        let near_magic = start.len() > MAGIC.len()
+            && start.iter().zip(MAGIC).filter(|(a, b)| a != b).count() <= 2;
+        if !header_follows && !near_magic {
             return Err(BagError::NotMcap {
                 path: Default::default(),
                 why: describe_start(&start),
