@@ -209,12 +209,6 @@ pub fn json_eq(expected: &Value, actual: &Value, at: &str) -> Result<(), String>
     }
 }
 
-/// Decodes CDR data of one of the recorded types into its Rust struct and returns the struct
-/// as JSON (field names = .msg names).
-pub fn decode_json(type_name: &str, cdr: &[u8]) -> Result<Value, String> {
-    symtrack::msgs::decode_json(type_name, cdr).map_err(|e| e.to_string())
-}
-
 /// Re-encodes CDR data through the Rust struct (to compare bytes with the original).
 pub fn reencode(type_name: &str, cdr: &[u8]) -> Vec<u8> {
     fn r<M: RosMessage>(cdr: &[u8]) -> Vec<u8> {

@@ -6,7 +6,6 @@ use super::{CliError, CliResult, ParamArgs, load, runtime};
 use std::fmt::Write as _;
 use std::io::Write;
 use std::path::Path;
-use symtrack::config;
 use symtrack::predict::wayside::{self, PreparedSensor, PreparedTrain, WaysidePrediction};
 
 /// Output options of the wayside prediction.
