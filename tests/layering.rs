@@ -30,7 +30,7 @@ fn allowed() -> BTreeMap<&'static str, Vec<&'static str>> {
         ("model", below(&[])),
         ("spectra", below(&[])),
         ("msgs", below(&[])),
-        ("predict", below(&["model", "spectra"])),
+        ("predict", below(&["model", "spectra", "msgs"])),
         ("bag", below(&["msgs"])),
         ("monitor", below(&["model", "spectra", "msgs", "predict"])),
         (
