@@ -460,6 +460,10 @@ fn run_in_netns() {
     let overrides = vec![
         format!("node.pipeline.finalize_delay_s={FINALIZE_DELAY_S}"),
         "node.qos.sensor_data.reliability=reliable".to_string(),
+        // The scenario's records are drawn from the vehicle-frame spectrum (DemoSpec): judge
+        // them in that frame, not as the fixed wayside sensors site.yaml configures.
+        "wayside.sensors.rail_z_1.frame=vehicle".to_string(),
+        "wayside.sensors.rail_z_2.frame=vehicle".to_string(),
     ];
     let loaded = symtrack::config::load(&site, &overrides).expect("config/site.yaml");
     let nc = loaded.params.node.clone();
