@@ -1,6 +1,6 @@
 //! `symtrack replay`: recorded bags through the monitoring pipeline ([`symtrack::monitor`]).
 
-use super::plot::{Highlight, Panel, Series, plot_panels};
+use super::plot::plot_panels;
 use super::{CliError, CliResult, ParamArgs};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -9,7 +9,6 @@ use std::path::{Path, PathBuf};
 use symtrack::bag::{BagCompression, BagReader, FileDamage, ReadOptions, Recorder, RecorderConfig};
 use symtrack::monitor::{Emitted, Monitor, PassageResult, Pipeline, output_cdr};
 use symtrack::msgs::{AccelerationBlock, RosMessage};
-use symtrack::spectra::{DeviationFlag, Severity};
 
 #[derive(Args, Debug)]
 pub struct ReplayArgs {
@@ -306,79 +305,10 @@ fn safe(s: &str) -> String {
         .collect()
 }
 
+/// One SVG per sensor of the passage: the panel the HTML report shows.
 fn plot_passage(dir: &Path, r: &PassageResult) -> Result<(), String> {
     for s in &r.sensors {
-        let pred: Vec<f64> = s
-            .predicted_psd
-            .iter()
-            .map(|v| v.unwrap_or(f64::NAN))
-            .collect();
-        let keep = |f: &[f64], v: &[f64]| -> (Vec<f64>, Vec<f64>) {
-            f.iter()
-                .zip(v)
-                .filter(|(f, v)| **f > 0.0 && v.is_finite() && **v > 0.0)
-                .map(|(a, b)| (*a, *b))
-                .unzip()
-        };
-        let (wf, wv) = keep(&s.welch_freq_hz, &s.welch_psd);
-        let (pf, pv) = keep(&r.predicted_freq_hz, &r.predicted_psd);
-        let (mf, mv) = keep(&s.band_centre_hz, &s.measured_psd);
-        let (bf, bv) = keep(&s.band_centre_hz, &pred);
-        let highlights = s
-            .flag
-            .iter()
-            .zip(&s.severity)
-            .enumerate()
-            .filter(|(_, (f, _))| matches!(f, DeviationFlag::Low | DeviationFlag::High))
-            .map(|(i, (_, sev))| Highlight {
-                lower_hz: s.band_lower_hz[i],
-                upper_hz: s.band_upper_hz[i],
-                level: u8::from(*sev == Severity::Error),
-            })
-            .collect();
-        let panel = Panel {
-            title: format!(
-                "{} {} at {:.1} m/s: {} ({} of {} bands flagged)",
-                r.passage_id,
-                s.sensor_id,
-                r.speed_mps,
-                s.verdict.name(),
-                s.n_flagged,
-                s.n_tested
-            ),
-            y_label: "PSD ((m/s²)²/Hz)".into(),
-            series: vec![
-                Series {
-                    label: "measured (Welch)".into(),
-                    freq_hz: wf,
-                    values: wv,
-                    dashed: false,
-                    color: 5,
-                },
-                Series {
-                    label: "predicted".into(),
-                    freq_hz: pf,
-                    values: pv,
-                    dashed: true,
-                    color: 0,
-                },
-                Series {
-                    label: "measured 1/3 octave".into(),
-                    freq_hz: mf,
-                    values: mv,
-                    dashed: false,
-                    color: 1,
-                },
-                Series {
-                    label: "predicted 1/3 octave".into(),
-                    freq_hz: bf,
-                    values: bv,
-                    dashed: false,
-                    color: 2,
-                },
-            ],
-            highlights,
-        };
+        let panel = super::report_html::sensor_panel(r, s);
         let path = dir.join(format!(
             "{}_{}.svg",
             safe(&r.passage_id),
