@@ -113,7 +113,7 @@ symtrack:
     wayside:                                 # fixed rail sensors for the pass-by prediction (predict --wayside ID)
       sensors:
         rail_z_1: {chainage_m: 1234.5, span_fraction: 0.5, sample_rate_hz: 12800.0, lead_m: 4.0, trail_m: 4.0}   # mid-span
-        rail_z_2: {chainage_m: 1234.9284, span_fraction: 0.0, sample_rate_hz: 12800.0, lead_m: 4.0, trail_m: 4.0} # over a rail seat
+        rail_z_2: {chainage_m: 1234.7142, span_fraction: 0.0, sample_rate_hz: 12800.0, lead_m: 4.0, trail_m: 4.0} # over a rail seat
       truncation_db: 60.0                    # dB; influence line cut where |H| has decayed this much
       points_per_span: 16                    # receptance table points per span
       time_samples_per_span: 4               # evolutionary PSD time samples per span passed

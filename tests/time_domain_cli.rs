@@ -165,3 +165,53 @@ fn time_domain_bad_arguments_are_usage_errors() {
         assert_eq!(err.trim().lines().count(), 1, "{args:?}: {err}");
     }
 }
+
+/// Without `--sensor`, `--sample-rate-hz` and `--window-s`, the sensors of
+/// `config/site.yaml`'s `wayside.sensors` are simulated where the file puts them (rail_z_1
+/// mid-span at chainage 1234.5 → 0.5 l = 0.2142 m, rail_z_2 over the next rail seat 0.2142 m
+/// further → 0.4284 m), at their configured 12 800 Hz, and — both being fixed sensors — the
+/// TrainPassage opens at the first axle over rail_z_1 and closes at the last axle over
+/// rail_z_2: (14.8 m wheel extent + 0.2142 m) / 20 m/s, ±1 sample each end.
+#[test]
+fn time_domain_defaults_follow_the_configured_wayside_sensors() {
+    let dir = tmp("site");
+    let bag = dir.join("site.mcap");
+    let out = ok(&run(&[
+        "simulate",
+        "--time-domain",
+        "--params",
+        "config/site.yaml",
+        "--speed-mps",
+        "20",
+        "--fmax-hz",
+        "500",
+        "--contact",
+        "linear",
+        "--out",
+        s(&bag),
+    ]));
+    assert!(
+        out.contains("sensors rail_z_1@0.2142 m, rail_z_2@0.4284 m, 12800 Hz"),
+        "{out}"
+    );
+    let mut passages = Vec::new();
+    let mut rates = Vec::new();
+    for m in BagReader::open([&bag]).unwrap() {
+        let m = m.unwrap();
+        match m.topic() {
+            topics::PASSAGE => passages.push(m.decode::<TrainPassage>().unwrap()),
+            topics::ACCELERATION => {
+                rates.push(m.decode::<AccelerationBlock>().unwrap().sample_rate_hz)
+            }
+            _ => {}
+        }
+    }
+    assert_eq!(passages.len(), 1);
+    assert!(!rates.is_empty() && rates.iter().all(|&r| r == 12_800.0));
+    let p = &passages[0];
+    let len_s = (p.passage_end.to_nanos() - p.passage_start.to_nanos()) as f64 * 1e-9;
+    assert!(
+        (len_s - (14.8 + 0.2142) / 20.0).abs() < 2.0 / 12_800.0,
+        "{len_s}"
+    );
+}

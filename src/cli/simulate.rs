@@ -6,6 +6,7 @@ use super::{CliError, CliResult, ParamArgs};
 use clap::{Args, ValueEnum};
 use std::path::{Path, PathBuf};
 use symtrack::bag::BagCompression;
+use symtrack::config::SensorFrame;
 use symtrack::simulation::demo::{DemoSpec, write_demo_bag_with};
 use symtrack::simulation::time_domain::{
     ContactLaw, HertzSpec, PassWindow, RecordingSpec, SensorPoint, TimeDomainConfig,
@@ -49,13 +50,16 @@ pub struct SimulateArgs {
     #[arg(long, default_value_t = 19.0, value_name = "M")]
     car_spacing_m: f64,
     /// Time domain: rail sensor ID=POSITION_M (repeatable; supports at multiples of the
-    /// spacing). Default: the node's sensor ids (or rail_z_1) at the mid-spans
-    /// (k + ½)·l, k = 0, 1, ….
+    /// spacing). Default: the sensors under `wayside.sensors` where their chainage and span
+    /// fraction place them (the lowest chainage at its span fraction of the first span), then
+    /// the node's other sensor ids (or rail_z_1 when there are none) at the following
+    /// mid-spans.
     #[arg(long = "sensor", value_name = "ID=POSITION_M")]
     sensors: Vec<String>,
-    /// Time domain: output sample rate (Hz).
-    #[arg(long, default_value_t = 5120.0, value_name = "HZ")]
-    sample_rate_hz: f64,
+    /// Time domain: output sample rate (Hz). Default: the `sample_rate_hz` of the
+    /// `wayside.sensors` when they all agree, else 5120 Hz.
+    #[arg(long, value_name = "HZ")]
+    sample_rate_hz: Option<f64>,
     /// Time domain: highest frequency of interest (Hz); the step is ≤ 1/(20 f_max).
     #[arg(long, default_value_t = 1000.0, value_name = "HZ")]
     fmax_hz: f64,
@@ -63,10 +67,13 @@ pub struct SimulateArgs {
     #[arg(long, value_enum, default_value_t = Contact::Hertz)]
     contact: Contact,
     /// Time domain: the TrainPassage window extends this long before the first axle
-    /// reaches the first sensor and after the last axle has passed the last one (s; the
-    /// monitor needs at least one Welch segment in the window).
-    #[arg(long, default_value_t = 0.5, value_name = "S")]
-    window_s: f64,
+    /// reaches the first sensor and after the last axle has passed the last one (s).
+    /// Default: 0 when every simulated sensor is a fixed sensor under `wayside.sensors`
+    /// (the monitor anchors their intervals at `passage_start` = the first axle over the
+    /// first sensor), else 0.5 s (a vehicle-frame sensor is evaluated over the window and
+    /// needs at least one Welch segment in it).
+    #[arg(long, value_name = "S")]
+    window_s: Option<f64>,
     /// Time domain: also write CSV files into this directory (passage_<i>_sensors.csv:
     /// time and acceleration per sensor; passage_<i>_wheels.csv: per wheel position,
     /// contact force, rail, wheel and irregularity displacements).
@@ -163,24 +170,36 @@ fn run_time_domain(a: SimulateArgs) -> CliResult<()> {
             "--speed-mps {speed}: a pass-by needs a positive speed"
         )));
     }
-    if !(a.window_s >= 0.0 && a.window_s <= 60.0) {
-        return Err(CliError::Usage(format!(
-            "--window-s {}: 0 … 60 s",
-            a.window_s
-        )));
+    if let Some(w) = a.window_s
+        && !(0.0..=60.0).contains(&w)
+    {
+        return Err(CliError::Usage(format!("--window-s {w}: 0 … 60 s")));
     }
+    let spacing_m = inputs.track.spacing_m;
     let sensors: Vec<SensorPoint> = if a.sensors.is_empty() {
-        let mut ids = loaded.params.node.all_sensor_ids();
-        if ids.is_empty() {
-            ids.push("rail_z_1".into());
+        let (mut points, notes) = loaded.params.wayside.simulation_points(spacing_m);
+        for n in notes {
+            eprintln!("warning: {n}");
         }
-        ids.into_iter()
-            .enumerate()
-            .map(|(k, id)| SensorPoint {
-                id,
-                position_m: (k as f64 + 0.5) * inputs.track.spacing_m,
-            })
-            .collect()
+        let mut others: Vec<String> = loaded
+            .params
+            .node
+            .all_sensor_ids()
+            .into_iter()
+            .filter(|id| points.iter().all(|p| &p.id != id))
+            .collect();
+        if others.is_empty() && points.is_empty() {
+            others.push("rail_z_1".into());
+        }
+        let next_span = points
+            .iter()
+            .map(|p| (p.position_m / spacing_m).floor() + 1.0)
+            .fold(0.0, f64::max);
+        points.extend(others.into_iter().enumerate().map(|(k, id)| SensorPoint {
+            id,
+            position_m: (next_span + k as f64 + 0.5) * spacing_m,
+        }));
+        points
     } else {
         a.sensors
             .iter()
@@ -201,7 +220,14 @@ fn run_time_domain(a: SimulateArgs) -> CliResult<()> {
         },
     );
     cfg.sensors = sensors;
-    cfg.sample_rate_hz = a.sample_rate_hz;
+    cfg.sample_rate_hz = match a.sample_rate_hz {
+        Some(r) => r,
+        None => loaded
+            .params
+            .wayside
+            .common_sample_rate_hz()
+            .unwrap_or(5120.0),
+    };
     cfg.max_freq_hz = a.fmax_hz;
     cfg.irregularity = Some(inputs.irregularity.clone());
     cfg.contact_law = match a.contact {
@@ -211,7 +237,17 @@ fn run_time_domain(a: SimulateArgs) -> CliResult<()> {
     // The leading wheel starts 8 m (plus the window) before the first sensor: the start
     // transient of the static-equilibrium start decays before the window opens; the run
     // ends when the last wheel is as far past the last sensor.
-    let lead_m = 8.0 + speed * a.window_s;
+    let window_s = a.window_s.unwrap_or_else(|| {
+        let fixed = |id: &str| {
+            loaded.params.wayside.sensors.get(id).map(|c| c.frame) == Some(SensorFrame::Wayside)
+        };
+        if cfg.sensors.iter().all(|p| fixed(&p.id)) {
+            0.0
+        } else {
+            0.5
+        }
+    });
+    let lead_m = 8.0 + speed * window_s;
     let cfg = cfg.passing(&train, lead_m, lead_m);
     let mut runs: Vec<TimeDomainResult> = Vec::with_capacity(a.passages);
     let wall = std::time::Instant::now();
@@ -258,8 +294,8 @@ fn run_time_domain(a: SimulateArgs) -> CliResult<()> {
     let spec = RecordingSpec {
         noise_seed: a.seed,
         window: PassWindow {
-            before_s: a.window_s,
-            after_s: a.window_s,
+            before_s: window_s,
+            after_s: window_s,
         },
         ..RecordingSpec::new("time-domain", inputs.track.generator.is_some())
     };

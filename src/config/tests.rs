@@ -298,3 +298,39 @@ fn later_parameter_files_override_earlier_ones() {
     assert!(load_layered(&[], &[]).is_err());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The simulator places configured fixed sensors where their chainage and span fraction say
+/// (hand-computed positions on a 0.6 m support grid: the lowest chainage at 0.5·0.6 = 0.3 m,
+/// one 0.3 m further over the next support at 0.6 m, one 1.5 spans on at 1.2 m after snapping a
+/// 4 cm disagreement to its fraction, with a note), and a rate they share becomes the
+/// simulator's default.
+#[test]
+fn simulation_points_follow_chainage_and_span_fraction() {
+    let p = loaded(&[
+        "wayside.sensors.b={chainage_m: 100.3, span_fraction: 0.0, sample_rate_hz: 5120.0}",
+        "wayside.sensors.a={chainage_m: 100.0, span_fraction: 0.5, sample_rate_hz: 5120.0}",
+        "wayside.sensors.c={chainage_m: 100.94, span_fraction: 0.0, sample_rate_hz: 5120.0}",
+    ]);
+    let (points, notes) = p.params.wayside.simulation_points(0.6);
+    let got: Vec<(&str, f64)> = points
+        .iter()
+        .map(|s| (s.id.as_str(), s.position_m))
+        .collect();
+    assert_eq!(got.len(), 3);
+    for ((id, x), (want_id, want_x)) in got.iter().zip([("a", 0.3), ("b", 0.6), ("c", 1.2)]) {
+        assert_eq!(*id, want_id);
+        assert!((x - want_x).abs() < 1e-9, "{id}: {x} m, want {want_x} m");
+    }
+    assert_eq!(notes.len(), 1, "{notes:?}");
+    assert!(
+        notes[0].starts_with("sensor c:") && notes[0].contains("+0.040 m"),
+        "{}",
+        notes[0]
+    );
+    assert_eq!(p.params.wayside.common_sample_rate_hz(), Some(5120.0));
+    let mixed = loaded(&[
+        "wayside.sensors.a={chainage_m: 1.0, span_fraction: 0.5, sample_rate_hz: 5120.0}",
+        "wayside.sensors.b={chainage_m: 2.0, span_fraction: 0.5}",
+    ]);
+    assert_eq!(mixed.params.wayside.common_sample_rate_hz(), None);
+}

@@ -5,6 +5,7 @@
 
 use super::ConfigError;
 use crate::predict::wayside::{PassageInterval, SensorSettings, WaysideSensor, WaysideSettings};
+use crate::simulation::time_domain::SensorPoint;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -171,6 +172,53 @@ impl WaysideConfig {
                  wayside.sensors.{id} (chainage_m, span_fraction) for the pass-by prediction"
             )),
         }
+    }
+
+    /// The configured sensors as points of the time-domain simulator's rail (supports at
+    /// multiples of `spacing_m`, travel towards increasing chainage), lowest chainage first:
+    /// that sensor at `span_fraction · l`, each other one its chainage difference further on,
+    /// moved to the nearest point with its own `span_fraction` (the receptance of the
+    /// prediction follows the fraction). A move of more than 1 cm means the two keys of that
+    /// sensor disagree; each such sensor comes with a one-line note saying by how much.
+    pub fn simulation_points(&self, spacing_m: f64) -> (Vec<SensorPoint>, Vec<String>) {
+        let mut sensors: Vec<(&String, &WaysideSensorConfig)> = self.sensors.iter().collect();
+        sensors.sort_by(|a, b| a.1.chainage_m.total_cmp(&b.1.chainage_m));
+        let Some(first) = sensors.first().map(|(_, c)| (*c).clone()) else {
+            return (Vec::new(), Vec::new());
+        };
+        let x0 = first.span_fraction * spacing_m;
+        let mut notes = Vec::new();
+        let points = sensors
+            .into_iter()
+            .map(|(id, c)| {
+                let x = x0 + (c.chainage_m - first.chainage_m);
+                let k = (x / spacing_m - c.span_fraction).round();
+                let snapped = (k + c.span_fraction) * spacing_m;
+                if (snapped - x).abs() > 0.01 {
+                    notes.push(format!(
+                        "sensor {id}: chainage_m {} is {:+.3} m from a point with \
+                         span_fraction {} (support spacing {spacing_m} m, counted from the \
+                         first sensor); simulated at the span fraction",
+                        c.chainage_m,
+                        x - snapped,
+                        c.span_fraction
+                    ));
+                }
+                SensorPoint {
+                    id: id.clone(),
+                    position_m: snapped,
+                }
+            })
+            .collect();
+        (points, notes)
+    }
+
+    /// The sample rate every configured sensor shares (Hz); `None` without sensors or when
+    /// they differ.
+    pub fn common_sample_rate_hz(&self) -> Option<f64> {
+        let mut rates = self.sensors.values().map(|c| c.sample_rate_hz);
+        let first = rates.next()?;
+        rates.all(|r| r == first).then_some(first)
     }
 
     /// Sensor `id`, if configured.
