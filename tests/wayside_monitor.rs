@@ -300,3 +300,40 @@ fn fixed_sensor_ensemble_120_kmh_linearised() {
     );
     assert_within(&stats);
 }
+
+/// (d) Whole trains through the pipeline: 4 healthy passages of a 2-car train (simulated in
+/// the time domain, 8 wheels on the finite rail; the TrainPassage carries its 8 axle loads)
+/// are judged with the 2-car pass-by prediction the monitor takes from the message. The
+/// sensor's estimate covers the whole train: wheel 1 `lead_m` = 4 m before the sensor to the
+/// last wheel (19 m + 14.8 m behind wheel 1) 4 m past it, 41.8 m at 80 km/h = 24 077 samples at
+/// 12.8 kHz (±2: the interval ends are rounded to whole samples); every passage is OK and the
+/// ensemble lies within the bounds band by band (rule in the file doc).
+#[test]
+fn two_car_train_is_judged_over_the_whole_train() {
+    let loaded = site(&[], SensorFrame::Wayside);
+    let runs = train_passages(&loaded, 100..104, SPEED_MPS, ContactLaw::Linearised, 2);
+    let path = work_dir("wayside-monitor-train").join("two-car.mcap");
+    write_bag(&loaded, &runs, &path, 11);
+    let results = replay(&loaded, &path);
+    assert_eq!(results.len(), 4);
+    let want = (4.0 + 19.0 + 14.8 + 4.0) / SPEED_MPS * FS_HZ;
+    for p in &results {
+        let s = &p.sensors[0];
+        assert!(
+            (s.samples as f64 - want).abs() <= 2.0,
+            "{}: {} samples in the interval, want {want:.0}",
+            p.passage_id,
+            s.samples
+        );
+        assert_eq!(
+            p.verdict,
+            Severity::Ok,
+            "{}: {:?}",
+            p.passage_id,
+            p.report.top
+        );
+    }
+    let stats = band_stats(&results);
+    print_stats("4 two-car passages at 80 km/h, wayside prediction", &stats);
+    assert_within(&stats);
+}

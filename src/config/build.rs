@@ -55,6 +55,7 @@ impl LoadedParams {
             (a.fmin_hz, a.fmax_hz),
         );
         cfg.wayside_table = w.sensor_settings();
+        cfg.consist = self.params.consist.consist();
         cfg.wayside_grid = crate::predict::FrequencyGrid {
             fmin_hz: a.fmin_hz,
             fmax_hz: a.fmax_hz,

@@ -151,6 +151,8 @@ fn load_value(
         roughness::combined_spectrum(&loaded.params, long_wave.irregularity.spectrum, base_dir)?;
     loaded.contact_filter =
         roughness::contact_filter(&loaded.params, long_wave.static_wheel_load_n)?;
+    // The car spacing against the vehicle's wheel extent needs the built vehicle.
+    loaded.consist()?;
     Ok(loaded)
 }
 

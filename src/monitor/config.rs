@@ -9,7 +9,7 @@ use super::error::MonitorError;
 use super::outputs::Output;
 use crate::model::track::Generator;
 use crate::msgs::names::validate_topic;
-use crate::predict::wayside::{PassageInterval, SensorSettings, WaysideSensor};
+use crate::predict::wayside::{Consist, PassageInterval, SensorSettings, WaysideSensor};
 use crate::predict::{EngineInputs, FrequencyGrid};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -82,6 +82,10 @@ pub struct MonitorConfig {
     /// pass-by statistics are exact where its spacing is at most half a Welch bin, so it is
     /// usually finer than `grid` (2048 log points reach 1.5 Hz spacing only below 400 Hz).
     pub wayside_grid: FrequencyGrid,
+    /// The train a fixed sensor's prediction assumes when a `TrainPassage` carries no axle
+    /// loads (with them, their number sets the cars and their values the static loads,
+    /// [`Consist::from_passage`]). Default: one car.
+    pub consist: Consist,
 }
 
 /// How one fixed wayside sensor is predicted. The measured estimate's Welch settings, band
@@ -150,6 +154,7 @@ impl MonitorConfig {
                 points: 2400,
                 log: false,
             },
+            consist: Consist::single(),
         }
     }
 }

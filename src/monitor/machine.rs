@@ -15,6 +15,7 @@ use super::wayside::{self as ws, WaysidePending};
 use super::window::{SAME_RATE_TOLERANCE, passage_stream};
 use crate::model::track::Track;
 use crate::msgs::{AccelerationBlock, DiagnosticArray, TrackState, TrainPassage};
+use crate::predict::wayside::{Consist, PreparedTrain, WaysideError};
 use crate::predict::{
     EngineInputs, PredictError, PreparedTrack, predict, predict_prepared, response,
 };
@@ -78,7 +79,15 @@ pub struct Monitor {
     wayside_prepared: BTreeMap<String, ws::Prepared>,
     /// The track part on the wayside grid (`cfg.wayside_grid`), built with them.
     wayside_track: Option<(Track, Result<PreparedTrack, PredictError>)>,
+    /// The contact-force matrices of the last train seen on that track, keyed by the track,
+    /// the number of cars and the car spacing (m): one car is a copy of `wayside_track`'s
+    /// rows, more cars the coupled 4N×4N solve (built once per track state and consist; a
+    /// failure kept like the others).
+    wayside_train: Option<TrainCache>,
 }
+
+/// See [`Monitor::wayside_train`](Monitor).
+type TrainCache = (Track, usize, f64, Result<PreparedTrain, WaysideError>);
 
 impl Monitor {
     /// A monitor predicting with `model`, judging with `spectra`.
@@ -155,6 +164,7 @@ impl Monitor {
             prepared: None,
             wayside_prepared: BTreeMap::new(),
             wayside_track: None,
+            wayside_train: None,
         })
     }
 
@@ -278,6 +288,10 @@ impl Monitor {
         {
             let prepared = PreparedTrack::new(&inputs, &self.cfg.wayside_grid);
             self.wayside_track = Some((inputs.track.clone(), prepared));
+        }
+        if monitored {
+            let consist = self.cfg.consist.clone();
+            self.ensure_train(&inputs, &consist);
         }
         for (id, setup) in &self.cfg.wayside {
             if !self.sensors.contains_key(id) {
@@ -680,9 +694,35 @@ impl Monitor {
         (result, refused)
     }
 
+    /// Makes `wayside_train` the preparation of `consist`'s cars on the current track
+    /// (requires `wayside_track` for it), unless it already is.
+    fn ensure_train(&mut self, inputs: &EngineInputs, consist: &Consist) {
+        let spacing = if consist.cars == 1 {
+            0.0
+        } else {
+            consist.car_spacing_m
+        };
+        if self.wayside_train.as_ref().is_some_and(|(t, cars, sp, _)| {
+            *t == inputs.track && *cars == consist.cars && *sp == spacing
+        }) {
+            return;
+        }
+        let train = match &self.wayside_track {
+            Some((t, Ok(track))) if *t == inputs.track && consist.cars == 1 => {
+                PreparedTrain::from_track(track, inputs, consist)
+            }
+            Some((t, Err(e))) if *t == inputs.track => Err(WaysideError::Predict(e.clone())),
+            _ => PreparedTrain::new(inputs, consist, &self.cfg.wayside_grid),
+        };
+        self.wayside_train = Some((inputs.track.clone(), consist.cars, spacing, train));
+    }
+
     /// The pass-by prediction of every monitored fixed wayside sensor for passage `p`, at the
-    /// sensor's last seen sample rate (its configured one before any block). A failure is
-    /// counted [`BadCause::PredictionFailed`] and the sensor left unjudged in that passage.
+    /// sensor's last seen sample rate (its configured one before any block), for the
+    /// passage's train: the cars and static loads of its axle loads when it has them
+    /// ([`Consist::from_passage`]), else the configured consist. A failure (also a train the
+    /// parameter file cannot describe) is counted [`BadCause::PredictionFailed`] per sensor
+    /// and the sensor left unjudged in that passage.
     fn predict_wayside(
         &mut self,
         p: &TrainPassage,
@@ -692,6 +732,18 @@ impl Monitor {
         if self.cfg.wayside.is_empty() {
             return out;
         }
+        let consist = Consist::from_passage(p, &self.cfg.consist);
+        let mut train_ok = false;
+        if let Ok(c) = &consist {
+            self.ensure_train(inputs, c);
+            if let Some((_, _, _, Ok(t))) = &mut self.wayside_train {
+                train_ok = t.set_wheel_loads(c.wheel_loads_n.clone()).is_ok();
+            }
+        }
+        let train = match &self.wayside_train {
+            Some((_, _, _, Ok(t))) if train_ok => Some(t),
+            _ => None,
+        };
         let first = ws::first_chainage_m(
             self.cfg
                 .wayside
@@ -705,10 +757,10 @@ impl Monitor {
             let Some(st) = self.sensors.get(id) else {
                 continue;
             };
-            let pending = match (&self.wayside_track, self.wayside_prepared.get(id)) {
-                (Some((_, Ok(track))), Some((_, Ok(sensor)))) => ws::predict(
+            let pending = match (train, self.wayside_prepared.get(id)) {
+                (Some(train), Some((_, Ok(sensor)))) => ws::predict(
                     &ws::Request {
-                        track,
+                        train,
                         sensor,
                         setup,
                         inputs,

@@ -13,8 +13,8 @@ use super::compare::{ComparisonConfig, PredictedBand};
 use super::config::WaysideSetup;
 use crate::model::track::Track;
 use crate::msgs::TrainPassage;
-use crate::predict::wayside::{self, PreparedSensor, WaysideError, WaysideSettings};
-use crate::predict::{EngineInputs, FrequencyGrid, PreparedTrack};
+use crate::predict::wayside::{self, PreparedSensor, PreparedTrain, WaysideError, WaysideSettings};
+use crate::predict::{EngineInputs, FrequencyGrid};
 use crate::spectra::SpectraConfig;
 
 /// The pass-by prediction of one sensor for one passage.
@@ -86,7 +86,8 @@ pub(super) fn first_chainage_m(chainages: impl Iterator<Item = f64>, direction: 
 
 /// Everything one prediction needs.
 pub(super) struct Request<'a> {
-    pub track: &'a PreparedTrack,
+    /// The passage's train on the current track (its wheel loads set for the passage).
+    pub train: &'a PreparedTrain,
     pub sensor: &'a PreparedSensor,
     pub setup: &'a WaysideSetup,
     pub inputs: &'a EngineInputs,
@@ -107,7 +108,7 @@ pub(super) fn predict(
 ) -> Option<WaysidePending> {
     let v = r.passage.speed_mps;
     let s = settings(r.setup, r.sample_rate_hz, spectra, cmp);
-    let pred = wayside::predict(r.track, r.sensor, r.inputs, v, &s).ok()?;
+    let pred = wayside::predict_train(r.train, r.sensor, r.inputs, v, &s).ok()?;
     let delay_s = (r.setup.sensor.chainage_m - r.first_chainage_m).abs() / v;
     let (a, b) = (
         delay_s + pred.interval.start_s,

@@ -56,8 +56,19 @@ pub fn passages(
     speed_mps: f64,
     law: ContactLaw,
 ) -> Vec<TimeDomainResult> {
+    train_passages(loaded, seeds, speed_mps, law, 1)
+}
+
+/// As [`passages`] for a train of `cars` cars of the configured vehicle, 19 m apart.
+pub fn train_passages(
+    loaded: &LoadedParams,
+    seeds: std::ops::Range<u64>,
+    speed_mps: f64,
+    law: ContactLaw,
+    cars: usize,
+) -> Vec<TimeDomainResult> {
     let inputs = loaded.track_model().inputs;
-    let train = Train::uniform(inputs.vehicle, 1, 19.0, Some(inputs.static_wheel_load_n));
+    let train = Train::uniform(inputs.vehicle, cars, 19.0, Some(inputs.static_wheel_load_n));
     let mut cfg = TimeDomainConfig::new(
         speed_mps,
         HertzSpec::Linearised {

@@ -159,7 +159,9 @@ pub fn recording_messages(
                 direction: TrainPassage::DIRECTION_UP,
                 passage_start: stamp(start),
                 passage_end: stamp(end),
-                axle_loads_n: r.wheels.iter().map(|w| w.static_load_n).collect(),
+                // The simulated rail carries one wheel of each axle; the message holds
+                // the axle's load, both wheels.
+                axle_loads_n: r.wheels.iter().map(|w| 2.0 * w.static_load_n).collect(),
             }
             .to_cdr(),
         });
