@@ -337,3 +337,51 @@ fn two_car_train_is_judged_over_the_whole_train() {
     print_stats("4 two-car passages at 80 km/h, wayside prediction", &stats);
     assert_within(&stats);
 }
+
+/// (e) A TrainPassage whose axle loads describe no train of the configured vehicle (7 axles:
+/// not 4 per car) leaves the fixed sensor unjudged in that passage and is counted
+/// `prediction_failed` once per sensor and passage — not judged with some other train
+/// (plumbing: the CI bag with its passages' axle loads rewritten).
+#[test]
+fn a_train_the_parameter_file_cannot_describe_is_counted_not_judged() {
+    use symtrack::bag::BagReader;
+    use symtrack::monitor::{Monitor, Pipeline, topics};
+    use symtrack::msgs::{RosMessage, TrainPassage};
+    let loaded = site(&[], SensorFrame::Wayside);
+    let monitor = Monitor::new(
+        loaded.track_model(),
+        loaded.params.monitoring.clone(),
+        loaded.monitor_config(vec![SENSOR.to_string()]),
+    )
+    .unwrap();
+    let node = &loaded.params.node;
+    let mut p = Pipeline::new(monitor, node.pipeline.tick_s, &node.imu_sensors()).unwrap();
+    let mut passages = 0;
+    for m in BagReader::open([ci_bag()]).unwrap() {
+        let m = m.unwrap();
+        let data = if m.topic() == topics::PASSAGE {
+            passages += 1;
+            let mut msg = m.decode::<TrainPassage>().unwrap();
+            msg.axle_loads_n = vec![140e3; 7];
+            msg.to_cdr()
+        } else {
+            m.data.clone()
+        };
+        p.message(m.topic(), m.type_name(), &data, m.log_time_ns);
+    }
+    p.finish(0);
+    let m = p.monitor();
+    assert_eq!(
+        m.summary().bad.get("prediction_failed").copied(),
+        Some(passages),
+        "{:?}",
+        m.summary().bad
+    );
+    for r in m.results() {
+        assert!(
+            r.sensors.iter().all(|s| s.sensor_id != SENSOR),
+            "{} judged {SENSOR} although its train could not be predicted",
+            r.passage_id
+        );
+    }
+}
