@@ -92,6 +92,9 @@ pub(crate) struct Block {
     pub kind: BlockKind,
     /// Messages the message index records after a chunk list for it.
     pub indexed_messages: Option<u64>,
+    /// One of those message index records is inconsistent (its entry array does not fill
+    /// the record exactly): `indexed_messages` is then not a count to rely on.
+    pub index_damaged: bool,
 }
 
 /// The summary section, if it passed its CRC (when it has one) and parsed.
@@ -280,6 +283,8 @@ struct Walker<'a> {
     skipped: Vec<(u64, u64)>,
     /// Positions where the walk met a bad record (each triggers one backward search).
     bad: BTreeSet<u64>,
+    /// The first record is the header with a damaged opcode byte ([`Walker::header_like`]).
+    header_opcode_damaged: bool,
 }
 
 impl Walker<'_> {
@@ -340,16 +345,26 @@ impl Walker<'_> {
         };
         let clen = u32_le(b, 28) as u64;
         let header_len = CHUNK_FIXED + clen;
-        if header_len <= room && clen <= 64 && b.len() >= header_len as usize {
-            let cbytes = &b[32..32 + clen as usize];
-            let compression = String::from_utf8(cbytes.to_vec()).map_err(|_| {
-                let hex: Vec<String> = cbytes.iter().map(|x| format!("{x:02x}")).collect();
-                hex.join(" ")
+        let direct =
+            (header_len <= room && clen <= 64 && b.len() >= header_len as usize).then(|| {
+                let cbytes = &b[32..32 + clen as usize];
+                let compression = String::from_utf8(cbytes.to_vec()).map_err(|_| {
+                    let hex: Vec<String> = cbytes.iter().map(|x| format!("{x:02x}")).collect();
+                    hex.join(" ")
+                });
+                RawChunkHeader {
+                    compression,
+                    ..field(b, clen as usize)
+                }
             });
-            return Ok(Some(RawChunkHeader {
-                compression,
-                ..field(b, clen as usize)
-            }));
+        // A possible name length whose sizes add up to the record length is taken as read;
+        // otherwise a known name whose sizes do is preferred (fuzzing found a name length
+        // damaged into 0, which reads as a valid uncompressed chunk with an absurd size, so
+        // the chunk was not found and its messages were lost unreported).
+        if let Some(h) = &direct
+            && h.header_len.checked_add(h.compressed_size) == Some(len)
+        {
+            return Ok(direct);
         }
         for name in ["zstd", "lz4", ""] {
             let n = name.len();
@@ -366,7 +381,7 @@ impl Walker<'_> {
                 }
             }
         }
-        Ok(None)
+        Ok(direct)
     }
 
     /// Whether a chunk record that the walk did not reach in sequence starts at `x`: a known
@@ -387,18 +402,23 @@ impl Walker<'_> {
         let known = matches!(h.compression.as_deref(), Ok("" | "zstd" | "lz4"));
         if !known
             || h.header_len > CHUNK_FIXED + MAX_KNOWN_COMPRESSION as u64
-            || h.uncompressed_size > self.limit
             || h.start > h.end
             || (h.compression.as_deref() == Ok("") && h.uncompressed_size != h.compressed_size)
         {
             return Ok(None);
         }
         // A self-consistent chunk header is accepted as it is (random bytes pass these checks
-        // with odds near 2^-64; the record after it may be damaged too); one whose length
-        // and sizes disagree needs a plausible record right after it.
+        // with odds near 2^-64; the record after it may be damaged too), even if it claims
+        // more than the record limit: it is a chunk, and the verifier reports it with the
+        // messages its index lists (fuzzing found such a chunk passed over by the search and
+        // its messages lost unreported). One whose length and sizes disagree needs a
+        // plausible record right after it, and a size within the limit.
         let by_header = h.header_len.checked_add(h.compressed_size);
         if by_header == Some(len) && len <= room {
             return Ok(Some(len));
+        }
+        if h.uncompressed_size > self.limit {
+            return Ok(None);
         }
         if len <= room
             && h.header_len <= len
@@ -494,10 +514,30 @@ impl Walker<'_> {
         // uncompressed chunk look like records too, so a wrong compressed size can point at
         // a plausible "next record" inside the chunk, while a wrong record length rarely
         // lands on one by chance.
+        // When both do, but only the header's sizes end where a chunk is followed in files
+        // as written (a message index, a chunk, the data end, the end), those win: fuzzing
+        // found a record length 2 bytes too long that ended inside the next chunk's length
+        // field on a plausible-looking record; the zstd decoder ignored the 2 extra bytes,
+        // the CRC matched, and the next chunk, inside the range read, was lost.
+        let len_plausible = match by_len {
+            Some(n) => self.plausible_next(pos + 9 + n, end)?,
+            None => false,
+        };
+        let header_wins = len_plausible
+            && by_len != by_header
+            && match by_header {
+                Some(n) => {
+                    self.plausible_next(pos + 9 + n, end)?
+                        && self.strong_next(pos + 9 + n, end)?
+                        && !self.strong_next(pos + 9 + by_len.expect("plausible"), end)?
+                }
+                None => false,
+            };
         let (record_len, cs_source, note) = if by_len.is_some() && by_len == by_header {
             (len, "header", None)
         } else if let Some(n) = by_len
-            && self.plausible_next(pos + 9 + n, end)?
+            && len_plausible
+            && !header_wins
         {
             let note = format!(
                 "compressed-size field ({}) disagrees with the record length ({}); \
@@ -539,6 +579,7 @@ impl Walker<'_> {
                 repair_note: note,
             }),
             indexed_messages: None,
+            index_damaged: false,
         });
         Ok(Some(next))
     }
@@ -571,6 +612,7 @@ impl Walker<'_> {
                 repair_note: None,
             }),
             indexed_messages: None,
+            index_damaged: false,
         });
         Ok(true)
     }
@@ -589,6 +631,80 @@ impl Walker<'_> {
             }
             _ => false,
         })
+    }
+
+    /// Entries of the message index record at `pos` (body `len` bytes): `None` if its entry
+    /// array does not fill the record exactly (channel id u16, array length u32, 16-byte
+    /// entries): the record is damaged and its count cannot be relied on.
+    fn index_entries(&mut self, pos: u64, len: u64) -> io::Result<Option<u64>> {
+        let n = self.fb.get(pos + 9, 6)?;
+        if n.len() < 6 {
+            return Ok(None);
+        }
+        let array = u32_le(n, 2) as u64;
+        Ok((array + 6 == len && array % 16 == 0).then_some(array / 16))
+    }
+
+    /// Whether the record at `pos` (length field `len`, opcode not a chunk's) is a chunk record
+    /// whose opcode byte was damaged: its body is a chunk header with a known compression
+    /// whose sizes add up to the record length exactly (odds near 2^-64 for any other
+    /// record's bytes). Fuzzing found chunks whose opcode became a footer's (0x02), a message
+    /// index's (0x07) or a private one: their messages were lost, mostly unreported. The
+    /// chunk CRC, which does not cover the opcode, then decides whether it is intact.
+    fn disguised_chunk(&mut self, pos: u64, len: u64, end: u64) -> io::Result<bool> {
+        let room = end - pos - 9;
+        if len > room {
+            return Ok(false);
+        }
+        let Some(h) = self.chunk_header(pos, room, len)? else {
+            return Ok(false);
+        };
+        Ok(matches!(h.compression.as_deref(), Ok("" | "zstd" | "lz4"))
+            && h.note.is_none()
+            && h.header_len.checked_add(h.compressed_size) == Some(len)
+            && h.start <= h.end
+            && (h.compression.as_deref() != Ok("") || h.uncompressed_size == h.compressed_size))
+    }
+
+    /// Whether what starts at `pos` is what follows a chunk record in files as written: the
+    /// end, a consistent message index record, another chunk or the data end. Used to choose
+    /// between a chunk's record length and its header's sizes when both end on a plausible
+    /// record (the records inside a chunk look plausible too).
+    fn strong_next(&mut self, pos: u64, end: u64) -> io::Result<bool> {
+        if pos == end {
+            return Ok(true);
+        }
+        Ok(match self.record_header(pos, end)? {
+            Some((op::MESSAGE_INDEX, len)) if len <= end - pos - 9 => {
+                self.index_entries(pos, len)?.is_some()
+            }
+            Some((op::CHUNK, _)) => self.chunk_candidate(pos, end)?.is_some(),
+            Some((op::DATA_END, len)) => len >= 4 && len <= end - pos - 9,
+            _ => false,
+        })
+    }
+
+    /// Whether the first record (at `pos`, length field `len`) is a header record, whatever
+    /// its opcode byte says: its body is exactly two UTF-8 strings (profile, library). The
+    /// opcode byte of a header damaged into a message's (0x05) made its body read as a
+    /// message on a channel that does not exist (fuzzing: one message reported lost that
+    /// never was).
+    fn header_like(&mut self, pos: u64, len: u64, end: u64) -> io::Result<bool> {
+        if len > 4096 || len > end.saturating_sub(pos + 9) || len < 8 {
+            return Ok(false);
+        }
+        let b = self.fb.get(pos + 9, len as usize)?.to_vec();
+        if (b.len() as u64) < len {
+            return Ok(false);
+        }
+        let a = u32_le(&b, 0) as u64;
+        if a + 8 > len {
+            return Ok(false);
+        }
+        let l = u32_le(&b, 4 + a as usize) as u64;
+        Ok(8 + a + l == len
+            && std::str::from_utf8(&b[4..4 + a as usize]).is_ok()
+            && std::str::from_utf8(&b[8 + a as usize..]).is_ok())
     }
 
     /// Walks records from `start` to `end` (exclusive), stopping at a data-end or footer
@@ -618,7 +734,28 @@ impl Walker<'_> {
                 break;
             };
             let room = end - pos - 9;
-            let fits = known_opcode(opcode) && len <= room;
+            // What the record is, when its opcode byte is damaged: the header at the start
+            // (checked before the walk), or a chunk ([`Self::disguised_chunk`]).
+            let raw_opcode = opcode;
+            let opcode = if pos == start && self.header_opcode_damaged {
+                op::HEADER
+            } else if opcode != op::CHUNK
+                && !(pos == start && opcode == op::HEADER)
+                && self.disguised_chunk(pos, len, end)?
+            {
+                op::CHUNK
+            } else {
+                opcode
+            };
+            // A data end record holds a 4-byte CRC, a footer 20 bytes: shorter, it is damage
+            // (fuzzing: a deletion left bytes reading as a 0-byte footer, and the walk stopped
+            // there, losing the chunks after it unreported).
+            let end_record_ok = match opcode {
+                op::DATA_END => len >= 4,
+                op::FOOTER => len >= 20,
+                _ => true,
+            };
+            let fits = known_opcode(opcode) && len <= room && end_record_ok;
             let next = if opcode == op::CHUNK {
                 let n = self.chunk(pos, len, end)?;
                 last_chunk = self
@@ -626,6 +763,19 @@ impl Walker<'_> {
                     .iter()
                     .rposition(|b| b.offset == pos)
                     .filter(|_| n.is_some());
+                if raw_opcode != op::CHUNK
+                    && let Some(i) = last_chunk
+                    && let BlockKind::Chunk(c) = &mut self.blocks[i].kind
+                {
+                    let n = format!(
+                        "opcode byte damaged ({raw_opcode:#04x}; a chunk's is 0x06): its body is a \
+                         consistent chunk record, read as one"
+                    );
+                    c.repair_note = Some(match c.repair_note.take() {
+                        Some(a) => format!("{n}; {a}"),
+                        None => n,
+                    });
+                }
                 n
             } else if fits {
                 Some(pos + 9 + len)
@@ -645,6 +795,11 @@ impl Walker<'_> {
                 } else if len > room {
                     format!(
                         "record (opcode {opcode:#04x}) claims {len} bytes, {room} remain in the file"
+                    )
+                } else if !end_record_ok {
+                    format!(
+                        "record with opcode {opcode:#04x} of {len} bytes: too short for a data end \
+                         (4) or footer (20) record (a damaged record)"
                     )
                 } else {
                     "chunk record whose header contradicts its length".to_string()
@@ -680,14 +835,14 @@ impl Walker<'_> {
                 op::CHUNK => {}
                 op::MESSAGE_INDEX => {
                     if let Some(i) = last_chunk {
-                        let n = self.fb.get(pos + 9, 6)?;
-                        let entries = if n.len() == 6 {
-                            (u32_le(n, 2) as u64).min(len.saturating_sub(6)) / 16
-                        } else {
-                            0
-                        };
+                        // (A damaged index record, e.g. an entry array length that no longer
+                        // fills it, counts nothing: fuzzing found one that claimed "exactly 0
+                        // lost" for a skipped chunk of 1 message.)
+                        let entries = self.index_entries(pos, len)?;
                         let b = &mut self.blocks[i];
-                        b.indexed_messages = Some(b.indexed_messages.unwrap_or(0) + entries);
+                        b.indexed_messages =
+                            Some(b.indexed_messages.unwrap_or(0) + entries.unwrap_or(0));
+                        b.index_damaged |= entries.is_none();
                     } else if prev_opcode.is_some_and(|o| o >= 0x80) || orphans.is_some() {
                         // Message index records follow their chunk; these follow a private
                         // record, which a chunk whose opcode byte was damaged becomes (and
@@ -696,16 +851,16 @@ impl Walker<'_> {
                         // claimed exact. After other records — e.g. the records inside an
                         // uncompressed chunk walked after a wrong size field — they may
                         // belong to a chunk read in another way, so they count nothing.)
-                        let n = self.fb.get(pos + 9, 6)?;
-                        let entries = if n.len() == 6 {
-                            (u32_le(n, 2) as u64).min(len.saturating_sub(6)) / 16
-                        } else {
-                            0
+                        let counted = self.index_entries(pos, len)?;
+                        let entries = counted.unwrap_or(0);
+                        let lost = |n: u64| MessagesLost {
+                            at_least: n,
+                            exact: counted.is_some(),
                         };
                         match orphans {
                             Some(k) => {
                                 let p = &mut self.parts[k];
-                                p.lost = MessagesLost::exact(p.lost.at_least + entries);
+                                p.lost = p.lost + lost(entries);
                                 p.length = Some(pos + 9 + len - p.offset);
                             }
                             None => {
@@ -719,7 +874,7 @@ impl Walker<'_> {
                                          is lost",
                                         prev_opcode.unwrap_or(0)
                                     ),
-                                    lost: MessagesLost::exact(entries),
+                                    lost: lost(entries),
                                     log_time_ns: None,
                                 });
                             }
@@ -742,6 +897,7 @@ impl Walker<'_> {
                             length: 9 + len,
                             kind: BlockKind::Plain,
                             indexed_messages: None,
+                            index_damaged: false,
                         });
                     }
                 }
@@ -756,6 +912,7 @@ impl Walker<'_> {
                             BlockKind::Metadata
                         },
                         indexed_messages: None,
+                        index_damaged: false,
                     });
                 }
                 op::HEADER if pos == start => {
@@ -1067,12 +1224,26 @@ fn scan_bytes(fb: &mut FileBytes, limit: u64) -> Result<Layout, BagError> {
         offsets: BTreeSet::new(),
         skipped: Vec::new(),
         bad: BTreeSet::new(),
+        header_opcode_damaged: false,
     };
     let data_start = MAGIC.len() as u64;
     // The first record must be the header; one that cannot be a record at all makes the file
     // unreadable unless a chunk can be found further on.
     match w.record_header(data_start, walk_end).map_err(io)? {
         Some((op::HEADER, l)) if l <= walk_end - data_start - 9 => {}
+        Some((o, l)) if w.header_like(data_start, l, walk_end).map_err(io)? => {
+            w.header_opcode_damaged = true;
+            w.parts.push(DamagedPart {
+                offset: data_start,
+                length: None,
+                what: format!(
+                    "header record's opcode byte damaged ({o:#04x}; a header's is 0x01): its body \
+                     is a header's (profile and library), read as the header"
+                ),
+                lost: MessagesLost::NONE,
+                log_time_ns: None,
+            });
+        }
         first => {
             let why = match first {
                 Some((o, l)) => format!(

@@ -122,14 +122,20 @@ impl Seen {
 }
 
 /// Messages lost in a chunk that failed, `kept` of which were salvaged: the failed decode saw
-/// `seen` messages, its message index records (not CRC-protected) list `indexed`. The count is
-/// exact only when the index lists at least what the decode saw; otherwise (no index, or an
-/// index that cannot be right) it is a lower bound: a decode that stopped early, or one that
-/// reached the CRC check over a wrong uncompressed size, saw only part of the chunk.
-fn lost_of(indexed: Option<u64>, seen: u64, kept: u64) -> MessagesLost {
+/// `seen` messages, its message index records (not CRC-protected) list `indexed` (`None`
+/// also when one of them is inconsistent). The count is exact only when the index lists at
+/// least what the decode saw. Otherwise (no index, or an index that cannot be right) what the
+/// decode saw is a lower bound only for a chunk `cut_short` (a crash: the bytes before the cut
+/// are the writer's, a decode that stops there saw only part of the chunk); in a chunk whose
+/// data was altered the decode's records are altered bytes too — fuzzing found a channel
+/// record whose opcode became a message's, "at least 1 lost" from a chunk that held none — so
+/// the count is unknown (the report's text then gives the decode's figure).
+fn lost_of(indexed: Option<u64>, seen: u64, kept: u64, cut_short: bool) -> MessagesLost {
     let n = match indexed {
         Some(n) if n >= seen => MessagesLost::exact(n),
-        _ => MessagesLost::at_least(seen),
+        _ if cut_short => MessagesLost::at_least(seen),
+        Some(n) => MessagesLost::at_least(n),
+        None => MessagesLost::UNKNOWN,
     };
     MessagesLost {
         at_least: n.at_least.saturating_sub(kept),
@@ -279,6 +285,27 @@ pub(crate) fn check_file(path: &Path, opts: CheckOptions) -> Result<Checked, Bag
                             log_time_ns: claimed,
                         });
                     }
+                    // A chunk that claimed to run past the end of the file but decoded
+                    // completely from the bytes after its header was not cut short: its true
+                    // end is unknown, so what lies between it and the next block was not
+                    // walked (fuzzing: a chunk there, missed by the search, lost unreported).
+                    if sizes.source == "bytes left in the file"
+                        && let Some(b) = layout.blocks.iter().find(|b| b.offset > block.offset)
+                    {
+                        parts.push(DamagedPart {
+                            offset: block.offset,
+                            length: Some(b.offset - block.offset),
+                            what: format!(
+                                "chunk claims more bytes than the file holds but decoded \
+                                 completely from those after its header; its true end is \
+                                 unknown, and the bytes up to the next block (offset {}) were \
+                                 not read",
+                                b.offset
+                            ),
+                            lost: MessagesLost::UNKNOWN,
+                            log_time_ns: None,
+                        });
+                    }
                     keep(&mut seen);
                     readable.push(Readable {
                         block: i,
@@ -315,10 +342,22 @@ pub(crate) fn check_file(path: &Path, opts: CheckOptions) -> Result<Checked, Bag
                         format!(
                             "{what}; the {kept} messages before the failure were kept (no CRC: unverified)"
                         )
+                    } else if !loc.cut_short && block.indexed_messages.is_none() && seen.messages > 0
+                    {
+                        format!(
+                            "{what}; its damaged data decodes to {} messages (a count that cannot \
+                             be trusted)",
+                            seen.messages
+                        )
                     } else {
                         what
                     },
-                    lost: lost_of(block.indexed_messages, seen.messages, kept),
+                    lost: lost_of(
+                        block.indexed_messages.filter(|_| !block.index_damaged),
+                        seen.messages,
+                        kept,
+                        loc.cut_short,
+                    ),
                     log_time_ns: claimed.or(seen.log_range),
                 });
                 if salvage {
