@@ -1355,6 +1355,284 @@ fn fuzz_found_regressions() {
             ],
         ),
     ]);
+    // Found by the 10^6-case campaign of seed 1 (partial, 678 502 cases, reader of commit
+    // 13d7985), still failing at commit 9bf6fb0 (`fuzz_one_case` with these case numbers:
+    // over- or under-reported lost counts, messages skipped unreported, an intact chunk's
+    // message not read). Each is the campaign's case with its mutations written out,
+    // grouped by the defect it showed.
+    let lz4 = base("fz-lz4");
+    let l = &bases[lz4];
+    let nth = |b: &RawBag, opcode: u8, k: usize| {
+        b.records
+            .iter()
+            .filter(|r| r.opcode == opcode)
+            .nth(k)
+            .unwrap()
+            .offset
+    };
+    // The message index record right after chunk `i` of `b`.
+    let index_after = |b: &RawBag, i: usize| {
+        b.records
+            .iter()
+            .find(|r| r.opcode == op::MESSAGE_INDEX && r.offset >= b.chunks[i].end())
+            .unwrap()
+            .offset
+    };
+    let deleted = {
+        // Case 309699: 236 bytes deleted from the end of chunk 2 of the uncompressed base
+        // on: the bytes there now read as a footer record of 0 bytes.
+        let mut b = n.bytes.clone();
+        let at = n.chunks[2].end();
+        b.drain(at..at + 236);
+        b
+    };
+    let unknown_count: &[&str] = &[
+        "message index entry count damaged (702531)",
+        "deletion leaves a 0-byte footer (309699)",
+    ];
+    cases.extend([
+        // Defect: a chunk whose opcode byte is damaged was not read (a consistent chunk
+        // record is now recognised whatever its opcode byte; its CRC decides).
+        (
+            "chunk opcode damaged into a footer's (591892)",
+            nosummary,
+            vec![Mutation::Xor {
+                at: ns.chunks[3].offset,
+                mask: 0x04,
+            }],
+        ),
+        (
+            "chunk opcode damaged into a footer's, summary unusable (244643)",
+            none,
+            vec![
+                Mutation::SetU64 {
+                    at: nth(n, op::STATISTICS, 0) + 1,
+                    value: 1 << 62,
+                },
+                Mutation::Xor {
+                    at: n.chunks[1].offset,
+                    mask: 0x04,
+                },
+                Mutation::Xor {
+                    at: n.summary_start + 390,
+                    mask: 0x02,
+                },
+            ],
+        ),
+        (
+            "chunk opcode damaged into a message index's (815472)",
+            lz4,
+            vec![
+                Mutation::Xor {
+                    at: l.chunks[3].offset,
+                    mask: 0x01,
+                },
+                Mutation::SetU64 {
+                    at: nth(l, op::SUMMARY_OFFSET, 1) + 1,
+                    value: 12262,
+                },
+            ],
+        ),
+        (
+            "chunk opcode damaged into a message index's, another chunk's CRC fails (600827)",
+            zstd,
+            vec![
+                Mutation::SetU64 {
+                    at: nth(z, op::SCHEMA, 1) + 818,
+                    value: 0,
+                },
+                Mutation::SetU32 {
+                    at: nth(z, op::CHUNK_INDEX, 5) + 80,
+                    value: 8,
+                },
+                Mutation::Xor {
+                    at: z.chunks[4].offset,
+                    mask: 0x01,
+                },
+                Mutation::Xor {
+                    at: z.chunks[6].data_offset + 90,
+                    mask: 0x08,
+                },
+            ],
+        ),
+        (
+            // Nothing was read and nothing reported: the walk stopped at the "footer".
+            "first chunk's opcode damaged into a footer's, next chunks damaged (737110)",
+            nosummary,
+            vec![
+                Mutation::Xor {
+                    at: ns.chunks[0].offset,
+                    mask: 0x04,
+                },
+                Mutation::SetU64 {
+                    at: ns.chunks[1].data_offset - 8,
+                    value: 1 << 62,
+                },
+                Mutation::Xor {
+                    at: ns.chunks[1].data_offset + 73,
+                    mask: 0x01,
+                },
+                Mutation::SetU64 {
+                    at: ns.chunks[2].offset + 9 + 16,
+                    value: 1 << 33,
+                },
+            ],
+        ),
+        // Defect: a header whose opcode byte became a message's read as a message on a
+        // channel that does not exist, reported lost (it is now read as the header).
+        (
+            "header opcode damaged into a message's (127162)",
+            none,
+            vec![
+                Mutation::SetU64 {
+                    at: n.chunks[0].offset + 9,
+                    value: 5_646_301_421_274_535_387,
+                },
+                Mutation::Xor { at: 8, mask: 0x04 },
+            ],
+        ),
+        (
+            "header opcode damaged into a message's, summary unusable (538991)",
+            zstd,
+            vec![
+                Mutation::SetU32 {
+                    at: nth(z, op::SCHEMA, 1) + 205,
+                    value: 11445,
+                },
+                Mutation::SetU64 {
+                    at: z.chunks[4].offset + 9,
+                    value: 1 << 62,
+                },
+                Mutation::Xor { at: 8, mask: 0x04 },
+            ],
+        ),
+        (
+            "header opcode damaged into a message's, crash-cut file (549781)",
+            unfinished,
+            vec![
+                Mutation::Xor {
+                    at: 488,
+                    mask: 0x10,
+                },
+                Mutation::Xor {
+                    at: 140,
+                    mask: 0x10,
+                },
+                Mutation::Xor { at: 8, mask: 0x04 },
+            ],
+        ),
+        // Defect: bytes reading as a data end or footer too short to be one stopped the
+        // walk silently (they are now damage, and the walk searches on).
+        (
+            "deletion leaves a 0-byte footer (309699)",
+            none,
+            vec![Mutation::Whole(deleted)],
+        ),
+        // Defect: a record length too long by 2 ended inside the next chunk on a plausible
+        // record; the CRC still matched (zstd ignores trailing bytes) and the next chunk,
+        // inside the range read, was lost (the sizes ending on a message index, a chunk,
+        // the data end or the end now win).
+        (
+            "chunk record length 2 bytes long (588012)",
+            zstd,
+            vec![Mutation::Xor {
+                at: z.chunks[0].offset + 1,
+                mask: 0x02,
+            }],
+        ),
+        // Defect: a chunk whose compression-name length became 0, or whose uncompressed
+        // size exceeds the record limit, was passed over by the search after a chunk that
+        // claimed to run past the end of the file but decoded completely; its messages were
+        // lost unreported.
+        (
+            "compression-name length damaged to 0 after an over-long chunk (270219)",
+            nosummary,
+            vec![
+                Mutation::SetU32 {
+                    at: ns.chunks[4].offset + 9 + 28,
+                    value: 0,
+                },
+                Mutation::SetU64 {
+                    at: ns.chunks[3].data_offset - 8,
+                    value: 1,
+                },
+                Mutation::SetU64 {
+                    at: ns.chunks[3].offset + 1,
+                    value: 5446,
+                },
+                Mutation::SetU64 {
+                    at: index_after(ns, 3) + 1,
+                    value: 1,
+                },
+            ],
+        ),
+        (
+            "uncompressed size over the limit after an over-long chunk (794379)",
+            nosummary,
+            vec![
+                Mutation::SetU64 {
+                    at: index_after(ns, 3) + 1,
+                    value: u64::MAX - 8,
+                },
+                Mutation::SetU64 {
+                    at: ns.chunks[3].offset + 1,
+                    value: 6_569_398_339_184_986_544,
+                },
+                Mutation::SetU32 {
+                    at: index_after(ns, 2) + 9,
+                    value: 2_349_688_267,
+                },
+                Mutation::Xor {
+                    at: ns.chunks[4].offset + 9 + 19,
+                    mask: 0x08,
+                },
+            ],
+        ),
+        // Defect: lost counts claimed from what cannot give them: a message index whose
+        // entry array no longer fills it ("exactly 0 lost" for a 1-message chunk), and
+        // the messages a decode of altered data saw ("at least 1 lost" from a chunk of
+        // schemas and channels, a channel record's opcode having become a message's).
+        (
+            "message index entry count damaged (702531)",
+            lz4,
+            vec![
+                Mutation::SetU64 {
+                    at: l.chunks[4].offset + 1,
+                    value: 1 << 33,
+                },
+                Mutation::SetU64 {
+                    at: l.chunks[5].offset + 9 + 16,
+                    value: u64::MAX,
+                },
+                Mutation::SetU32 {
+                    at: index_after(l, 5) + 10,
+                    value: 8,
+                },
+                Mutation::Xor {
+                    at: nth(l, op::CHANNEL, 2) + 190,
+                    mask: 0x02,
+                },
+            ],
+        ),
+        (
+            "altered chunk without messages: its decode is no count (310925)",
+            none,
+            vec![
+                Mutation::Xor {
+                    at: n.chunks[0].data_offset + 3150,
+                    mask: 0x01,
+                },
+                Mutation::SetU32 {
+                    at: n.chunks[0].offset + 9 + 24,
+                    value: 2_909_240_748,
+                },
+                Mutation::Xor {
+                    at: n.chunks[0].data_offset + 3119,
+                    mask: 0x01,
+                },
+            ],
+        ),
+    ]);
     let dir = scratch_dir("bag-fuzz-regressions");
     let mut failed = Vec::new();
     for (what, b, muts) in cases {
@@ -1365,6 +1643,7 @@ fn fuzz_found_regressions() {
             muts,
             expect: Expect::Read,
         };
+
         for i in 0..3 {
             let v = run_case(&spec, &bases, &all, &dir, out_compression(i));
             if v != Verdict::Read {
@@ -1374,7 +1653,7 @@ fn fuzz_found_regressions() {
         // Where the file still says how many messages each lost part held (the message
         // indexes are intact), read + reported lost is the original's count exactly (a
         // stronger check than a fuzz case's, which allows unknown losses).
-        if !what.starts_with("magic") {
+        if !what.starts_with("magic") && !unknown_count.contains(&what) {
             let path = dir.join("regression.mcap");
             std::fs::write(&path, case_bytes(&spec, &bases)).unwrap();
             let r = BagReader::open(&[&path]).unwrap();
