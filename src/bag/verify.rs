@@ -345,9 +345,10 @@ pub(crate) fn check_file(path: &Path, opts: CheckOptions) -> Result<Checked, Bag
                     } else if !loc.cut_short && block.indexed_messages.is_none() && seen.messages > 0
                     {
                         format!(
-                            "{what}; its damaged data decodes to {} messages (a count that cannot \
-                             be trusted)",
-                            seen.messages
+                            "{what}; its damaged data decodes to {} message{} (a count that \
+                             cannot be trusted)",
+                            seen.messages,
+                            if seen.messages == 1 { "" } else { "s" }
                         )
                     } else {
                         what
