@@ -4,7 +4,8 @@
 #
 #   scripts/fuzz_inputs.sh [CASES [SEED]]      defaults: 1000000 cases (60 % cdr, 20 % yaml,
 #                                              20 % pipeline), seed 1
-#   SYMTRACK_FUZZ_CASES_CDR / _YAML / _PIPELINE set one target's count.
+#   SYMTRACK_FUZZ_CASES_CDR / _YAML / _PIPELINE set one target's count (0 skips it and
+#   keeps its row in the document).
 #
 # Runs niced (the machine is shared), prints the totals and writes them into
 # docs/robustness.md (between the fuzz-inputs markers). Exits non-zero if any case panicked,

@@ -745,9 +745,22 @@ fn fuzz_inputs_many() {
             total - total * 6 / 10 - total * 2 / 10,
         ),
     ];
+    let doc = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/robustness.md");
+    let text = std::fs::read_to_string(&doc).unwrap_or_default();
+    let (begin, end) = ("<!-- fuzz-inputs:begin -->", "<!-- fuzz-inputs:end -->");
     let mut rows = Vec::new();
+    let mut kept = Vec::new();
     let mut all = Vec::new();
     for (k, &cases) in split.iter().enumerate() {
+        // A target this run does not try keeps its row from the document.
+        if cases == 0 {
+            let prefix = format!("| {} |", TARGETS[k].0);
+            if let Some(row) = text.lines().find(|l| l.starts_with(&prefix)) {
+                rows.push(row.to_string());
+                kept.push(TARGETS[k].0);
+            }
+            continue;
+        }
         let t0 = Instant::now();
         let t = fuzz(k, seed, cases, deadline());
         let wall = t0.elapsed().as_secs_f64();
@@ -771,9 +784,14 @@ fn fuzz_inputs_many() {
         ));
         all.push((TARGETS[k].0, t));
     }
-    let doc = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/robustness.md");
-    let text = std::fs::read_to_string(&doc).unwrap_or_default();
-    let (begin, end) = ("<!-- fuzz-inputs:begin -->", "<!-- fuzz-inputs:end -->");
+    let earlier = if kept.is_empty() {
+        String::new()
+    } else {
+        format!(
+            " Rows kept from an earlier run (not tried in this one): {}.",
+            kept.join(", ")
+        )
+    };
     let block = format!(
         "{begin}\n\
          | target | tried | accepted | clean error / counted | property violations | panics | hangs (> 10 s) | peak heap in one case | slowest case | wall |\n\
@@ -781,7 +799,7 @@ fn fuzz_inputs_many() {
          {}\n\n\
          Seed {seed}; `cargo test --release --test input_fuzz fuzz_inputs_many -- --ignored` via \
          scripts/fuzz_inputs.sh, {}. A hang or an abort would have ended the run (in-process \
-         driver), so a completed table has none.\n{end}",
+         driver), so a completed table has none.{earlier}\n{end}",
         rows.join("\n"),
         std::env::var("SYMTRACK_FUZZ_CONDITIONS")
             .unwrap_or_else(|_| "conditions not stated".into()),
