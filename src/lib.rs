@@ -65,12 +65,15 @@
 //! * [`monitor`] — the sans-I/O monitoring pipeline shared by the node and replay;
 //! * [`simulation`] — synthetic passages, fault presets, demo bags;
 //! * [`config`] — parameter files → the typed inputs of the layers above;
+//! * [`jobs`] — whole requests shared by the command line and the Python package (modes,
+//!   wayside prediction, check, replay) with the JSON documents they print;
 //! * `node` (feature `node`, on by default) — the live ROS 2 node on ros2-client + tokio.
 //!
 //! The command line is the `symtrack` binary (`src/cli`), not part of the library.
 
 pub mod bag;
 pub mod config;
+pub mod jobs;
 pub mod model;
 pub mod monitor;
 pub mod msgs;

@@ -9,6 +9,7 @@
 //! monitor                   the sans-I/O monitoring pipeline
 //! simulation                synthetic and simulated passages, demo bags
 //! config                    parameter files → typed inputs of the layers below
+//! jobs                      whole requests of the CLI and the Python package
 //! node                      the live ROS 2 node (feature `node`)
 //! cli                       the binary's command line (not part of the library)
 //! ```
@@ -50,6 +51,19 @@ fn allowed() -> BTreeMap<&'static str, Vec<&'static str>> {
             ]),
         ),
         (
+            "jobs",
+            below(&[
+                "model",
+                "spectra",
+                "msgs",
+                "predict",
+                "bag",
+                "monitor",
+                "simulation",
+                "config",
+            ]),
+        ),
+        (
             "node",
             below(&[
                 "model",
@@ -60,6 +74,7 @@ fn allowed() -> BTreeMap<&'static str, Vec<&'static str>> {
                 "monitor",
                 "simulation",
                 "config",
+                "jobs",
             ]),
         ),
         (
@@ -73,6 +88,7 @@ fn allowed() -> BTreeMap<&'static str, Vec<&'static str>> {
                 "monitor",
                 "simulation",
                 "config",
+                "jobs",
                 "node",
             ]),
         ),

@@ -9,21 +9,13 @@
 use super::plot::{Highlight, Panel, Series, plot_panels};
 use super::{CliError, CliResult, ParamArgs};
 use clap::Args;
-use serde::Serialize;
 use std::fmt::Write as _;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
-use symtrack::monitor::identify::{
-    GridSpec, IdentifyConfig, MeasuredBins, PassageData, TrackGrid, TrackStateFit, fit,
-};
-use symtrack::simulation::{
-    self, CheckConfig, Comparison, DEFAULT_DURATION_S, DEFAULT_SAMPLE_RATE_HZ, Fault, FaultPreset,
-    MainsHum, PassageInterval, PassageRecord, PassageSpec, SensorMount, SimulationError,
-};
-use symtrack::spectra::{DeviationFlag, ExclusionReason, Severity, SpectraError};
-
-/// Schema tag of `check --json`.
-pub const CHECK_SCHEMA: &str = "symtrack.check/1";
+use symtrack::jobs::check::{self, CheckRequest, RecordRequest, Source, SyntheticRequest};
+use symtrack::monitor::identify::TrackStateFit;
+use symtrack::simulation::{Comparison, FaultPreset, MainsHum};
+use symtrack::spectra::{DeviationFlag, ExclusionReason, Severity};
 
 #[derive(Args, Debug)]
 #[command(
@@ -126,36 +118,6 @@ pub struct CheckArgs {
     json: bool,
 }
 
-/// Where the record came from (JSON `source`).
-#[derive(Clone, Debug, Serialize)]
-#[serde(tag = "kind", rename_all = "snake_case")]
-enum Source {
-    Synthetic {
-        preset: FaultPreset,
-        fault: Fault,
-        description: String,
-        spec: PassageSpec,
-    },
-    Record {
-        file: String,
-        samples: usize,
-        start_time_s: f64,
-    },
-}
-
-#[derive(Serialize)]
-struct CheckReport<'a> {
-    schema: &'static str,
-    source: &'a Source,
-    /// Generator state of the healthy configured model the record is compared with.
-    predicted_generator: bool,
-    verdict: Severity,
-    comparison: &'a Comparison,
-    /// The model-based identification of the same passage (configured model = calibrated
-    /// site), or why it could not run.
-    identification: Result<&'a TrackStateFit, &'a str>,
-}
-
 fn usage(m: impl Into<String>) -> CliError {
     CliError::Usage(m.into())
 }
@@ -167,51 +129,9 @@ fn number(flag: &str, v: &str) -> CliResult<f64> {
         .map_err(|_| usage(format!("{flag} {v}: not a number")))
 }
 
-/// The command-line option of a library field, for messages.
-fn flag_of(field: &str) -> &str {
-    match field {
-        "sample_rate_hz" => "--sample-rate-hz",
-        "duration_s" => "--duration-s",
-        "speed_mps" => "--speed-mps",
-        "noise_floor_psd" => "--noise-floor",
-        "hum_frequency_hz" => "--hum-hz",
-        "hum_amplitude_mps2" => "--hum-amplitude",
-        "pad_factor" => "--pad-factor",
-        "mount_natural_hz" => "--mount-hz",
-        "mount_damping_ratio" => "--mount-damping",
-        "passage" => "--passage-s",
-        other => other,
-    }
-}
-
-fn lib_error(e: SimulationError) -> CliError {
-    match e {
-        SimulationError::Invalid {
-            field,
-            value,
-            allowed,
-        } => usage(format!("{} {value}: {allowed}", flag_of(field))),
-        SimulationError::NotApplicable { preset, reason } => {
-            usage(format!("--synthetic {preset}: {reason}"))
-        }
-        SimulationError::Spectra(s) => spectra_error(s),
-        e @ (SimulationError::Solve(_)
-        | SimulationError::Bag { .. }
-        | SimulationError::TimeDomain(_)) => CliError::Runtime(e.to_string()),
-    }
-}
-
-fn spectra_error(e: SpectraError) -> CliError {
-    match e {
-        // Problems of the record or of the monitoring settings: bad input.
-        SpectraError::NotEnoughSamples { .. }
-        | SpectraError::NonFiniteSample { .. }
-        | SpectraError::AllZero { .. }
-        | SpectraError::Clipped { .. }
-        | SpectraError::InvalidSampleRate { .. }
-        | SpectraError::InvalidConfig { .. } => usage(format!("record: {e}")),
-        other => CliError::Runtime(other.to_string()),
-    }
+/// An optional number option.
+fn maybe_number(flag: &str, v: &Option<String>) -> CliResult<Option<f64>> {
+    v.as_deref().map(|v| number(flag, v)).transpose()
 }
 
 pub fn run(a: CheckArgs) -> CliResult<()> {
@@ -234,177 +154,59 @@ pub fn run(a: CheckArgs) -> CliResult<()> {
             )));
         }
     }
-    let preset = match &a.synthetic {
-        Some(name) => Some(FaultPreset::from_name(name).ok_or_else(|| {
-            usage(format!(
-                "--synthetic {name}: unknown preset; allowed: {}",
-                FaultPreset::names()
-            ))
-        })?),
-        None => None,
-    };
-    let noise_flag = match &a.noise_floor {
-        Some(v) => Some(number("--noise-floor", v)?),
-        None => None,
-    };
-    if let Some(noise) = noise_flag
-        && !(noise.is_finite() && noise >= 0.0)
-    {
-        return Err(usage(format!(
-            "--noise-floor {noise}: must be finite and ≥ 0 ((m/s²)²/Hz)"
-        )));
-    }
+    let preset = a.synthetic.as_deref().map(check::preset).transpose()?;
+    let noise_floor_psd = maybe_number("--noise-floor", &a.noise_floor)?;
     let mut overrides = Vec::new();
     if let Some(v) = &a.speed_mps {
         overrides.push(format!("vehicle.speed_mps={v}"));
     }
     let loaded = super::load(&a.params, &overrides)?;
-    let healthy = loaded.build(None);
-    let spectra = &loaded.params.monitoring;
-    // The comparison the monitor runs (model band, noise floor of node.pipeline), with the
-    // noise floor of --noise-floor when given.
-    let mut comparison = loaded.comparison_config();
-    if let Some(noise) = noise_flag {
-        comparison.noise_floor_psd = noise;
-    }
-    let noise = comparison.noise_floor_psd;
-    let cmp_cfg = CheckConfig {
-        pad_valid_max_hz: loaded.params.track.pad.valid_max_hz,
-        comparison,
-        ..Default::default()
+    let record = match preset {
+        Some(preset) => RecordRequest::Synthetic(synthetic_request(&a, preset)?),
+        None => RecordRequest::File {
+            path: a.record.clone().expect("checked above"),
+            passage_s: a.passage_s.clone(),
+        },
     };
-
-    let (source, samples, fs, passage) = match preset {
-        Some(preset) => {
-            let spec = synthetic_spec(&a, healthy.speed_mps, noise)?;
-            let segment = spectra.welch.segment_len;
-            if spec.duration_s * spec.sample_rate_hz < segment as f64 {
-                return Err(usage(format!(
-                    "--duration-s {}: the passage interval holds {:.0} samples at {} Hz, fewer than one Welch segment \
-                     (monitoring.welch.segment_len = {segment}); need ≥ {:.3} s",
-                    spec.duration_s,
-                    spec.duration_s * spec.sample_rate_hz,
-                    spec.sample_rate_hz,
-                    segment as f64 / spec.sample_rate_hz
-                )));
-            }
-            let fault = preset_fault(&a, preset, &loaded)?;
-            let rec = simulation::synthesize(&healthy, &fault, &spec).map_err(lib_error)?;
-            let source = Source::Synthetic {
-                preset,
-                fault,
-                description: fault.describe(),
-                spec: spec.clone(),
-            };
-            (source, rec.samples, spec.sample_rate_hz, rec.passage)
-        }
-        None => {
-            let path = a.record.as_ref().expect("checked above");
-            let (t0, fs, samples) = read_record(path)?;
-            let record_s = samples.len() as f64 / fs;
-            let passage = match &a.passage_s {
-                Some(s) => parse_interval(s, record_s)?,
-                None => PassageInterval {
-                    start_s: 0.0,
-                    end_s: record_s,
-                },
-            };
-            let source = Source::Record {
-                file: path.display().to_string(),
-                samples: samples.len(),
-                start_time_s: t0,
-            };
-            (source, samples, fs, passage)
-        }
-    };
-    let record = PassageRecord {
-        samples: &samples,
-        sample_rate_hz: fs,
-        passage,
-        speed_mps: healthy.speed_mps,
-    };
-    let cmp =
-        simulation::compare_passage(&healthy, spectra, &record, &cmp_cfg).map_err(lib_error)?;
-
-    let identification = identify_passage(&loaded, &healthy, &cmp);
+    let outcome = check::run(
+        &loaded,
+        &CheckRequest {
+            record,
+            noise_floor_psd,
+        },
+    )?;
+    let cmp = &outcome.comparison;
     if let Some(path) = &a.plot {
-        plot_check(path, &cmp, &source)?;
+        plot_check(path, cmp, &outcome.source)?;
     }
     let stdout = std::io::stdout();
     let mut out = stdout.lock();
     if a.json {
-        let report = CheckReport {
-            schema: CHECK_SCHEMA,
-            source: &source,
-            predicted_generator: healthy.track.generator.is_some(),
-            verdict: cmp.report.severity,
-            comparison: &cmp,
-            identification: identification.as_ref().map_err(String::as_str),
-        };
-        serde_json::to_writer(&mut out, &report).map_err(super::runtime("JSON output"))?;
+        serde_json::to_writer(&mut out, &outcome.report())
+            .map_err(super::runtime("JSON output"))?;
         writeln!(out).map_err(super::runtime("stdout"))?;
     } else {
         for w in &cmp.warnings {
             eprintln!("warning: {w}");
         }
-        let generator = healthy.track.generator.is_some();
         write!(
             out,
             "{}",
-            table(&cmp, &source, generator, spectra, &identification)
+            table(
+                cmp,
+                &outcome.source,
+                outcome.predicted_generator,
+                &loaded.params.monitoring,
+                &outcome.identification
+            )
         )
         .map_err(super::runtime("stdout"))?;
     }
     Ok(())
 }
 
-/// The model-based identification of the checked passage (docs/model.md,
-/// "Identification"): a track-state grid around the configured model (which stands for the
-/// calibrated site), the passage's Welch estimate, one sensor.
-fn identify_passage(
-    loaded: &symtrack::config::LoadedParams,
-    healthy: &symtrack::predict::EngineInputs,
-    cmp: &Comparison,
-) -> Result<TrackStateFit, String> {
-    let welch = &loaded.params.monitoring.welch;
-    let generator = loaded
-        .build(Some(true))
-        .track
-        .generator
-        .unwrap_or(simulation::PAPER_GENERATOR);
-    let mut spec = GridSpec::new(cmp.sample_rate_hz, welch.segment_len, generator);
-    spec.window = welch.window;
-    spec.fmin_hz = spec.fmin_hz.max(loaded.comparison_config().model_fmin_hz);
-    spec.fmax_hz = loaded
-        .comparison_config()
-        .model_fmax_hz
-        .min(0.45 * cmp.sample_rate_hz);
-    spec.sensor_offsets_m = vec![healthy.sensor_offset_m];
-    spec.min_speed_mps = (0.8 * cmp.speed_mps).max(1.0);
-    let grid = TrackGrid::prepare(healthy, &spec).map_err(|e| e.to_string())?;
-    let spectra = grid.spectra_at(cmp.speed_mps).map_err(|e| e.to_string())?;
-    let cfg = IdentifyConfig::default();
-    let bins = MeasuredBins::select(
-        &grid,
-        &spectra,
-        &cmp.welch,
-        0,
-        cmp.noise_floor_psd,
-        cfg.min_snr,
-    )
-    .map_err(|e| e.to_string())?;
-    fit(
-        &grid,
-        &[PassageData {
-            spectra,
-            sensors: vec![bins],
-        }],
-        &cfg,
-    )
-    .map_err(|e| e.to_string())
-}
-
-fn synthetic_spec(a: &CheckArgs, speed_mps: f64, noise: f64) -> CliResult<PassageSpec> {
+/// The synthetic passage of the options (numbers parsed here, ranges checked by the job).
+fn synthetic_request(a: &CheckArgs, preset: FaultPreset) -> CliResult<SyntheticRequest> {
     let seed = a.seed.trim().parse::<u64>().map_err(|_| {
         usage(format!(
             "--seed {}: must be an integer in [0, {}]",
@@ -412,126 +214,25 @@ fn synthetic_spec(a: &CheckArgs, speed_mps: f64, noise: f64) -> CliResult<Passag
             u64::MAX
         ))
     })?;
-    let mut spec = PassageSpec {
-        seed,
-        noise_floor_psd: noise,
-        ..PassageSpec::new(speed_mps)
-    };
-    spec.sample_rate_hz = match &a.sample_rate_hz {
-        Some(v) => number("--sample-rate-hz", v)?,
-        None => DEFAULT_SAMPLE_RATE_HZ,
-    };
-    spec.duration_s = match &a.duration_s {
-        Some(v) => number("--duration-s", v)?,
-        None => DEFAULT_DURATION_S,
-    };
-    if let (Some(f), Some(amp)) = (&a.hum_hz, &a.hum_amplitude) {
-        spec.mains_hum = Some(MainsHum {
+    let sample_rate_hz = maybe_number("--sample-rate-hz", &a.sample_rate_hz)?;
+    let duration_s = maybe_number("--duration-s", &a.duration_s)?;
+    let mains_hum = match (&a.hum_hz, &a.hum_amplitude) {
+        (Some(f), Some(amp)) => Some(MainsHum {
             frequency_hz: number("--hum-hz", f)?,
             amplitude_mps2: number("--hum-amplitude", amp)?,
-        });
-    }
-    spec.validate().map_err(lib_error)?;
-    Ok(spec)
-}
-
-fn preset_fault(
-    a: &CheckArgs,
-    preset: FaultPreset,
-    loaded: &symtrack::config::LoadedParams,
-) -> CliResult<Fault> {
-    let configured_generator = loaded.build(Some(true)).track.generator;
-    let mut fault = preset.fault(configured_generator);
-    let only =
-        |flag: &str, presets: &str| usage(format!("{flag} only applies to --synthetic {presets}"));
-    match (&mut fault, &a.pad_factor) {
-        (Fault::PadStiffness { factor }, Some(v)) => *factor = number("--pad-factor", v)?,
-        (_, Some(_)) => return Err(only("--pad-factor", "pad-softening or pad-hardening")),
-        _ => {}
-    }
-    match &mut fault {
-        Fault::LooseSensor(SensorMount {
-            natural_hz,
-            damping_ratio,
-        }) => {
-            if let Some(v) = &a.mount_hz {
-                *natural_hz = number("--mount-hz", v)?;
-            }
-            if let Some(v) = &a.mount_damping {
-                *damping_ratio = number("--mount-damping", v)?;
-            }
-        }
-        _ if a.mount_hz.is_some() => return Err(only("--mount-hz", "loose-sensor")),
-        _ if a.mount_damping.is_some() => return Err(only("--mount-damping", "loose-sensor")),
-        _ => {}
-    }
-    Ok(fault)
-}
-
-fn parse_interval(s: &str, record_s: f64) -> CliResult<PassageInterval> {
-    let bad = |why: String| usage(format!("--passage-s {s}: {why}"));
-    let (a, b) = s
-        .split_once(':')
-        .ok_or_else(|| bad("expected START:END in s".into()))?;
-    let start: f64 = a
-        .trim()
-        .parse()
-        .map_err(|_| bad("START is not a number".into()))?;
-    let end: f64 = b
-        .trim()
-        .parse()
-        .map_err(|_| bad("END is not a number".into()))?;
-    if !(start.is_finite()
-        && end.is_finite()
-        && start >= 0.0
-        && end > start
-        && end <= record_s * (1.0 + 1e-9))
-    {
-        return Err(bad(format!(
-            "need 0 ≤ START < END ≤ {record_s} s (the record's length)"
-        )));
-    }
-    Ok(PassageInterval {
-        start_s: start,
-        end_s: end,
+        }),
+        _ => None,
+    };
+    Ok(SyntheticRequest {
+        preset,
+        seed,
+        duration_s,
+        sample_rate_hz,
+        mains_hum,
+        pad_factor: maybe_number("--pad-factor", &a.pad_factor)?,
+        mount_hz: maybe_number("--mount-hz", &a.mount_hz)?,
+        mount_damping: maybe_number("--mount-damping", &a.mount_damping)?,
     })
-}
-
-/// Reads `time_s,accel_mps2` rows; returns (first time, sample rate, samples).
-fn read_record(path: &Path) -> CliResult<(f64, f64, Vec<f64>)> {
-    let name = path.display();
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| usage(format!("--record {name}: cannot be read: {e}")))?;
-    let rows = symtrack::config::csv::two_columns(
-        &text,
-        &format!("--record {name}"),
-        "two finite numbers time_s,accel_mps2",
-    )
-    .map_err(|e| usage(e.to_string()))?;
-    let (t, x): (Vec<f64>, Vec<f64>) = rows.iter().map(|r| (r.values[0], r.values[1])).unzip();
-    if t.len() < 2 {
-        return Err(usage(format!(
-            "--record {name}: needs at least 2 samples, found {}",
-            t.len()
-        )));
-    }
-    let n = t.len();
-    let dt = (t[n - 1] - t[0]) / (n - 1) as f64;
-    if !(dt.is_finite() && dt > 0.0) {
-        return Err(usage(format!("--record {name}: time_s must increase")));
-    }
-    // Uniform sampling: every step within 1 % of the mean step.
-    if let Some(k) = t
-        .windows(2)
-        .position(|w| ((w[1] - w[0]) / dt - 1.0).abs() > 0.01)
-    {
-        return Err(usage(format!(
-            "--record {name}: non-uniform sampling at sample {}: step {} s vs mean {dt} s (1 % allowed); resample first",
-            k + 1,
-            t[k + 1] - t[k]
-        )));
-    }
-    Ok((t[0], 1.0 / dt, x))
 }
 
 fn flag_name(flag: DeviationFlag) -> &'static str {

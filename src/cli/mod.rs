@@ -23,7 +23,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use symtrack::config::{self, ConfigError, LoadedParams};
-use symtrack::model::modes::natural_frequencies;
+use symtrack::jobs::{self, JobError};
 use symtrack::predict::{Prediction, RESPONSES};
 
 #[derive(Parser, Debug)]
@@ -227,6 +227,17 @@ pub enum CliError {
 impl From<ConfigError> for CliError {
     fn from(e: ConfigError) -> Self {
         CliError::Config(e)
+    }
+}
+
+impl From<JobError> for CliError {
+    /// Parameter errors keep their prefix; other bad input exits 2, failures 1.
+    fn from(e: JobError) -> Self {
+        match e {
+            JobError::Config(c) => CliError::Config(c),
+            e if e.is_input() => CliError::Usage(e.to_string()),
+            e => CliError::Runtime(e.to_string()),
+        }
     }
 }
 
@@ -557,25 +568,11 @@ fn cmd_modes(a: ModesArgs) -> CliResult<()> {
     if let Some(g) = a.generator {
         o.push(format!("track.generator.enabled={}", g == OnOff::On));
     }
-    let loaded = load(&a.params, &o)?;
-    let inputs = loaded.build(None);
-    let r = natural_frequencies(&inputs.track, &inputs.modes)
-        .map_err(runtime("natural frequencies"))?;
+    let modes = jobs::modes::compute(&load(&a.params, &o)?)?;
     if a.json {
-        let v = serde_json::json!({
-            "schema": "symtrack.modes/1",
-            "generator": inputs.track.generator.is_some(),
-            "sleepers": inputs.track.sleeper.is_some(),
-            "constant_hz": r.constant_hz,
-            "frequency_dependent_hz": r.frequency_dependent_hz,
-            "iterations": r.iterations,
-            "uniform_mode_hz": r.uniform_mode_hz,
-            "uniform_mode_fixed_point_hz": r.uniform_mode_fixed_point_hz,
-            "pinned_pinned_hz": r.pinned_pinned_hz,
-        });
-        println!("{v}");
+        println!("{}", modes.document());
     } else {
-        print!("{}", tables::modes_table(&r, &inputs));
+        print!("{}", tables::modes_table(&modes.result, &modes.inputs));
     }
     Ok(())
 }

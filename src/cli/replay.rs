@@ -1,13 +1,14 @@
-//! `symtrack replay`: recorded bags through the monitoring pipeline ([`symtrack::monitor`]).
+//! `symtrack replay`: recorded bags through the monitoring pipeline ([`symtrack::jobs::replay`]);
+//! the new bag, the report files, plots, republishing and the printed summary.
 
 use super::plot::plot_panels;
 use super::{CliError, CliResult, ParamArgs};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
-use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
-use symtrack::bag::{BagCompression, BagReader, FileDamage, ReadOptions, Recorder, RecorderConfig};
-use symtrack::monitor::{Emitted, Monitor, PassageResult, Pipeline, output_cdr};
+use symtrack::bag::{BagCompression, BagReader, ReadOptions, Recorder, RecorderConfig};
+use symtrack::jobs::replay::{self, KeptMessage, ReplayEvent, ReplayOptions, ReplayOutcome};
+use symtrack::monitor::PassageResult;
 use symtrack::msgs::{AccelerationBlock, RosMessage};
 
 #[derive(Args, Debug)]
@@ -58,7 +59,7 @@ const MAX_RATE: f64 = 1e6;
 fn write_out_bag(
     path: &Path,
     compression: BagCompression,
-    msgs: Vec<(String, symtrack::msgs::TypeInfo, u64, u64, Vec<u8>)>,
+    msgs: Vec<KeptMessage>,
 ) -> Result<(), symtrack::bag::BagError> {
     let dir = path
         .parent()
@@ -86,12 +87,6 @@ fn write_out_bag(
     Ok(())
 }
 
-/// Totals printed at the end.
-struct Counts {
-    messages: u64,
-    other: u64,
-}
-
 pub fn run(a: ReplayArgs) -> CliResult<()> {
     // The bounds keep every republishing delay (log-time span / rate, at most 2^64 ns / 1e-3)
     // a representable Duration: `--rate 1e-300` would overflow it.
@@ -102,19 +97,13 @@ pub fn run(a: ReplayArgs) -> CliResult<()> {
             "--rate {r}: must be > 0, in [{MIN_RATE}, {MAX_RATE}] (1 = recorded speed)"
         )));
     }
-    if let Some(t) = a.tick_s
-        && !(t.is_finite() && t > 0.0)
-    {
-        return Err(CliError::Usage(format!("--tick-s {t}: must be > 0 s")));
-    }
-    for p in &a.inputs {
-        if !p.exists() {
-            return Err(CliError::Usage(format!(
-                "replay: {} does not exist",
-                p.display()
-            )));
-        }
-    }
+    let opts = ReplayOptions {
+        sensors: a.sensors.clone(),
+        tick_s: a.tick_s,
+        no_crc: a.no_crc,
+        keep_messages: a.out.is_some() || a.rate.is_some(),
+    };
+    replay::validate(&a.inputs, &opts)?;
     let loaded = super::load(&a.params, &[])?;
     // The chunk compression of `--out` (validated with the parameter file).
     let compression: BagCompression = loaded
@@ -124,160 +113,52 @@ pub fn run(a: ReplayArgs) -> CliResult<()> {
         .compression
         .parse()
         .map_err(|e: String| CliError::Usage(format!("node.recording.compression: {e}")))?;
-    let read_opts = ReadOptions {
-        no_crc: a.no_crc,
-        ..Default::default()
-    };
-    let open =
-        || BagReader::open_with(&a.inputs, &read_opts).map_err(super::runtime("opening the bags"));
 
-    // Pass 1: message count (progress) and sensor ids.
-    let mut total = 0u64;
-    let mut found = BTreeSet::new();
-    for m in open()? {
-        let Ok(m) = m else { break };
-        total += 1;
-        if a.sensors.is_empty()
-            && m.type_name() == AccelerationBlock::TYPE_NAME
-            && let Ok(b) = m.decode::<AccelerationBlock>()
-            && !b.sensor_id.is_empty()
-        {
-            found.insert(b.sensor_id);
+    let mut bar = None;
+    let mut outcome = replay::run(&a.inputs, &loaded, &opts, &mut |event| match event {
+        ReplayEvent::Warning(w) => eprintln!("warning: {w}"),
+        ReplayEvent::Started { messages } => {
+            let b = ProgressBar::new(messages);
+            b.set_style(
+                ProgressStyle::with_template(
+                    "{bar:40} {pos}/{len} messages {elapsed_precise} ETA {eta}",
+                )
+                .unwrap_or_else(|_| ProgressStyle::default_bar()),
+            );
+            bar = Some(b);
         }
-    }
-    // Sensors: --sensor, else those of the parameter file, else every block sensor in the bags;
-    // Imu sensors of the parameter file are always added.
-    let node_cfg = &loaded.params.node;
-    let mut sensors: Vec<String> = if !a.sensors.is_empty() {
-        a.sensors.clone()
-    } else if !node_cfg.sensors.is_empty() {
-        node_cfg.sensors.clone()
-    } else {
-        found.into_iter().collect()
-    };
-    for id in node_cfg.imu.keys() {
-        if !sensors.contains(id) {
-            sensors.push(id.clone());
-        }
-    }
-    if sensors.is_empty() {
-        let damaged = open()?.damage().to_vec();
-        return Err(CliError::Runtime(format!(
-            "replay: no AccelerationBlock messages in the bags and no sensors in node.sensors / node.imu{}",
-            damaged
-                .iter()
-                .map(|d| format!("; {} is damaged: {}", d.path.display(), d.error))
-                .collect::<String>()
-        )));
-    }
-    let spectra = loaded.params.monitoring.clone();
-    let node = loaded.params.node.clone();
-    let cfg = loaded.monitor_config(sensors);
-    // Which prediction each sensor is judged with: fixed wayside sensors (wayside.sensors)
-    // get the pass-by prediction, the others the vehicle-frame one; say so for the latter.
-    for w in loaded.frame_warnings(&cfg.sensors) {
-        eprintln!("warning: {w}");
-    }
-    let monitor = Monitor::new(loaded.track_model(), spectra, cfg).map_err(monitor_error)?;
-    let tick_s = a.tick_s.unwrap_or(node.pipeline.tick_s);
-    let mut pipeline =
-        Pipeline::new(monitor, tick_s, &node.imu_sensors()).map_err(monitor_error)?;
-
-    let bar = ProgressBar::new(total);
-    bar.set_style(
-        ProgressStyle::with_template("{bar:40} {pos}/{len} messages {elapsed_precise} ETA {eta}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
-    let mut written: Vec<(String, symtrack::msgs::TypeInfo, u64, u64, Vec<u8>)> = Vec::new();
-    let keep = a.out.is_some() || a.rate.is_some();
-    let topics = &node.topics;
-    // A bag recorded by the node already holds derived topics: --out and --rate carry the
-    // replay's own outputs instead of the recorded ones (identical up to the last input).
-    let derived_topics: BTreeSet<&str> = [
-        topics.predicted_bands.as_str(),
-        topics.measured_bands.as_str(),
-        topics.spectrum_deviation.as_str(),
-        topics.diagnostics.as_str(),
-    ]
-    .into();
-    let emit = |outs: Vec<Emitted>, written: &mut Vec<_>| {
-        if keep {
-            for e in outs {
-                let (info, data) = output_cdr(&e.output);
-                written.push((
-                    topics.of(&e.output).to_string(),
-                    info,
-                    e.log_time_ns,
-                    e.log_time_ns,
-                    data,
-                ));
+        ReplayEvent::Message => {
+            if let Some(b) = &bar {
+                b.inc(1);
             }
         }
-    };
-    let mut counts = Counts {
-        messages: 0,
-        other: 0,
-    };
-    let mut read_error = None;
-    let reader = open()?;
-    let damage: Vec<FileDamage> = reader.damage().to_vec();
-    let unverified = reader.unverified();
-    for m in reader {
-        let m = match m {
-            Ok(m) => m,
-            Err(e) => {
-                read_error = Some(e.to_string());
-                break;
-            }
-        };
-        bar.inc(1);
-        counts.messages += 1;
-        let (_, outs) = pipeline.message(m.topic(), m.type_name(), &m.data, m.log_time_ns);
-        if keep && !derived_topics.contains(m.topic()) {
-            written.push((
-                m.topic().to_string(),
-                m.channel.type_info(),
-                m.log_time_ns,
-                m.publish_time_ns,
-                m.data.clone(),
-            ));
-        }
-        emit(outs, &mut written);
+    })?;
+    if let Some(b) = bar {
+        b.finish_and_clear();
     }
-    counts.other = pipeline.other_messages();
-    let outs = pipeline.finish(0);
-    emit(outs, &mut written);
-    let monitor = pipeline.monitor();
-    bar.finish_and_clear();
 
     let republished = match a.rate {
-        Some(rate) => Some(republish_all(&a, &written, rate)?),
+        Some(rate) => Some(republish_all(&a, &outcome.messages, rate)?),
         None => None,
     };
     if let Some(out) = &a.out {
         if out.exists() {
             std::fs::remove_file(out).map_err(super::runtime("replacing --out"))?;
         }
+        let mut written = std::mem::take(&mut outcome.messages);
         written.sort_by_key(|w| w.2);
         write_out_bag(out, compression, written).map_err(super::runtime("writing --out"))?;
     }
+    let monitor = outcome.monitor();
     let results = monitor.results();
     if let Some(path) = &a.report {
-        let inputs: Vec<String> = a.inputs.iter().map(|p| p.display().to_string()).collect();
-        let doc = serde_json::json!({
-            "schema": "symtrack.replay/1",
-            "inputs": inputs,
-            "config": monitor.config(),
-            "summary": monitor.summary(),
-            "passages": results,
-            "damage": damage_json(&damage),
-        });
-        let text = serde_json::to_string_pretty(&doc).map_err(super::runtime("report"))?;
+        let text =
+            serde_json::to_string_pretty(&outcome.report()).map_err(super::runtime("report"))?;
         std::fs::write(path, text + "\n").map_err(super::runtime("writing --report"))?;
     }
     if let Some(path) = &a.html {
-        let inputs: Vec<String> = a.inputs.iter().map(|p| p.display().to_string()).collect();
-        super::report_html::write(path, &inputs, monitor, &damage).map_err(CliError::Runtime)?;
+        super::report_html::write(path, &outcome.input_names(), monitor, &outcome.damage)
+            .map_err(CliError::Runtime)?;
     }
     if let Some(dir) = &a.plot {
         std::fs::create_dir_all(dir).map_err(super::runtime("creating --plot directory"))?;
@@ -285,8 +166,10 @@ pub fn run(a: ReplayArgs) -> CliResult<()> {
             plot_passage(dir, r).map_err(|e| CliError::Runtime(format!("plot: {e}")))?;
         }
     }
-    print_summary(&monitor, &counts, &damage, read_error.as_deref());
-    warn_damage(&monitor, &damage, unverified, a.no_crc);
+    print_summary(&outcome);
+    for w in outcome.damage_warnings() {
+        eprintln!("warning: {w}");
+    }
     if let Some(line) = republished {
         println!("{line}");
     }
@@ -319,71 +202,9 @@ fn plot_passage(dir: &Path, r: &PassageResult) -> Result<(), String> {
     Ok(())
 }
 
-/// Each damaged part as JSON for `--report`.
-fn damage_json(damage: &[FileDamage]) -> serde_json::Value {
-    damage
-        .iter()
-        .flat_map(|d| {
-            d.parts.iter().map(|p| {
-                serde_json::json!({
-                    "file": d.path.display().to_string(),
-                    "offset": p.offset,
-                    "length": p.length,
-                    "what": p.what,
-                    "messages_lost": p.lost.at_least,
-                    "messages_lost_exact": p.lost.exact,
-                    "log_time_ns": p.log_time_ns,
-                })
-            })
-        })
-        .collect()
-}
-
-/// One counted warning on stderr for damaged input, naming the passages evaluated after the
-/// first lost message (their verdicts may differ from the undamaged bag's: lost blocks, lost
-/// track state), and for data read without CRC check.
-fn warn_damage(m: &Monitor, damage: &[FileDamage], unverified: (u64, u64), no_crc: bool) {
-    let parts: usize = damage.iter().map(|d| d.parts.len()).sum();
-    if parts > 0 {
-        let lost: symtrack::bag::MessagesLost = damage.iter().map(|d| d.messages_lost()).sum();
-        let first_lost = damage
-            .iter()
-            .filter_map(|d| d.first_lost_log_time_ns())
-            .min();
-        let after: Vec<&str> = m
-            .results()
-            .iter()
-            .filter(|r| first_lost.is_some_and(|t| (t as i128) <= r.end_ns as i128))
-            .map(|r| r.passage_id.as_str())
-            .collect();
-        let s = |n: usize| if n == 1 { "" } else { "s" };
-        eprintln!(
-            "warning: damaged input: {parts} damaged part{} in {} file{} skipped or repaired, {lost}{}",
-            s(parts),
-            damage.len(),
-            s(damage.len()),
-            if after.is_empty() {
-                String::new()
-            } else {
-                format!(
-                    "; {} passages evaluated after lost data (verdicts may differ): {}",
-                    after.len(),
-                    after.join(", ")
-                )
-            }
-        );
-    }
-    if unverified.1 > 0 && (no_crc || parts > 0) {
-        eprintln!(
-            "warning: {} messages in {} blocks read without a CRC check{}",
-            unverified.1,
-            unverified.0,
-            if no_crc { " (--no-crc)" } else { "" }
-        );
-    }
-}
-
-fn print_summary(m: &Monitor, c: &Counts, damage: &[FileDamage], read_error: Option<&str>) {
+fn print_summary(outcome: &ReplayOutcome) {
+    let m = outcome.monitor();
+    let c = &outcome.counts;
     let s = m.summary();
     println!(
         "replayed {} messages ({} of other types), {} acceleration blocks accepted, sensors: {}",
@@ -392,7 +213,7 @@ fn print_summary(m: &Monitor, c: &Counts, damage: &[FileDamage], read_error: Opt
         s.blocks,
         m.config().sensors.join(", ")
     );
-    for d in damage {
+    for d in &outcome.damage {
         println!(
             "damaged input: {}: {} messages read, {}",
             d.path.display(),
@@ -403,7 +224,7 @@ fn print_summary(m: &Monitor, c: &Counts, damage: &[FileDamage], read_error: Opt
             println!("damaged input: {}: {p}", d.path.display());
         }
     }
-    if let Some(e) = read_error {
+    if let Some(e) = &outcome.read_error {
         println!("read stopped early: {e}");
     }
     println!(
@@ -466,11 +287,7 @@ fn print_summary(m: &Monitor, c: &Counts, damage: &[FileDamage], read_error: Opt
 /// `--rate`: the original messages (with their recorded QoS) and the derived topics, in
 /// log-time order, to ROS 2.
 #[cfg(feature = "node")]
-fn republish_all(
-    a: &ReplayArgs,
-    written: &[(String, symtrack::msgs::TypeInfo, u64, u64, Vec<u8>)],
-    rate: f64,
-) -> CliResult<String> {
+fn republish_all(a: &ReplayArgs, written: &[KeptMessage], rate: f64) -> CliResult<String> {
     use symtrack::node::republish::{Outgoing, republish};
     if !(a.discovery_wait_s.is_finite() && (0.0..=600.0).contains(&a.discovery_wait_s)) {
         return Err(CliError::Usage(format!(
@@ -525,17 +342,8 @@ fn republish_all(
 
 /// Without the DDS stack there is nothing to republish to.
 #[cfg(not(feature = "node"))]
-fn republish_all(
-    _a: &ReplayArgs,
-    _written: &[(String, symtrack::msgs::TypeInfo, u64, u64, Vec<u8>)],
-    _rate: f64,
-) -> CliResult<String> {
+fn republish_all(_a: &ReplayArgs, _written: &[KeptMessage], _rate: f64) -> CliResult<String> {
     Err(CliError::Usage(
         "replay --rate: this symtrack was built without the `node` feature (no DDS)".into(),
     ))
-}
-
-/// A monitor that cannot be built from the parameter file is a usage error (exit 2).
-fn monitor_error(e: symtrack::monitor::MonitorError) -> CliError {
-    CliError::Usage(format!("replay: {e}"))
 }

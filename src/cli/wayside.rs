@@ -6,7 +6,7 @@ use super::{CliError, CliResult, ParamArgs, load, runtime};
 use std::fmt::Write as _;
 use std::io::Write;
 use std::path::Path;
-use symtrack::predict::wayside::{self, PreparedSensor, PreparedTrain, WaysidePrediction};
+use symtrack::predict::wayside::WaysidePrediction;
 
 /// Output options of the wayside prediction.
 pub(crate) struct Outputs<'a> {
@@ -18,30 +18,7 @@ pub(crate) struct Outputs<'a> {
 /// Runs the pass-by prediction of sensor `id` with the parameter file and `overrides`, for
 /// the train of the `consist:` section (one car by default).
 pub(crate) fn run(p: &ParamArgs, overrides: &[String], id: &str, out: Outputs) -> CliResult<()> {
-    let loaded = load(p, overrides)?;
-    let w = &loaded.params.wayside;
-    let Some(sensor) = w.sensor(id) else {
-        let known: Vec<&str> = w.sensors.keys().map(String::as_str).collect();
-        return Err(CliError::Usage(format!(
-            "--wayside {id}: no such sensor in wayside.sensors (configured: {})",
-            if known.is_empty() {
-                "none".to_string()
-            } else {
-                known.join(", ")
-            }
-        )));
-    };
-    let settings = loaded
-        .wayside_settings(id)
-        .ok_or_else(|| CliError::Usage(format!("--wayside {id}: not configured")))?;
-    let inputs = loaded.build(None);
-    let grid = loaded.frequency_grid();
-    let consist = loaded.consist().map_err(CliError::Config)?;
-    let pt = PreparedTrain::new(&inputs, &consist, &grid).map_err(runtime("prediction failed"))?;
-    let ps = PreparedSensor::new(&inputs.track, &sensor, &grid, &w.sensor_settings())
-        .map_err(runtime("sensor preparation failed"))?;
-    let pred = wayside::predict_train(&pt, &ps, &inputs, inputs.speed_mps, &settings)
-        .map_err(runtime("wayside prediction failed"))?;
+    let pred = symtrack::jobs::wayside::predict(&load(p, overrides)?, id)?;
     for warning in &pred.warnings {
         eprintln!("warning: {warning}");
     }
