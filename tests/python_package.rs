@@ -1,9 +1,13 @@
 //! The Python package (python/, installed into the test virtualenv by scripts/test): its
-//! `predict` equals `symtrack predict --json` bit for bit (file and dict parameters, with
-//! overrides), bad input raises `SymtrackError` with one line, and `read_bag` decodes every
-//! message of a replayed bag exactly as the Python `mcap` + `mcap-ros2-support` reader does
-//! (an independent decoder). Plumbing evidence: the package must not change a number. The
-//! checks are in tests/python/check_package.py. Needs `SYMTRACK_PYTHON` (scripts/test).
+//! `predict`, `modes`, `wayside`, `check` (synthetic and CSV record) and `replay` (an intact
+//! and a cut-short bag) equal `symtrack predict --json`, `modes --json`, `predict --wayside
+//! --json`, `check --json` and `replay --report` bit for bit (same keys; every float compared
+//! by its bits after the JSON round trip, no tolerance: the package must not change a
+//! number), `replay`'s warnings are the CLI's warning lines, bad input raises `SymtrackError`
+//! with the CLI's one line, and `read_bag` decodes every message of a replayed bag exactly as
+//! the Python `mcap` + `mcap-ros2-support` reader does (an independent decoder). Plumbing
+//! evidence except `read_bag` (independent decoder). The checks are in
+//! tests/python/check_package.py. Needs `SYMTRACK_PYTHON` (scripts/test).
 
 #[path = "bag_common.rs"]
 mod bag_common;

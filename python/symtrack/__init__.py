@@ -22,7 +22,16 @@ import numpy as np
 from . import _symtrack
 
 __version__ = _symtrack.__version__
-__all__ = ["SymtrackError", "SymtrackWarning", "predict", "read_bag"]
+__all__ = [
+    "SymtrackError",
+    "SymtrackWarning",
+    "predict",
+    "modes",
+    "wayside",
+    "check",
+    "replay",
+    "read_bag",
+]
 
 
 class SymtrackError(ValueError):
@@ -30,7 +39,8 @@ class SymtrackError(ValueError):
 
 
 class SymtrackWarning(UserWarning):
-    """Something was skipped and reported: damaged bag parts, messages of unknown types."""
+    """Something was skipped or is worth knowing, as the command line warns: damaged bag
+    parts, messages of unknown types, sensors judged in the vehicle frame."""
 
 
 def _override(key, value):
@@ -82,10 +92,22 @@ def _arrays(v):
 def _call(fn, *args, **kwargs):
     try:
         return json.loads(fn(*args, **kwargs))
-    except ValueError as e:
+    except (ValueError, TypeError, OverflowError) as e:
+        # ValueError: the library's one-line message; TypeError / OverflowError: an argument
+        # of the wrong type or range for the compiled module (e.g. a string for a number).
         if isinstance(e, json.JSONDecodeError):
             raise
         raise SymtrackError(str(e)) from None
+
+
+def _param_kwargs(params, set, base_dir):
+    path, text, overrides = _params(params, set)
+    return dict(
+        path=path,
+        text=text,
+        base_dir=None if base_dir is None else os.fspath(base_dir),
+        overrides=overrides,
+    )
 
 
 def predict(params="config/paper.yaml", set=None, base_dir=None):
@@ -97,16 +119,119 @@ def predict(params="config/paper.yaml", set=None, base_dir=None):
     base_dir: where relative table paths of a dict's parameters resolve (default: the
         working directory).
     """
-    path, text, overrides = _params(params, set)
+    return _arrays(_call(_symtrack.predict_json, **_param_kwargs(params, set, base_dir)))
+
+
+def modes(params="config/paper.yaml", set=None, base_dir=None):
+    """The natural frequencies of a finite rail, constant vs frequency-dependent pad
+    stiffness (Hz), as ``symtrack modes --json`` (schema symtrack.modes/1). Arguments as
+    :func:`predict`; the generator as configured (``set={"track.generator.enabled": True}``)."""
+    return _arrays(_call(_symtrack.modes_json, **_param_kwargs(params, set, base_dir)))
+
+
+def wayside(params, sensor, set=None, base_dir=None):
+    """The pass-by prediction of the fixed rail sensor ``sensor`` (a key of
+    wayside.sensors) for the train of the consist: section, as ``symtrack predict --wayside
+    SENSOR --json`` (schema symtrack.wayside/1). The prediction's ``warnings`` are in the
+    result."""
     return _arrays(
-        _call(
-            _symtrack.predict_json,
-            path=path,
-            text=text,
-            base_dir=None if base_dir is None else os.fspath(base_dir),
-            overrides=overrides,
-        )
+        _call(_symtrack.wayside_json, str(sensor), **_param_kwargs(params, set, base_dir))
     )
+
+
+def _seed(seed):
+    if isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or not 0 <= seed < 2**64:
+        raise SymtrackError(f"--seed {seed}: must be an integer in [0, {2**64 - 1}]")
+    return int(seed)
+
+
+def check(
+    params="config/paper.yaml",
+    synthetic=None,
+    record=None,
+    passage_s=None,
+    speed_mps=None,
+    seed=1,
+    duration_s=None,
+    sample_rate_hz=None,
+    noise_floor=None,
+    hum_hz=None,
+    hum_amplitude=None,
+    pad_factor=None,
+    mount_hz=None,
+    mount_damping=None,
+    set=None,
+    base_dir=None,
+):
+    """One wayside passage compared band by band with the healthy configured model, as
+    ``symtrack check --json`` (schema symtrack.check/1); the keywords are the command line's
+    options.
+
+    synthetic: a fault preset (``"healthy"``, ``"pad-softening"``, …) to synthesise the
+        passage with (seed, duration_s, sample_rate_hz, hum_hz + hum_amplitude, pad_factor,
+        mount_hz, mount_damping); or
+    record: a CSV file of ``time_s,accel_mps2`` rows, with passage_s = (start, end) in s
+        from the first sample (default: the whole record).
+    speed_mps: vehicle speed (m/s), as ``--set vehicle.speed_mps=…``.
+    noise_floor: sensor noise floor, (m/s²)²/Hz.
+    Deviations are a result (``verdict``), not an error.
+    """
+    if (synthetic is None) == (record is None):
+        raise SymtrackError(
+            "check: give synthetic=PRESET or record=FILE.csv (one of them)"
+        )
+    if (hum_hz is None) != (hum_amplitude is None):
+        raise SymtrackError("check: hum_hz and hum_amplitude go together")
+    overrides = _params(params, set)[2]
+    if speed_mps is not None:
+        overrides.append(_override("vehicle.speed_mps", speed_mps))
+    kwargs = _param_kwargs(params, overrides, base_dir)
+    if passage_s is not None and not isinstance(passage_s, str):
+        start, end = passage_s
+        passage_s = f"{float(start)!r}:{float(end)!r}"
+    doc = _call(
+        _symtrack.check_json,
+        synthetic=synthetic,
+        record=None if record is None else os.fspath(record),
+        passage_s=passage_s,
+        seed=_seed(seed),
+        duration_s=duration_s,
+        sample_rate_hz=sample_rate_hz,
+        noise_floor=noise_floor,
+        hum=None if hum_hz is None else (hum_hz, hum_amplitude),
+        pad_factor=pad_factor,
+        mount_hz=mount_hz,
+        mount_damping=mount_damping,
+        **kwargs,
+    )
+    return _arrays(doc)
+
+
+def replay(bags, params="config/paper.yaml", set=None, base_dir=None, sensors=None, tick_s=None, no_crc=False):
+    """Recorded MCAP bags (a file, a folder of .mcap files, or a list of them; merged in
+    log-time order) through the monitoring pipeline, as ``symtrack replay --report``
+    (schema symtrack.replay/1): ``passages`` (one result per evaluated passage),
+    ``summary``, ``config`` and ``damage``. The command line's warnings (damaged input,
+    sensors judged in the vehicle frame) are issued as :class:`SymtrackWarning`.
+
+    sensors: sensor ids to accept (default: node.sensors, else every sensor in the bags).
+    tick_s: diagnostics period, s of log time (default node.pipeline.tick_s).
+    no_crc: read chunks whose CRC does not match instead of skipping them.
+    """
+    if isinstance(bags, (str, os.PathLike)):
+        bags = [bags]
+    sensors = [] if sensors is None else ([sensors] if isinstance(sensors, str) else list(sensors))
+    doc = _call(
+        _symtrack.replay_json,
+        [os.fspath(b) for b in bags],
+        sensors=sensors,
+        tick_s=tick_s,
+        no_crc=bool(no_crc),
+        **_param_kwargs(params, set, base_dir),
+    )
+    for w in doc["warnings"]:
+        warnings.warn(w, SymtrackWarning, stacklevel=2)
+    return _arrays(doc["report"])
 
 
 def read_bag(paths, topics=None):

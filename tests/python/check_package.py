@@ -48,7 +48,7 @@ def same(py, ref, at):
             failures.append(f"{at}: array differs from the CLI's JSON")
     elif isinstance(ref, list):
         if isinstance(py, np.ndarray):  # a rectangular list of number lists
-            same([list(r) for r in py], ref, at) if py.ndim == 2 else failures.append(f"{at}: ndim {py.ndim}")
+            same(list(py), ref, at) if py.ndim == 2 else failures.append(f"{at}: ndim {py.ndim}")
             return
         if not isinstance(py, list) or len(py) != len(ref):
             failures.append(f"{at}: list of {len(ref)} expected")
@@ -141,7 +141,87 @@ only = symtrack.read_bag(out, topics=sorted(derived)[0])
 if not only or any(m["topic"] != sorted(derived)[0] for m in only):
     failures.append("read_bag(topics=...) did not filter")
 
+
+def cli_full(*args):
+    """(stdout, the `warning: ` lines of stderr without the prefix) of a successful run."""
+    r = subprocess.run([exe, *args], capture_output=True, text=True, cwd=repo)
+    if r.returncode != 0:
+        raise SystemExit(f"symtrack {' '.join(args)} failed: {r.stderr.strip()}")
+    return r.stdout, [l[len("warning: "):] for l in r.stderr.splitlines() if l.startswith("warning: ")]
+
+
+def expect_error(what, fn, needle):
+    """fn() raises SymtrackError with one line containing needle."""
+    try:
+        fn()
+        failures.append(f"{what}: accepted")
+    except symtrack.SymtrackError as e:
+        if needle not in str(e) or "\n" in str(e):
+            failures.append(f"{what}: message {str(e)!r} lacks {needle!r} or is not one line")
+
+
+# 5. modes() = `modes --json`, with an override as --generator does it.
+same(symtrack.modes(paper), json.loads(cli("modes", "--params", str(paper), "--json")), "modes")
+same(symtrack.modes(paper, set={"track.generator.enabled": False}),
+     json.loads(cli("modes", "--params", str(paper), "--generator", "off", "--json")), "modes(off)")
+
+# 6. wayside() = `predict --wayside SENSOR --json` (the site file's mid-span sensor, a coarse grid).
+site = repo / "config" / "site.yaml"
+fast = {"analysis.fmin_hz": 5, "analysis.points": 600, "analysis.spacing": "log"}
+fast_args = [a for k, v in fast.items() for a in ("--set", f"{k}={v}")]
+same(symtrack.wayside(site, "rail_z_1", set=fast),
+     json.loads(cli("predict", "--params", str(site), *fast_args, "--wayside", "rail_z_1", "--json")),
+     "wayside")
+expect_error("wayside(unknown sensor)", lambda: symtrack.wayside(site, "nope", set=fast),
+             "--wayside nope: no such sensor in wayside.sensors (configured: ")
+
+# 7. check() = `check --json`: a synthetic fault passage, and a CSV record with an interval.
+same(symtrack.check(paper, synthetic="pad-softening", seed=3, speed_mps=20, pad_factor=0.5),
+     json.loads(cli("check", "--params", str(paper), "--synthetic", "pad-softening", "--seed", "3",
+                    "--speed-mps", "20", "--pad-factor", "0.5", "--json")),
+     "check(synthetic)")
+record = work / "record.csv"
+rng = np.random.default_rng(7)
+fs = 2048.0
+with open(record, "w") as f:
+    f.write("time_s,accel_mps2\n")
+    for i, x in enumerate(rng.normal(0.0, 0.5, int(12 * fs))):
+        f.write(f"{i / fs!r},{float(x)!r}\n")
+same(symtrack.check(paper, record=record, passage_s=(1, 11)),
+     json.loads(cli("check", "--params", str(paper), "--record", str(record), "--passage-s", "1.0:11.0",
+                    "--json")),
+     "check(record)")
+expect_error("check(unknown preset)", lambda: symtrack.check(paper, synthetic="pad-soft"),
+             "--synthetic pad-soft: unknown preset; allowed: healthy")
+expect_error("check(short)", lambda: symtrack.check(paper, synthetic="healthy", duration_s=0.5),
+             "--duration-s 0.5: the passage interval holds 2560 samples")
+expect_error("check(pad factor)", lambda: symtrack.check(paper, synthetic="healthy", pad_factor=0.5),
+             "--pad-factor only applies to --synthetic pad-softening or pad-hardening")
+expect_error("check(seed)", lambda: symtrack.check(paper, synthetic="healthy", seed=-3),
+             "--seed -3: must be an integer")
+expect_error("check(passage)", lambda: symtrack.check(paper, record=record, passage_s=(5, 99)),
+             "--passage-s 5.0:99.0: need 0 ≤ START < END ≤ 12")
+
+# 8. replay() = `replay --report`, and its warnings = the CLI's warning lines; a bag cut short
+#    gives the damage warnings as SymtrackWarning and the same report.
+demo = repo / "bags" / "demo.mcap"
+cut = work / "cut.mcap"
+cut.write_bytes(demo.read_bytes()[: demo.stat().st_size * 6 // 10])
+for name, bag in (("replay", demo), ("replay(cut)", cut)):
+    report = work / f"{name}.json"
+    _, cli_warnings = cli_full("replay", str(bag), "--params", str(paper), "--report", str(report))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        py = symtrack.replay(bag, paper)
+    same(py, json.loads(report.read_text()), name)
+    got = [str(w.message) for w in caught if issubclass(w.category, symtrack.SymtrackWarning)]
+    if got != cli_warnings:
+        failures.append(f"{name}: warnings {got} != the CLI's {cli_warnings}")
+    if name == "replay(cut)" and not any("damaged input" in w for w in got):
+        failures.append(f"{name}: no damage warning among {got}")
+expect_error("replay(missing)", lambda: symtrack.replay(work / "missing.mcap", paper), "does not exist")
+
 if failures:
     print("\n".join(failures))
     sys.exit(1)
-print(f"ok: predict x2, errors, read_bag {len(ours)} messages on {len(topics)} topics")
+print(f"ok: predict x2, modes x2, wayside, check x2, replay x2, errors, read_bag {len(ours)} messages on {len(topics)} topics")
