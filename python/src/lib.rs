@@ -25,23 +25,32 @@ fn value_error(e: impl std::fmt::Display) -> PyErr {
     PyValueError::new_err(e.to_string())
 }
 
-/// Loads and validates the parameters: exactly one of `path` and `text`; relative table
-/// paths in `text` resolve against `base_dir` (default: the working directory).
-fn load(
-    path: Option<PathBuf>,
-    text: Option<String>,
-    base_dir: Option<PathBuf>,
-    overrides: &[String],
-) -> PyResult<LoadedParams> {
-    match (path, text) {
-        (Some(p), None) => config::load(&p, overrides).map_err(value_error),
-        (None, Some(t)) => {
-            let base = base_dir.unwrap_or_else(|| PathBuf::from("."));
-            config::load_str(&t, overrides, &base).map_err(value_error)
+/// The parameters of a request, as the Python half passes them: `(path, text, base_dir,
+/// overrides)` — exactly one of the file `path` and the YAML/JSON `text`; relative table
+/// paths in `text` resolve against `base_dir` (default: the working directory); `key=value`
+/// overrides as `--set` takes them.
+#[derive(FromPyObject)]
+struct Params(
+    Option<PathBuf>,
+    Option<String>,
+    Option<PathBuf>,
+    Vec<String>,
+);
+
+impl Params {
+    /// Loads and validates the parameters.
+    fn load(self) -> PyResult<LoadedParams> {
+        let Params(path, text, base_dir, overrides) = self;
+        match (path, text) {
+            (Some(p), None) => config::load(&p, &overrides).map_err(value_error),
+            (None, Some(t)) => {
+                let base = base_dir.unwrap_or_else(|| PathBuf::from("."));
+                config::load_str(&t, &overrides, &base).map_err(value_error)
+            }
+            _ => Err(PyValueError::new_err(
+                "parameters: give either a file path or the parameter text, not both",
+            )),
         }
-        _ => Err(PyValueError::new_err(
-            "parameters: give either a file path or the parameter text, not both",
-        )),
     }
 }
 
@@ -57,16 +66,9 @@ fn to_json<T: serde::Serialize>(v: &T) -> PyResult<String> {
 
 /// `predict --json`: the vehicle-frame prediction (schema `symtrack.predict/1`).
 #[pyfunction]
-#[pyo3(signature = (path=None, text=None, base_dir=None, overrides=Vec::new()))]
-fn predict_json(
-    py: Python<'_>,
-    path: Option<PathBuf>,
-    text: Option<String>,
-    base_dir: Option<PathBuf>,
-    overrides: Vec<String>,
-) -> PyResult<String> {
+fn predict_json(py: Python<'_>, params: Params) -> PyResult<String> {
     py.detach(|| {
-        let loaded = load(path, text, base_dir, &overrides)?;
+        let loaded = params.load()?;
         let pred = loaded.predict().map_err(value_error)?;
         to_json(&pred)
     })
@@ -74,16 +76,9 @@ fn predict_json(
 
 /// `modes --json`: the finite-rail natural frequencies (schema `symtrack.modes/1`).
 #[pyfunction]
-#[pyo3(signature = (path=None, text=None, base_dir=None, overrides=Vec::new()))]
-fn modes_json(
-    py: Python<'_>,
-    path: Option<PathBuf>,
-    text: Option<String>,
-    base_dir: Option<PathBuf>,
-    overrides: Vec<String>,
-) -> PyResult<String> {
+fn modes_json(py: Python<'_>, params: Params) -> PyResult<String> {
     py.detach(|| {
-        let loaded = load(path, text, base_dir, &overrides)?;
+        let loaded = params.load()?;
         let modes = jobs::modes::compute(&loaded).map_err(job_error)?;
         to_json(&modes.document())
     })
@@ -92,17 +87,9 @@ fn modes_json(
 /// `predict --wayside SENSOR --json`: the pass-by prediction of a fixed rail sensor
 /// (schema `symtrack.wayside/1`).
 #[pyfunction]
-#[pyo3(signature = (sensor, path=None, text=None, base_dir=None, overrides=Vec::new()))]
-fn wayside_json(
-    py: Python<'_>,
-    sensor: String,
-    path: Option<PathBuf>,
-    text: Option<String>,
-    base_dir: Option<PathBuf>,
-    overrides: Vec<String>,
-) -> PyResult<String> {
+fn wayside_json(py: Python<'_>, params: Params, sensor: String) -> PyResult<String> {
     py.detach(|| {
-        let loaded = load(path, text, base_dir, &overrides)?;
+        let loaded = params.load()?;
         let pred = jobs::wayside::predict(&loaded, &sensor).map_err(job_error)?;
         to_json(&pred)
     })
@@ -113,17 +100,13 @@ fn wayside_json(
 /// options (`hum` = (frequency Hz, amplitude m/s²)); `passage_s` is `START:END`.
 #[pyfunction]
 #[pyo3(signature = (
-    path=None, text=None, base_dir=None, overrides=Vec::new(), synthetic=None, record=None,
-    passage_s=None, seed=1, duration_s=None, sample_rate_hz=None, noise_floor=None, hum=None,
+    params, synthetic=None, record=None, passage_s=None, seed=1, duration_s=None, sample_rate_hz=None, noise_floor=None, hum=None,
     pad_factor=None, mount_hz=None, mount_damping=None
 ))]
 #[allow(clippy::too_many_arguments)]
 fn check_json(
     py: Python<'_>,
-    path: Option<PathBuf>,
-    text: Option<String>,
-    base_dir: Option<PathBuf>,
-    overrides: Vec<String>,
+    params: Params,
     synthetic: Option<String>,
     record: Option<PathBuf>,
     passage_s: Option<String>,
@@ -142,7 +125,7 @@ fn check_json(
             .map(jobs::check::preset)
             .transpose()
             .map_err(job_error)?;
-        let loaded = load(path, text, base_dir, &overrides)?;
+        let loaded = params.load()?;
         let record = match (preset, record) {
             (Some(preset), None) => RecordRequest::Synthetic(SyntheticRequest {
                 preset,
@@ -179,17 +162,12 @@ fn check_json(
 /// sensors judged in the vehicle frame, damaged input).
 #[pyfunction]
 #[pyo3(signature = (
-    inputs, path=None, text=None, base_dir=None, overrides=Vec::new(), sensors=Vec::new(),
-    tick_s=None, no_crc=false
+    inputs, params, sensors=Vec::new(), tick_s=None, no_crc=false
 ))]
-#[allow(clippy::too_many_arguments)]
 fn replay_json(
     py: Python<'_>,
     inputs: Vec<PathBuf>,
-    path: Option<PathBuf>,
-    text: Option<String>,
-    base_dir: Option<PathBuf>,
-    overrides: Vec<String>,
+    params: Params,
     sensors: Vec<String>,
     tick_s: Option<f64>,
     no_crc: bool,
@@ -202,7 +180,7 @@ fn replay_json(
             keep_messages: false,
         };
         jobs::replay::validate(&inputs, &opts).map_err(job_error)?;
-        let loaded = load(path, text, base_dir, &overrides)?;
+        let loaded = params.load()?;
         let mut warnings = Vec::new();
         let outcome = jobs::replay::run(&inputs, &loaded, &opts, &mut |event| {
             if let ReplayEvent::Warning(w) = event {

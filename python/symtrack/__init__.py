@@ -100,14 +100,10 @@ def _call(fn, *args, **kwargs):
         raise SymtrackError(str(e)) from None
 
 
-def _param_kwargs(params, set, base_dir):
+def _request(params, set, base_dir):
+    """The (path, text, base_dir, overrides) tuple the compiled module takes."""
     path, text, overrides = _params(params, set)
-    return dict(
-        path=path,
-        text=text,
-        base_dir=None if base_dir is None else os.fspath(base_dir),
-        overrides=overrides,
-    )
+    return (path, text, None if base_dir is None else os.fspath(base_dir), overrides)
 
 
 def predict(params="config/paper.yaml", set=None, base_dir=None):
@@ -119,14 +115,14 @@ def predict(params="config/paper.yaml", set=None, base_dir=None):
     base_dir: where relative table paths of a dict's parameters resolve (default: the
         working directory).
     """
-    return _arrays(_call(_symtrack.predict_json, **_param_kwargs(params, set, base_dir)))
+    return _arrays(_call(_symtrack.predict_json, _request(params, set, base_dir)))
 
 
 def modes(params="config/paper.yaml", set=None, base_dir=None):
     """The natural frequencies of a finite rail, constant vs frequency-dependent pad
     stiffness (Hz), as ``symtrack modes --json`` (schema symtrack.modes/1). Arguments as
     :func:`predict`; the generator as configured (``set={"track.generator.enabled": True}``)."""
-    return _arrays(_call(_symtrack.modes_json, **_param_kwargs(params, set, base_dir)))
+    return _arrays(_call(_symtrack.modes_json, _request(params, set, base_dir)))
 
 
 def wayside(params, sensor, set=None, base_dir=None):
@@ -135,7 +131,7 @@ def wayside(params, sensor, set=None, base_dir=None):
     SENSOR --json`` (schema symtrack.wayside/1). The prediction's ``warnings`` are in the
     result."""
     return _arrays(
-        _call(_symtrack.wayside_json, str(sensor), **_param_kwargs(params, set, base_dir))
+        _call(_symtrack.wayside_json, _request(params, set, base_dir), str(sensor))
     )
 
 
@@ -185,12 +181,12 @@ def check(
     overrides = _params(params, set)[2]
     if speed_mps is not None:
         overrides.append(_override("vehicle.speed_mps", speed_mps))
-    kwargs = _param_kwargs(params, overrides, base_dir)
     if passage_s is not None and not isinstance(passage_s, str):
         start, end = passage_s
         passage_s = f"{float(start)!r}:{float(end)!r}"
     doc = _call(
         _symtrack.check_json,
+        _request(params, overrides, base_dir),
         synthetic=synthetic,
         record=None if record is None else os.fspath(record),
         passage_s=passage_s,
@@ -202,7 +198,6 @@ def check(
         pad_factor=pad_factor,
         mount_hz=mount_hz,
         mount_damping=mount_damping,
-        **kwargs,
     )
     return _arrays(doc)
 
@@ -224,10 +219,10 @@ def replay(bags, params="config/paper.yaml", set=None, base_dir=None, sensors=No
     doc = _call(
         _symtrack.replay_json,
         [os.fspath(b) for b in bags],
+        _request(params, set, base_dir),
         sensors=sensors,
         tick_s=tick_s,
         no_crc=bool(no_crc),
-        **_param_kwargs(params, set, base_dir),
     )
     for w in doc["warnings"]:
         warnings.warn(w, SymtrackWarning, stacklevel=2)

@@ -6,7 +6,7 @@ use super::{CliError, CliResult, ParamArgs};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::{Path, PathBuf};
-use symtrack::bag::{BagCompression, BagReader, ReadOptions, Recorder, RecorderConfig};
+use symtrack::bag::{BagCompression, Recorder, RecorderConfig};
 use symtrack::jobs::replay::{self, KeptMessage, ReplayEvent, ReplayOptions, ReplayOutcome};
 use symtrack::monitor::PassageResult;
 use symtrack::msgs::{AccelerationBlock, RosMessage};
@@ -288,6 +288,7 @@ fn print_summary(outcome: &ReplayOutcome) {
 /// log-time order, to ROS 2.
 #[cfg(feature = "node")]
 fn republish_all(a: &ReplayArgs, written: &[KeptMessage], rate: f64) -> CliResult<String> {
+    use symtrack::bag::{BagReader, ReadOptions};
     use symtrack::node::republish::{Outgoing, republish};
     if !(a.discovery_wait_s.is_finite() && (0.0..=600.0).contains(&a.discovery_wait_s)) {
         return Err(CliError::Usage(format!(
