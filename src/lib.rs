@@ -63,6 +63,8 @@
 //! * [`predict`] — the prediction pipeline (grid, responses, prepared track, summaries);
 //! * [`bag`] — MCAP recording, reading and recovery;
 //! * [`monitor`] — the sans-I/O monitoring pipeline shared by the node and replay;
+//! * [`export`] — fleet tables: replay results as Parquet files (feature `parquet`, on by
+//!   default);
 //! * [`simulation`] — synthetic passages, fault presets, demo bags;
 //! * [`config`] — parameter files → the typed inputs of the layers above;
 //! * `node` (feature `node`, on by default) — the live ROS 2 node on ros2-client + tokio.
@@ -71,6 +73,7 @@
 
 pub mod bag;
 pub mod config;
+pub mod export;
 pub mod model;
 pub mod monitor;
 pub mod msgs;

@@ -7,6 +7,7 @@
 //! predict                   the prediction pipeline
 //! bag                       MCAP recording / reading / recovery
 //! monitor                   the sans-I/O monitoring pipeline
+//! export                    fleet tables (Parquet) of monitor results
 //! simulation                synthetic and simulated passages, demo bags
 //! config                    parameter files → typed inputs of the layers below
 //! node                      the live ROS 2 node (feature `node`)
@@ -34,6 +35,10 @@ fn allowed() -> BTreeMap<&'static str, Vec<&'static str>> {
         ("bag", below(&["msgs"])),
         ("monitor", below(&["model", "spectra", "msgs", "predict"])),
         (
+            "export",
+            below(&["model", "spectra", "msgs", "predict", "bag", "monitor"]),
+        ),
+        (
             "simulation",
             below(&["model", "spectra", "msgs", "predict", "bag", "monitor"]),
         ),
@@ -46,6 +51,7 @@ fn allowed() -> BTreeMap<&'static str, Vec<&'static str>> {
                 "predict",
                 "bag",
                 "monitor",
+                "export",
                 "simulation",
             ]),
         ),
@@ -58,6 +64,7 @@ fn allowed() -> BTreeMap<&'static str, Vec<&'static str>> {
                 "predict",
                 "bag",
                 "monitor",
+                "export",
                 "simulation",
                 "config",
             ]),
@@ -71,6 +78,7 @@ fn allowed() -> BTreeMap<&'static str, Vec<&'static str>> {
                 "predict",
                 "bag",
                 "monitor",
+                "export",
                 "simulation",
                 "config",
                 "node",

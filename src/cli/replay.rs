@@ -26,6 +26,10 @@ pub struct ReplayArgs {
     /// Write a self-contained HTML report (summary, per-passage plots and band tables).
     #[arg(long, value_name = "FILE.html")]
     html: Option<PathBuf>,
+    /// Write the fleet tables passages.parquet and bands.parquet into DIR (created; the
+    /// tables are replaced).
+    #[arg(long, value_name = "DIR")]
+    parquet: Option<PathBuf>,
     /// Write one SVG per passage and sensor (measured vs predicted bands) into DIR.
     #[arg(long, value_name = "DIR")]
     plot: Option<PathBuf>,
@@ -278,6 +282,11 @@ pub fn run(a: ReplayArgs) -> CliResult<()> {
     if let Some(path) = &a.html {
         let inputs: Vec<String> = a.inputs.iter().map(|p| p.display().to_string()).collect();
         super::report_html::write(path, &inputs, monitor, &damage).map_err(CliError::Runtime)?;
+    }
+    if let Some(dir) = &a.parquet {
+        let inputs: Vec<String> = a.inputs.iter().map(|p| p.display().to_string()).collect();
+        symtrack::export::write_tables(dir, &inputs, results)
+            .map_err(|e| CliError::Runtime(format!("--parquet: {e}")))?;
     }
     if let Some(dir) = &a.plot {
         std::fs::create_dir_all(dir).map_err(super::runtime("creating --plot directory"))?;

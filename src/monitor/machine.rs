@@ -615,6 +615,7 @@ impl Monitor {
             passage_id: p.msg.passage_id.clone(),
             train_id: p.msg.train_id.clone(),
             speed_mps: p.msg.speed_mps,
+            direction: p.msg.direction,
             start_ns: t0,
             end_ns: t1,
             evaluated_at_ns: at,

@@ -38,6 +38,9 @@ pub struct PassageResult {
     pub passage_id: String,
     pub train_id: String,
     pub speed_mps: f64,
+    /// Direction of travel as received (`TrainPassage::DIRECTION_*`: 0 unknown, 1 up =
+    /// increasing chainage, 2 down).
+    pub direction: u8,
     pub start_ns: i64,
     pub end_ns: i64,
     /// Due time of the evaluation: `passage_end + finalize_delay_s` (ns since the epoch).
