@@ -7,6 +7,7 @@
 //! predict                   the prediction pipeline
 //! bag                       MCAP recording / reading / recovery
 //! monitor                   the sans-I/O monitoring pipeline
+//! export                    fleet tables (Parquet) of monitor results
 //! simulation                synthetic and simulated passages, demo bags
 //! config                    parameter files → typed inputs of the layers below
 //! jobs                      whole requests of the CLI and the Python package
@@ -35,6 +36,10 @@ fn allowed() -> BTreeMap<&'static str, Vec<&'static str>> {
         ("bag", below(&["msgs"])),
         ("monitor", below(&["model", "spectra", "msgs", "predict"])),
         (
+            "export",
+            below(&["model", "spectra", "msgs", "predict", "bag", "monitor"]),
+        ),
+        (
             "simulation",
             below(&["model", "spectra", "msgs", "predict", "bag", "monitor"]),
         ),
@@ -47,6 +52,7 @@ fn allowed() -> BTreeMap<&'static str, Vec<&'static str>> {
                 "predict",
                 "bag",
                 "monitor",
+                "export",
                 "simulation",
             ]),
         ),
@@ -59,6 +65,7 @@ fn allowed() -> BTreeMap<&'static str, Vec<&'static str>> {
                 "predict",
                 "bag",
                 "monitor",
+                "export",
                 "simulation",
                 "config",
             ]),
@@ -72,6 +79,7 @@ fn allowed() -> BTreeMap<&'static str, Vec<&'static str>> {
                 "predict",
                 "bag",
                 "monitor",
+                "export",
                 "simulation",
                 "config",
                 "jobs",
@@ -86,6 +94,7 @@ fn allowed() -> BTreeMap<&'static str, Vec<&'static str>> {
                 "predict",
                 "bag",
                 "monitor",
+                "export",
                 "simulation",
                 "config",
                 "jobs",
