@@ -32,6 +32,7 @@ pub struct NodeConfig {
     pub pipeline: PipelineConfig,
     pub recording: RecordingConfig,
     pub queues: QueueConfig,
+    pub foxglove: FoxgloveConfig,
 }
 
 impl Default for NodeConfig {
@@ -46,6 +47,7 @@ impl Default for NodeConfig {
             pipeline: PipelineConfig::default(),
             recording: RecordingConfig::default(),
             queues: QueueConfig::default(),
+            foxglove: FoxgloveConfig::default(),
         }
     }
 }
@@ -206,6 +208,54 @@ impl Default for QueueConfig {
     }
 }
 
+/// `node.foxglove`: the live view. The node serves the Foxglove WebSocket protocol
+/// (subprotocol `foxglove.sdk.v1`) with one channel per topic it subscribes or publishes, CDR
+/// messages with the `ros2msg` schemas its bags record, so Foxglove shows the node's data
+/// without a ROS installation. Needs symtrack built with the cargo feature `foxglove`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FoxgloveConfig {
+    /// Serve the live view (default false).
+    pub enabled: bool,
+    /// IP address to listen on (default `127.0.0.1`: this machine only; `0.0.0.0` for every
+    /// interface — the protocol has no authentication).
+    pub address: String,
+    /// TCP port (default 8765, Foxglove's default; 0 = any free port, printed at start-up).
+    pub port: u32,
+}
+
+impl Default for FoxgloveConfig {
+    fn default() -> Self {
+        FoxgloveConfig {
+            enabled: false,
+            address: "127.0.0.1".into(),
+            port: 8765,
+        }
+    }
+}
+
+impl FoxgloveConfig {
+    /// Checks the address and port (whether or not the view is enabled, so a typo is found
+    /// before someone switches it on).
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        if self.address.parse::<std::net::IpAddr>().is_err() {
+            return Err(invalid(
+                "node.foxglove.address",
+                &self.address,
+                "an IP address (e.g. 127.0.0.1, 0.0.0.0, ::1)",
+            ));
+        }
+        if self.port > u16::MAX as u32 {
+            return Err(invalid(
+                "node.foxglove.port",
+                self.port,
+                "0..=65535 (0 = any free port)",
+            ));
+        }
+        Ok(())
+    }
+}
+
 fn invalid(path: &str, value: impl std::fmt::Display, allowed: &str) -> ConfigError {
     ConfigError::Invalid {
         path: path.to_string(),
@@ -344,6 +394,7 @@ impl NodeConfig {
                 ));
             }
         }
+        self.foxglove.validate()?;
         if r.prefix.is_empty() || r.prefix.contains(['/', '\\']) {
             return Err(invalid(
                 "node.recording.prefix",
@@ -680,6 +731,18 @@ mod tests {
             (
                 &["node.recording.flush_interval_s=0"],
                 "node.recording.flush_interval_s = 0: > 0 s",
+            ),
+            (
+                &["node.foxglove.address=localhost"],
+                "node.foxglove.address = localhost: an IP address",
+            ),
+            (
+                &["node.foxglove.address=127.0.0.256"],
+                "node.foxglove.address = 127.0.0.256: an IP address",
+            ),
+            (
+                &["node.foxglove.port=65536"],
+                "node.foxglove.port = 65536: 0..=65535",
             ),
         ] {
             let e = err(o);

@@ -24,6 +24,9 @@ pub enum NodeError {
         #[source]
         source: std::io::Error,
     },
+    /// The Foxglove live view (`node.foxglove`) could not set up a channel.
+    #[error("foxglove live view: {what}: {detail}")]
+    LiveView { what: String, detail: String },
     #[error(transparent)]
     Monitor(#[from] MonitorError),
     #[error("recording: {0}")]

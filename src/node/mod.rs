@@ -6,6 +6,8 @@
 //! * `worker`: the pipeline on its own thread (track preparations never block the event loop)
 //!   and the bounded ingress queue;
 //! * `recorder`: MCAP recording behind a queue bounded in bytes;
+//! * `foxglove` (feature `foxglove`): the live view, the same topics over the Foxglove
+//!   WebSocket protocol;
 //! * [`params`]: the parameter file as declared ROS parameters;
 //! * [`republish`]: recorded messages back onto ROS 2 topics (`symtrack replay --rate`).
 //!
@@ -13,6 +15,8 @@
 //! `predict`, `check`, `replay` (offline), `simulate` and `bag` build without it.
 
 mod error;
+#[cfg(feature = "foxglove")]
+mod foxglove;
 pub mod params;
 mod recorder;
 pub mod republish;

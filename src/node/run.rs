@@ -252,10 +252,21 @@ struct Publishers {
     measured: Publisher<PsdBands>,
     deviation: Publisher<SpectrumDeviation>,
     diagnostics: Publisher<DiagnosticArray>,
+    /// The Foxglove live view (`node.foxglove.enabled`).
+    #[cfg(feature = "foxglove")]
+    live: Option<super::foxglove::LiveView>,
 }
 
 impl Publishers {
-    async fn publish(&self, o: Output) -> Result<(), NodeError> {
+    /// Publishes one output on DDS (and to the live view's subscribed clients, at the log
+    /// time it is recorded with): every message the node sends passes here.
+    async fn publish(&self, o: Output, log_time_ns: u64) -> Result<(), NodeError> {
+        #[cfg(feature = "foxglove")]
+        if let Some(v) = &self.live {
+            v.log_output(&o, log_time_ns);
+        }
+        #[cfg(not(feature = "foxglove"))]
+        let _ = log_time_ns;
         let r = match o {
             Output::Predicted(m) => self
                 .predicted
@@ -295,6 +306,14 @@ pub async fn run(opts: NodeRunOptions) -> Result<NodeReport, NodeError> {
             "node.sensors",
             "[]",
             "configure at least one sensor (node.sensors or node.imu.<id>)",
+        ));
+    }
+    if nc.foxglove.enabled && !cfg!(feature = "foxglove") {
+        return Err(NodeError::invalid(
+            "node.foxglove.enabled",
+            true,
+            "false: this symtrack was built without the cargo feature `foxglove` \
+             (cargo build --release --features foxglove)",
         ));
     }
     let spectra = loaded.params.monitoring.clone();
@@ -389,22 +408,52 @@ pub async fn run(opts: NodeRunOptions) -> Result<NodeReport, NodeError> {
         ..
     } = inputs;
     drop(tx);
-    let pubs = Publishers {
+    let out_topics = [
+        (&t.predicted_bands, PsdBands::type_info()),
+        (&t.measured_bands, PsdBands::type_info()),
+        (&t.spectrum_deviation, SpectrumDeviation::type_info()),
+        (&t.diagnostics, DiagnosticArray::type_info()),
+    ];
+    #[allow(unused_mut)]
+    let mut pubs = Publishers {
         predicted: publisher(&mut node, &t.predicted_bands, &q.outputs)?,
         measured: publisher(&mut node, &t.measured_bands, &q.outputs)?,
         deviation: publisher(&mut node, &t.spectrum_deviation, &q.outputs)?,
         diagnostics: publisher(&mut node, &t.diagnostics, &q.outputs)?,
+        #[cfg(feature = "foxglove")]
+        live: None,
     };
+    #[cfg(feature = "foxglove")]
+    if nc.foxglove.enabled {
+        let channels: Vec<(String, &TypeInfo)> = in_topics
+            .iter()
+            .map(|(topic, info, _)| (topic.clone(), *info))
+            .chain(
+                out_topics
+                    .iter()
+                    .map(|(topic, info)| ((*topic).clone(), *info)),
+            )
+            .collect();
+        let view = super::foxglove::LiveView::start(
+            &nc.foxglove,
+            &nc.fully_qualified_name(),
+            &channels,
+            t,
+        )
+        .await?;
+        eprintln!(
+            "symtrack node {}: foxglove live view on {} ({} channels)",
+            nc.fully_qualified_name(),
+            view.url(),
+            channels.len()
+        );
+        pubs.live = Some(view);
+    }
     if let Some(r) = recorder.as_mut() {
         for (topic, info, qos) in &in_topics {
             r.add_topic(topic, info, std::slice::from_ref(qos));
         }
-        for (topic, info) in [
-            (&t.predicted_bands, PsdBands::type_info()),
-            (&t.measured_bands, PsdBands::type_info()),
-            (&t.spectrum_deviation, SpectrumDeviation::type_info()),
-            (&t.diagnostics, DiagnosticArray::type_info()),
-        ] {
+        for (topic, info) in out_topics {
             r.add_topic(topic, info, &[q.outputs.profile()]);
         }
         // rclcpp's rosout QoS: reliable, transient local, keep last 1000.
@@ -505,6 +554,10 @@ pub async fn run(opts: NodeRunOptions) -> Result<NodeReport, NodeError> {
                 let t = last_log_ns;
                 match inc.data {
                     Ok(data) => {
+                        #[cfg(feature = "foxglove")]
+                        if let Some(v) = &pubs.live {
+                            v.log(&inc.topic, t, &data);
+                        }
                         if let Some(r) = recorder.as_mut() {
                             r.write(&inc.topic, inc.info, t, inc.publish_time_ns.unwrap_or(t), data.clone());
                         }
@@ -578,6 +631,14 @@ pub async fn run(opts: NodeRunOptions) -> Result<NodeReport, NodeError> {
         .load(std::sync::atomic::Ordering::Relaxed);
     report.recorder_peak_bytes = recorder.as_ref().map_or(0, |r| r.peak_queued_bytes());
     report.recording = recorder.map(BoundedRecorder::finish);
+    #[cfg(feature = "foxglove")]
+    if let Some(v) = pubs.live.take() {
+        eprintln!(
+            "symtrack node {fqn}: foxglove live view: {} messages sent to subscribed clients",
+            v.logged()
+        );
+        v.stop().await;
+    }
     node.stop_spinner();
     let _ = tokio::time::timeout(Duration::from_secs(1), spin).await;
     drop(pubs);
@@ -647,7 +708,7 @@ async fn publish_own(
         let (info, data) = output_cdr(&o);
         r.write(nc.topics.of(&o), &info, t_ns, now_ns(), data);
     }
-    match pubs.publish(o).await {
+    match pubs.publish(o, t_ns).await {
         Ok(()) => report.published += 1,
         Err(_) => report.publish_errors += 1,
     }
@@ -707,7 +768,7 @@ async fn handle_done(
                 d.n_tested
             );
         }
-        match pubs.publish(e.output).await {
+        match pubs.publish(e.output, e.log_time_ns).await {
             Ok(()) => report.published += 1,
             Err(err) => {
                 report.publish_errors += 1;
