@@ -312,7 +312,7 @@ pub async fn run(opts: NodeRunOptions) -> Result<NodeReport, NodeError> {
         return Err(NodeError::invalid(
             "node.foxglove.enabled",
             true,
-            "false: this symtrack was built without the cargo feature `foxglove` \
+            "only in a symtrack built with the cargo feature `foxglove` \
              (cargo build --release --features foxglove)",
         ));
     }
