@@ -760,7 +760,7 @@ fn run_in_netns() {
 
     // The node's bag: every message the peer sent, byte for byte (the node records what it
     // received, re-encoded; our encoder made the scenario's bytes).
-    let reader = BagReader::open([&rec_dir]).expect("node bag");
+    let reader = BagReader::open([run_folder(&rec_dir)]).expect("node bag");
     let files = reader.files().to_vec();
     let mut recorded: HashMap<(String, Vec<u8>), usize> = HashMap::new();
     let mut n_recorded = 0;
@@ -811,4 +811,27 @@ fn run_in_netns() {
         rec_count(topics::DEVIATION),
     );
     std::fs::remove_dir_all(&work).ok();
+}
+
+/// The node records each run into its own rosbag2 folder under `--record-dir`
+/// (`<prefix>_<UTC stamp>/`, with a metadata.yaml): the one folder of this run.
+fn run_folder(record_dir: &std::path::Path) -> std::path::PathBuf {
+    let mut runs: Vec<std::path::PathBuf> = std::fs::read_dir(record_dir)
+        .expect("record dir")
+        .map(|e| e.expect("record dir entry").path())
+        .filter(|p| p.is_dir())
+        .collect();
+    assert_eq!(
+        runs.len(),
+        1,
+        "one run folder in {}: {runs:?}",
+        record_dir.display()
+    );
+    let run = runs.pop().unwrap();
+    assert!(
+        run.join("metadata.yaml").is_file(),
+        "no metadata.yaml in {}",
+        run.display()
+    );
+    run
 }

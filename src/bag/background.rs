@@ -2,9 +2,14 @@
 //! message handling. Writes are queued on an unbounded channel; the first error is kept,
 //! reported by [`BackgroundRecorder::error`] and [`BackgroundRecorder::finish`], and stops
 //! further writing (what is on disk stays readable, see [`Recorder`]).
+//! [`BackgroundRecorder::start_folder`] records into a new rosbag2 folder and keeps its
+//! `metadata.yaml` up to date, as the node does ([`super::rosbag2`]).
 
+use super::rosbag2::{FolderMetadata, recording_folder};
+use super::time::now_ns;
 use super::{BagError, Recorder, RecorderConfig, RecordingSummary};
 use crate::msgs::{QosProfile, TypeInfo};
+use std::path::{Path, PathBuf};
 use std::sync::mpsc;
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
@@ -27,16 +32,45 @@ pub struct BackgroundRecorder {
     tx: Option<mpsc::Sender<Job>>,
     thread: Option<JoinHandle<Result<RecordingSummary, BagError>>>,
     error: Arc<Mutex<Option<String>>>,
+    metadata_error: Arc<Mutex<Option<String>>>,
+    folder: Option<PathBuf>,
     queued: u64,
 }
 
 impl BackgroundRecorder {
     /// Checks `cfg`, creates the directory and starts the thread.
     pub fn start(cfg: RecorderConfig) -> Result<BackgroundRecorder, BagError> {
+        BackgroundRecorder::spawn(cfg, None)
+    }
+
+    /// Like [`BackgroundRecorder::start`], into a new rosbag2 folder under `cfg.dir`
+    /// ([`recording_folder`]) whose `metadata.yaml` is rewritten after every rotation and at
+    /// finish ([`FolderMetadata`]).
+    pub fn start_folder(cfg: RecorderConfig) -> Result<BackgroundRecorder, BagError> {
+        let cfg = recording_folder(&cfg, now_ns())?;
+        let meta = FolderMetadata::new(&cfg.dir);
+        BackgroundRecorder::spawn(cfg, Some(meta))
+    }
+
+    fn spawn(
+        cfg: RecorderConfig,
+        mut meta: Option<FolderMetadata>,
+    ) -> Result<BackgroundRecorder, BagError> {
+        let folder = meta.as_ref().map(|m| m.dir().to_path_buf());
         let mut rec = Recorder::new(cfg)?;
         let (tx, rx) = mpsc::channel::<Job>();
         let error = Arc::new(Mutex::new(None));
         let err = Arc::clone(&error);
+        let metadata_error = Arc::new(Mutex::new(None));
+        let meta_err = Arc::clone(&metadata_error);
+        let mut update = move |closed: &[super::FileSummary]| {
+            if let Some(m) = meta.as_mut()
+                && let Err(e) = m.update(closed)
+                && let Ok(mut slot) = meta_err.lock()
+            {
+                slot.get_or_insert(e.to_string());
+            }
+        };
         let thread = std::thread::Builder::new()
             .name("symtrack-recorder".into())
             .spawn(move || {
@@ -62,14 +96,19 @@ impl BackgroundRecorder {
                             slot.get_or_insert(e.to_string());
                         }
                     }
+                    update(rec.closed_files());
                 }
-                rec.finish()
+                let summary = rec.finish()?;
+                update(&summary.files);
+                Ok(summary)
             })
             .map_err(|e| BagError::Thread(format!("cannot start: {e}")))?;
         Ok(BackgroundRecorder {
             tx: Some(tx),
             thread: Some(thread),
             error,
+            metadata_error,
+            folder,
             queued: 0,
         })
     }
@@ -117,9 +156,26 @@ impl BackgroundRecorder {
         self.queued
     }
 
-    /// The first recording error, if any.
+    /// The rosbag2 folder ([`BackgroundRecorder::start_folder`] only).
+    pub fn folder(&self) -> Option<&Path> {
+        self.folder.as_deref()
+    }
+
+    /// The first recording error, if any (else the first `metadata.yaml` error).
     pub fn error(&self) -> Option<String> {
-        self.error.lock().ok().and_then(|e| e.clone())
+        self.error
+            .lock()
+            .ok()
+            .and_then(|e| e.clone())
+            .or_else(|| self.metadata_error())
+    }
+
+    fn metadata_error(&self) -> Option<String> {
+        self.metadata_error
+            .lock()
+            .ok()
+            .and_then(|e| e.clone())
+            .map(|e| format!("metadata.yaml not updated: {e}"))
     }
 
     /// Writes everything queued, finishes the file and returns what was written.
@@ -135,12 +191,21 @@ impl BackgroundRecorder {
         let summary = t
             .join()
             .map_err(|_| BagError::Thread("panicked".into()))??;
-        match self.error() {
-            Some(e) => Err(BagError::Thread(format!(
+        if let Some(e) = self.error.lock().ok().and_then(|e| e.clone()) {
+            return Err(BagError::Thread(format!(
                 "recording stopped early: {e} ({} files finished)",
                 summary.files.len()
-            ))),
-            None => Ok(summary),
+            )));
+        }
+        match (self.metadata_error(), &self.folder) {
+            (Some(why), Some(path)) => Err(BagError::Rosbag2 {
+                path: path.clone(),
+                why: format!(
+                    "{why} ({} files finished; `symtrack bag metadata` rewrites it)",
+                    summary.files.len()
+                ),
+            }),
+            _ => Ok(summary),
         }
     }
 }

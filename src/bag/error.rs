@@ -107,6 +107,15 @@ pub enum BagError {
         #[source]
         source: MsgError,
     },
+    /// A rosbag2 folder's `metadata.yaml` cannot describe a file or the folder (a file not
+    /// finished, no complete file at all, a folder name that cannot be made).
+    #[error("{path}: rosbag2 metadata: {why}")]
+    Rosbag2 {
+        /// File or folder concerned.
+        path: PathBuf,
+        /// What is wrong.
+        why: String,
+    },
     /// Recovery would overwrite its input or an existing file.
     #[error("refusing to write {0}: {1}")]
     Refused(PathBuf, &'static str),

@@ -11,11 +11,13 @@
 //!   before anything is allocated, every chunk CRC is checked, and each skipped part is
 //!   reported in [`BagReader::damage`] with the messages it held.
 //! * [`recover`] rewrites such a file as a complete, indexed one with every intact message.
-//! * [`BackgroundRecorder`] runs a [`Recorder`] on its own thread (the live node).
+//! * [`BackgroundRecorder`] runs a [`Recorder`] on its own thread.
+//! * [`rosbag2`]: bag folders with a `metadata.yaml` (format version 8), as the node records.
 //!
-//! No `rosbag2` metadata record and no `metadata.yaml` are written: the C++ reader then
-//! assumes bag version 8, which matches the integer QoS form; `ros2 bag play/info` accept the
-//! bare `.mcap` files. No `topic_type_hash` is written (it would have to be the exact RIHS01).
+//! No `rosbag2` metadata record is written inside the files: the C++ reader then assumes bag
+//! version 8, which matches the integer QoS form, and accepts the bare `.mcap` files; folders
+//! carry a `metadata.yaml` instead ([`rosbag2`]). No `topic_type_hash` is written (it would
+//! have to be the exact RIHS01).
 
 pub mod background;
 mod chunk;
@@ -24,6 +26,7 @@ pub mod error;
 pub mod reader;
 mod record_guard;
 pub mod recover;
+pub mod rosbag2;
 mod scan;
 pub mod time;
 mod verify;
@@ -34,6 +37,7 @@ pub use damage::{DamagedPart, FileDamage, MessagesLost};
 pub use error::BagError;
 pub use reader::{BagMessage, BagReader, ChannelInfo, ReadOptions};
 pub use recover::{RecoverOptions, RecoverReport, recover, recover_with};
+pub use rosbag2::{FolderMetadata, recording_folder, write_folder_metadata};
 pub use scan::DEFAULT_MAX_RECORD_BYTES;
 pub use time::{now_ns, utc_compact};
 pub use writer::{

@@ -86,6 +86,9 @@ pub struct RecorderConfig {
     /// log time (UTC) of the file's first message and `n` counting the files of this recorder
     /// from 0 (raised further if such a file exists: files are never overwritten).
     pub prefix: String,
+    /// Put the UTC stamp in file names (default true). False gives rosbag2's own names,
+    /// `<prefix>_<n>.mcap`, for a bag folder named `<prefix>` (see [`crate::bag::rosbag2`]).
+    pub stamp_file_names: bool,
     /// Chunk compression. Default zstd.
     pub compression: BagCompression,
     /// Target uncompressed chunk size (bytes, ≥ 1): a chunk is closed at the first write after
@@ -115,6 +118,7 @@ impl RecorderConfig {
         RecorderConfig {
             dir: dir.into(),
             prefix: prefix.into(),
+            stamp_file_names: true,
             compression: BagCompression::Zstd,
             chunk_size_bytes: 1024 * 1024,
             max_file_bytes: None,
@@ -426,10 +430,14 @@ impl Recorder {
     }
 
     fn open_file(&mut self, first_log_time: u64) -> Result<OpenFile, BagError> {
-        let stamp = utc_compact(first_log_time);
+        let stamp = if self.cfg.stamp_file_names {
+            format!("_{}", utc_compact(first_log_time))
+        } else {
+            String::new()
+        };
         let (path, file) = loop {
             let path = self.cfg.dir.join(format!(
-                "{}_{}_{}.mcap",
+                "{}{}_{}.mcap",
                 self.cfg.prefix, stamp, self.next_index
             ));
             self.next_index += 1;

@@ -5,7 +5,7 @@
 //!   parameter services, `/rosout`, SIGINT/SIGTERM shutdown;
 //! * `worker`: the pipeline on its own thread (track preparations never block the event loop)
 //!   and the bounded ingress queue;
-//! * `recorder`: MCAP recording behind a queue bounded in bytes;
+//! * [`BoundedRecorder`]: MCAP recording into a rosbag2 folder behind a queue bounded in bytes;
 //! * [`params`]: the parameter file as declared ROS parameters;
 //! * [`republish`]: recorded messages back onto ROS 2 topics (`symtrack replay --rate`).
 //!
@@ -20,6 +20,7 @@ pub mod run;
 mod worker;
 
 pub use error::NodeError;
+pub use recorder::BoundedRecorder;
 pub use run::{NodeReport, NodeRunOptions, dds_environment, run};
 
 use crate::msgs::{

@@ -6,9 +6,17 @@
 //! without bound, so it records through this queue instead. Topic declarations and flushes
 //! are never dropped (they are tiny); a message whose bytes would take the queue past its
 //! limit is dropped and counted.
+//!
+//! Each run records into its own rosbag2 folder ([`crate::bag::recording_folder`]:
+//! `<dir>/<prefix>_<UTC stamp>/<folder>_<n>.mcap`) whose `metadata.yaml` the recording thread
+//! rewrites after every rotation and at finish ([`crate::bag::FolderMetadata`]); it lists the
+//! closed files only, so it exists from the first rotation (or the end of the run) on, and a
+//! file cut short by a crash stays out of it until `symtrack bag recover` has saved it.
 
 use super::error::NodeError;
-use crate::bag::{Recorder, RecorderConfig, RecordingSummary};
+use crate::bag::{
+    FolderMetadata, Recorder, RecorderConfig, RecordingSummary, now_ns, recording_folder,
+};
 use crate::msgs::{QosProfile, TypeInfo};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::mpsc;
@@ -35,6 +43,8 @@ pub struct BoundedRecorder {
     tx: Option<mpsc::Sender<Job>>,
     thread: Option<JoinHandle<Result<RecordingSummary, crate::bag::BagError>>>,
     error: Arc<Mutex<Option<String>>>,
+    metadata_error: Arc<Mutex<Option<String>>>,
+    folder: std::path::PathBuf,
     queued_bytes: Arc<AtomicU64>,
     max_queued_bytes: u64,
     dropped: u64,
@@ -43,14 +53,26 @@ pub struct BoundedRecorder {
 }
 
 impl BoundedRecorder {
-    /// Checks `cfg`, creates the directory and starts the thread; at most `max_queued_bytes`
-    /// (≥ 1) of messages wait for the disk.
+    /// Checks `cfg`, creates this run's folder under `cfg.dir` (see the module doc) and starts
+    /// the thread; at most `max_queued_bytes` (≥ 1) of messages wait for the disk.
     pub fn start(cfg: RecorderConfig, max_queued_bytes: u64) -> Result<BoundedRecorder, NodeError> {
+        let cfg = recording_folder(&cfg, now_ns())?;
+        let folder = cfg.dir.clone();
+        let mut meta = FolderMetadata::new(&folder);
         let mut rec = Recorder::new(cfg)?;
         let (tx, rx) = mpsc::channel::<Job>();
         let error = Arc::new(Mutex::new(None));
+        let metadata_error = Arc::new(Mutex::new(None));
         let queued_bytes = Arc::new(AtomicU64::new(0));
         let (err, queued) = (Arc::clone(&error), Arc::clone(&queued_bytes));
+        let meta_err = Arc::clone(&metadata_error);
+        let keep_meta_error = move |r: Result<(), crate::bag::BagError>| {
+            if let Err(e) = r
+                && let Ok(mut slot) = meta_err.lock()
+            {
+                slot.get_or_insert(e.to_string());
+            }
+        };
         let thread = std::thread::Builder::new()
             .name("symtrack-recorder".into())
             .spawn(move || {
@@ -82,8 +104,12 @@ impl BoundedRecorder {
                             slot.get_or_insert(e.to_string());
                         }
                     }
+                    // A rotation closed a file: describe it in metadata.yaml now.
+                    keep_meta_error(meta.update(rec.closed_files()));
                 }
-                rec.finish()
+                let summary = rec.finish()?;
+                keep_meta_error(meta.update(&summary.files));
+                Ok(summary)
             })
             .map_err(|e| NodeError::Os {
                 what: "recorder thread",
@@ -93,6 +119,8 @@ impl BoundedRecorder {
             tx: Some(tx),
             thread: Some(thread),
             error,
+            metadata_error,
+            folder,
             queued_bytes,
             max_queued_bytes: max_queued_bytes.max(1),
             dropped: 0,
@@ -159,9 +187,26 @@ impl BoundedRecorder {
         self.peak_queued_bytes
     }
 
-    /// The first recording error, if any.
+    /// This run's rosbag2 folder.
+    pub fn folder(&self) -> &std::path::Path {
+        &self.folder
+    }
+
+    /// The first recording error, if any (else the first `metadata.yaml` error).
     pub fn error(&self) -> Option<String> {
-        self.error.lock().ok().and_then(|e| e.clone())
+        self.error
+            .lock()
+            .ok()
+            .and_then(|e| e.clone())
+            .or_else(|| self.metadata_error())
+    }
+
+    fn metadata_error(&self) -> Option<String> {
+        self.metadata_error
+            .lock()
+            .ok()
+            .and_then(|e| e.clone())
+            .map(|e| format!("metadata.yaml not updated: {e}"))
     }
 
     /// Writes everything queued, finishes the file and returns what was written.
@@ -178,10 +223,17 @@ impl BoundedRecorder {
             .join()
             .map_err(|_| "recorder thread panicked".to_string())?
             .map_err(|e| e.to_string())?;
-        match self.error() {
-            Some(e) => Err(format!(
+        if let Some(e) = self.error.lock().ok().and_then(|e| e.clone()) {
+            return Err(format!(
                 "recording stopped early: {e} ({} files finished)",
                 summary.files.len()
+            ));
+        }
+        match self.metadata_error() {
+            Some(e) => Err(format!(
+                "{e} ({} files finished; `symtrack bag metadata {}` rewrites it)",
+                summary.files.len(),
+                self.folder.display()
             )),
             None => Ok(summary),
         }
