@@ -14,7 +14,8 @@
 //! the YAML with integer policy codes — exactly the string our MCAP channels carry (see
 //! [`crate::msgs::qos::offered_qos_yaml`]), so the two never disagree. `compression_format`
 //! and `compression_mode` are empty: MCAP chunk compression is internal to each file.
-//! `duration` is last minus first log time, as rosbag2 writes it. Only complete files
+//! `duration` is last minus first log time, as rosbag2 writes it; `custom_data` is `{}` and
+//! `ros_distro` `""`. Only complete files
 //! (footer, summary, statistics) are listed: a file still being written or cut short by a
 //! crash is left out until it is closed or recovered, so every listed file opens in every
 //! reader. The file is written atomically (temporary file, fsync, rename).
@@ -254,7 +255,7 @@ pub fn metadata_yaml(files: &[FileEntry]) -> Result<String, BagError> {
                     message_count: f.message_count,
                 })
                 .collect(),
-            custom_data: None,
+            custom_data: BTreeMap::new(),
             ros_distro: "",
         },
     };
@@ -281,7 +282,9 @@ struct Information<'a> {
     compression_mode: &'a str,
     relative_file_paths: Vec<&'a str>,
     files: Vec<FileInformation<'a>>,
-    custom_data: Option<BTreeMap<String, String>>,
+    /// Written `{}` (an empty map), which every reader decodes as a map; rosbags writes
+    /// `null` for none, which C++ readers decoding a map might not accept.
+    custom_data: BTreeMap<String, String>,
     ros_distro: &'a str,
 }
 
@@ -625,6 +628,6 @@ mod tests {
         assert_eq!(t["topic_metadata"]["type"], "pkg/msg/T");
         assert_eq!(t["topic_metadata"]["offered_qos_profiles"], qos.as_str());
         assert_eq!(i["compression_format"], "");
-        assert!(i["custom_data"].is_null());
+        assert_eq!(i["custom_data"], serde_json::json!({}));
     }
 }

@@ -142,9 +142,10 @@ impl Default for QosConfig {
 pub struct RecordingConfig {
     /// Record (default true).
     pub enabled: bool,
-    /// Directory of the bags, relative to the working directory (default `recordings`).
+    /// Directory of the recordings, relative to the working directory (default
+    /// `recordings`): each run records into its own rosbag2 folder `<prefix>_<UTC stamp>/` in it.
     pub dir: String,
-    /// File name prefix (default `symtrack`).
+    /// Name prefix of the run folders and their files (default `symtrack`).
     pub prefix: String,
     /// `zstd` (default), `lz4` or `none`.
     pub compression: String,
