@@ -5,7 +5,7 @@
 //!   parameter services, `/rosout`, SIGINT/SIGTERM shutdown;
 //! * `worker`: the pipeline on its own thread (track preparations never block the event loop)
 //!   and the bounded ingress queue;
-//! * `recorder`: MCAP recording behind a queue bounded in bytes;
+//! * [`BoundedRecorder`]: MCAP recording into a rosbag2 folder behind a queue bounded in bytes;
 //! * `foxglove` (feature `foxglove`): the live view, the same topics over the Foxglove
 //!   WebSocket protocol;
 //! * [`params`]: the parameter file as declared ROS parameters;
@@ -24,6 +24,7 @@ pub mod run;
 mod worker;
 
 pub use error::NodeError;
+pub use recorder::BoundedRecorder;
 pub use run::{NodeReport, NodeRunOptions, dds_environment, run};
 
 use crate::msgs::{
