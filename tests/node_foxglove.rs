@@ -26,7 +26,7 @@
 mod netns;
 mod node_process;
 
-use node_process::NodeProcess;
+use node_process::{NodeProcess, run_folder};
 use ros2_client::{Context, MessageTypeName, Name, NodeName, NodeOptions, Publisher};
 use serde_json::{Value, json};
 use std::collections::{BTreeMap, BTreeSet};
@@ -358,7 +358,7 @@ fn live_view_serves_the_node_topics() {
     let seen = reader.join().expect("client thread");
 
     // Live view vs the node's bag, topic by topic.
-    let bag: Vec<_> = BagReader::open([&dir])
+    let bag: Vec<_> = BagReader::open([run_folder(&dir)])
         .expect("node bag")
         .map(|m| m.expect("bag message"))
         .collect();

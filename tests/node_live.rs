@@ -19,7 +19,7 @@
 mod netns;
 mod node_process;
 
-use node_process::NodeProcess;
+use node_process::{NodeProcess, run_folder};
 
 use futures::StreamExt;
 use ros2_client::{Context, MessageTypeName, Name, NodeName, NodeOptions, Publisher};
@@ -823,27 +823,4 @@ fn launch_wrapper_accepts_ros_args() {
         "{stderr}"
     );
     assert!(stderr.contains("stopped (run time elapsed)"), "{stderr}");
-}
-
-/// The node records each run into its own rosbag2 folder under `--record-dir`
-/// (`<prefix>_<UTC stamp>/`, with a metadata.yaml): the one folder of this run.
-fn run_folder(record_dir: &std::path::Path) -> std::path::PathBuf {
-    let mut runs: Vec<std::path::PathBuf> = std::fs::read_dir(record_dir)
-        .expect("record dir")
-        .map(|e| e.expect("record dir entry").path())
-        .filter(|p| p.is_dir())
-        .collect();
-    assert_eq!(
-        runs.len(),
-        1,
-        "one run folder in {}: {runs:?}",
-        record_dir.display()
-    );
-    let run = runs.pop().unwrap();
-    assert!(
-        run.join("metadata.yaml").is_file(),
-        "no metadata.yaml in {}",
-        run.display()
-    );
-    run
 }

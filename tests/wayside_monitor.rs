@@ -339,9 +339,10 @@ fn two_car_train_is_judged_over_the_whole_train() {
 }
 
 /// (e) A TrainPassage whose axle loads describe no train of the configured vehicle (7 axles:
-/// not 4 per car) leaves the fixed sensor unjudged in that passage and is counted
-/// `prediction_failed` once per sensor and passage — not judged with some other train
-/// (plumbing: the CI bag with its passages' axle loads rewritten).
+/// not 4 per car; or 4 axles, one of them with no load) leaves the fixed sensor unjudged in
+/// that passage and is counted `prediction_failed` once per sensor and passage — not judged
+/// with some other train — and does not spoil the passages after it, which are judged as
+/// before (plumbing: the CI bag with its first two passages' axle loads rewritten).
 #[test]
 fn a_train_the_parameter_file_cannot_describe_is_counted_not_judged() {
     use symtrack::bag::BagReader;
@@ -362,7 +363,11 @@ fn a_train_the_parameter_file_cannot_describe_is_counted_not_judged() {
         let data = if m.topic() == topics::PASSAGE {
             passages += 1;
             let mut msg = m.decode::<TrainPassage>().unwrap();
-            msg.axle_loads_n = vec![140e3; 7];
+            match passages {
+                1 => msg.axle_loads_n = vec![140e3; 7],
+                2 => msg.axle_loads_n = vec![140e3, 0.0, 140e3, 140e3],
+                _ => {}
+            }
             msg.to_cdr()
         } else {
             m.data.clone()
@@ -373,14 +378,19 @@ fn a_train_the_parameter_file_cannot_describe_is_counted_not_judged() {
     let m = p.monitor();
     assert_eq!(
         m.summary().bad.get("prediction_failed").copied(),
-        Some(passages),
+        Some(2),
         "{:?}",
         m.summary().bad
     );
-    for r in m.results() {
-        assert!(
-            r.sensors.iter().all(|s| s.sensor_id != SENSOR),
-            "{} judged {SENSOR} although its train could not be predicted",
+    let results = m.results();
+    assert_eq!(results.len() as u64, passages);
+    for (k, r) in results.iter().enumerate() {
+        let judged = r.sensors.iter().any(|s| s.sensor_id == SENSOR);
+        assert_eq!(
+            judged,
+            k >= 2,
+            "passage {} ({}): judged {judged}",
+            k + 1,
             r.passage_id
         );
     }

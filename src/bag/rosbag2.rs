@@ -15,10 +15,11 @@
 //! [`crate::msgs::qos::offered_qos_yaml`]), so the two never disagree. `compression_format`
 //! and `compression_mode` are empty: MCAP chunk compression is internal to each file.
 //! `duration` is last minus first log time, as rosbag2 writes it; `custom_data` is `{}` and
-//! `ros_distro` `""`. Only complete files
-//! (footer, summary, statistics) are listed: a file still being written or cut short by a
-//! crash is left out until it is closed or recovered, so every listed file opens in every
-//! reader. The file is written atomically (temporary file, fsync, rename).
+//! `ros_distro` `""`. Only structurally complete files
+//! (footer, summary with a valid CRC) are listed: a file still being written or cut short by a
+//! crash is left out until it is closed or recovered. The check reads the summary, not the
+//! chunks: a closed file whose chunk data was damaged later is listed until
+//! [`recover_folder`] (`bag recover DIR`, which checks every chunk CRC) replaces it. The file is written atomically (temporary file, fsync, rename).
 
 use std::collections::BTreeMap;
 use std::fs::{self, File};
@@ -374,9 +375,10 @@ fn mcap_files(dir: &Path) -> Result<Vec<PathBuf>, BagError> {
     Ok(found)
 }
 
-/// (Re)writes `<dir>/metadata.yaml` for every complete `.mcap` file directly in `dir` (e.g. a
-/// node recording, `replay --out` or `simulate` output), ordered by first log time. Files that
-/// are unfinished, damaged or not MCAP are left out and reported in
+/// (Re)writes `<dir>/metadata.yaml` for every structurally complete `.mcap` file directly in
+/// `dir` (e.g. a node recording, `replay --out` or `simulate` output), ordered by first log
+/// time; chunk contents are not read (see the module doc). Files that are unfinished,
+/// structurally damaged or not MCAP are left out and reported in
 /// [`FolderReport::skipped`]. Errors: no complete file (nothing is written), I/O.
 pub fn write_folder_metadata(dir: &Path) -> Result<FolderReport, BagError> {
     let mut files = Vec::new();

@@ -342,7 +342,12 @@ pub(crate) fn check_file(path: &Path, opts: CheckOptions) -> Result<Checked, Bag
                         format!(
                             "{what}; the {kept} messages before the failure were kept (no CRC: unverified)"
                         )
-                    } else if !loc.cut_short && block.indexed_messages.is_none() && seen.messages > 0
+                    } else if !loc.cut_short
+                        && block
+                            .indexed_messages
+                            .filter(|_| !block.index_damaged)
+                            .is_none()
+                        && seen.messages > 0
                     {
                         format!(
                             "{what}; its damaged data decodes to {} message{} (a count that \

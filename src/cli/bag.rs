@@ -33,8 +33,9 @@ enum BagCommand {
     },
     /// (Re)write DIR/metadata.yaml (rosbag2 format version 8) for the complete .mcap files in
     /// DIR, so `ros2 bag info/play DIR` and rosbags' rosbag2 Reader open the folder (e.g.
-    /// `replay --out` or `simulate` output). Unfinished or damaged files are left out with a
-    /// warning (`bag recover DIR` saves them first).
+    /// `replay --out` or `simulate` output). Unfinished or structurally damaged files are left
+    /// out with a warning; chunk CRCs are not read here (`bag recover DIR` checks them and
+    /// saves damaged files first).
     Metadata {
         /// Folder of .mcap files.
         dir: PathBuf,

@@ -43,12 +43,14 @@ pub struct SimulateArgs {
     /// Time domain: speed (m/s); default vehicle.speed_mps of the parameter file.
     #[arg(long, value_name = "M_PER_S")]
     speed_mps: Option<f64>,
-    /// Time domain: cars in the train.
-    #[arg(long, default_value_t = 1, value_name = "N")]
-    cars: usize,
-    /// Time domain: distance between consecutive car centres (m).
-    #[arg(long, default_value_t = 19.0, value_name = "M")]
-    car_spacing_m: f64,
+    /// Time domain: cars in the train. Default: the parameter file's `consist:` (cars,
+    /// spacing and its per-wheel loads; one car unless configured).
+    #[arg(long, value_name = "N")]
+    cars: Option<usize>,
+    /// Time domain: distance between consecutive car centres (m). Default: the
+    /// `consist.car_spacing_m` of the parameter file (19 m unless configured).
+    #[arg(long, value_name = "M")]
+    car_spacing_m: Option<f64>,
     /// Time domain: rail sensor ID=POSITION_M (repeatable; supports at multiples of the
     /// spacing). Default: the sensors under `wayside.sensors` where their chainage and span
     /// fraction place them (the lowest chainage at its span fraction of the first span), then
@@ -154,14 +156,17 @@ fn run_time_domain(a: SimulateArgs) -> CliResult<()> {
             a.passages
         )));
     }
-    if a.cars == 0 || a.cars > 64 {
-        return Err(CliError::Usage(format!("--cars {}: 1 … 64", a.cars)));
+    let consist = loaded.consist().map_err(CliError::Config)?;
+    let cars = a.cars.unwrap_or(consist.cars);
+    let car_spacing_m = a.car_spacing_m.unwrap_or(consist.car_spacing_m);
+    if cars == 0 || cars > 64 {
+        return Err(CliError::Usage(format!("--cars {cars}: 1 … 64")));
     }
     let extent = 2.0 * (inputs.vehicle.half_bogie_distance_m + inputs.vehicle.half_wheelbase_m);
-    if a.cars > 1 && !(a.car_spacing_m > extent && a.car_spacing_m <= 1000.0) {
+    if cars > 1 && !(car_spacing_m > extent && car_spacing_m <= 1000.0) {
         return Err(CliError::Usage(format!(
             "--car-spacing-m {}: more than the car's wheel extent {extent:.2} m and ≤ 1000 m",
-            a.car_spacing_m
+            car_spacing_m
         )));
     }
     let speed = a.speed_mps.unwrap_or(inputs.speed_mps);
@@ -206,12 +211,22 @@ fn run_time_domain(a: SimulateArgs) -> CliResult<()> {
             .map(|s| parse_sensor(s))
             .collect::<CliResult<_>>()?
     };
-    let train = Train::uniform(
+    let mut train = Train::uniform(
         inputs.vehicle,
-        a.cars,
-        a.car_spacing_m,
+        cars,
+        car_spacing_m,
         Some(inputs.static_wheel_load_n),
     );
+    // The configured per-wheel loads, when the train is the configured one.
+    if let Some(q) = consist
+        .wheel_loads_n
+        .as_ref()
+        .filter(|q| q.len() == 4 * cars)
+    {
+        for (car, loads) in train.cars.iter_mut().zip(q.chunks_exact(4)) {
+            car.static_wheel_loads_n = Some([loads[0], loads[1], loads[2], loads[3]]);
+        }
+    }
     let mut cfg = TimeDomainConfig::new(
         speed,
         HertzSpec::Linearised {
@@ -258,7 +273,7 @@ fn run_time_domain(a: SimulateArgs) -> CliResult<()> {
         };
         let r = simulate(&inputs.track, &train, &c).map_err(super::runtime("simulate"))?;
         if i == 0 {
-            print_setup(&r, &c, a.cars);
+            print_setup(&r, &c, cars);
         }
         for w in &r.warnings {
             // The pad fit is the same for every passage: reported once.

@@ -489,8 +489,9 @@ fn exclusion_name(r: crate::spectra::ExclusionReason) -> &'static str {
     }
 }
 
-/// Writes `columns` as one record batch to `dir/name` (through `dir/.name.tmp`), with the
-/// schema version in the file metadata. Returns the path and row count.
+/// Writes `columns` as one record batch to a hidden temporary file in `dir` (renamed to
+/// `name` by [`publish`]), with the schema version in the file metadata. Returns the
+/// temporary path and the row count; on failure nothing is left behind.
 fn write_table(
     dir: &Path,
     name: &str,
@@ -512,8 +513,9 @@ fn write_table(
     );
     let batch = RecordBatch::try_new(schema.clone(), values)
         .map_err(|source| ExportError::Arrow { table, source })?;
-    let path = dir.join(name);
-    let tmp = dir.join(format!(".{name}.tmp"));
+    // A hidden name of this process: a glob over `*.parquet` never sees a half-written
+    // table, and two exports into one folder do not share a temporary file.
+    let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
     let io = |p: &Path| {
         let p = p.to_path_buf();
         move |source| ExportError::Io { path: p, source }
@@ -530,12 +532,36 @@ fn write_table(
         )]))
         .set_created_by(format!("symtrack {}", env!("CARGO_PKG_VERSION")))
         .build();
-    let file = std::fs::File::create(&tmp).map_err(io(&tmp))?;
-    let mut w = ArrowWriter::try_new(file, schema, Some(props)).map_err(pq(&tmp))?;
-    w.write(&batch).map_err(pq(&tmp))?;
-    w.close().map_err(pq(&tmp))?;
-    std::fs::rename(&tmp, &path).map_err(io(&path))?;
-    Ok((path, batch.num_rows()))
+    let written = (|| {
+        let file = std::fs::File::create(&tmp).map_err(io(&tmp))?;
+        let mut w = ArrowWriter::try_new(file, schema, Some(props)).map_err(pq(&tmp))?;
+        w.write(&batch).map_err(pq(&tmp))?;
+        w.close().map_err(pq(&tmp))?;
+        Ok(())
+    })();
+    if let Err(e) = written {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(e);
+    }
+    Ok((tmp, batch.num_rows()))
+}
+
+/// Moves the written temporary tables to their names; on the first failure the temporary
+/// files not yet moved are removed.
+fn publish(dir: &Path, tables: [(&str, PathBuf); 2]) -> Result<(), ExportError> {
+    let mut pending: Vec<PathBuf> = tables.iter().map(|(_, t)| t.clone()).collect();
+    for (name, tmp) in tables {
+        let path = dir.join(name);
+        pending.retain(|p| *p != tmp);
+        if let Err(source) = std::fs::rename(&tmp, &path) {
+            let _ = std::fs::remove_file(&tmp);
+            for p in &pending {
+                let _ = std::fs::remove_file(p);
+            }
+            return Err(ExportError::Io { path, source });
+        }
+    }
+    Ok(())
 }
 
 /// See [`super::write_tables`].
@@ -548,19 +574,34 @@ pub(super) fn write_tables(
         path: dir.to_path_buf(),
         source,
     })?;
-    let passages = write_table(
+    // Both tables are written before either is renamed, so a failure leaves the folder's
+    // previous pair, never a new passages table beside an old bands table.
+    let (passages_tmp, passage_rows) = write_table(
         dir,
         PASSAGES_FILE,
         "passages",
         PASSAGES_SCHEMA,
         passages_table(sources, results),
     )?;
-    let bands = write_table(
+    let (bands_tmp, band_rows) = match write_table(
         dir,
         BANDS_FILE,
         "bands",
         BANDS_SCHEMA,
         bands_table(sources, results),
+    ) {
+        Ok(b) => b,
+        Err(e) => {
+            let _ = std::fs::remove_file(&passages_tmp);
+            return Err(e);
+        }
+    };
+    publish(
+        dir,
+        [(PASSAGES_FILE, passages_tmp), (BANDS_FILE, bands_tmp)],
     )?;
-    Ok(TablesWritten { passages, bands })
+    Ok(TablesWritten {
+        passages: (dir.join(PASSAGES_FILE), passage_rows),
+        bands: (dir.join(BANDS_FILE), band_rows),
+    })
 }

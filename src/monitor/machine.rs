@@ -79,15 +79,25 @@ pub struct Monitor {
     wayside_prepared: BTreeMap<String, ws::Prepared>,
     /// The track part on the wayside grid (`cfg.wayside_grid`), built with them.
     wayside_track: Option<(Track, Result<PreparedTrack, PredictError>)>,
-    /// The contact-force matrices of the last train seen on that track, keyed by the track,
-    /// the number of cars and the car spacing (m): one car is a copy of `wayside_track`'s
-    /// rows, more cars the coupled 4N×4N solve (built once per track state and consist; a
-    /// failure kept like the others).
-    wayside_train: Option<TrainCache>,
+    /// The contact-force matrices of the trains seen on that track, keyed by the track, the
+    /// number of cars and the car spacing (m; 0 for one car): one car is a copy of
+    /// `wayside_track`'s rows, more cars the coupled 4N×4N solve. Built from the geometry
+    /// alone (the wheel loads are set per passage), each once per track state; at most
+    /// [`MAX_CACHED_TRAINS`] entries and [`MAX_TRAIN_BYTES`] of matrices in all, the oldest
+    /// dropped first. A failed preparation is kept like the others.
+    wayside_trains: Vec<TrainCache>,
 }
 
-/// See [`Monitor::wayside_train`](Monitor).
+/// See [`Monitor::wayside_trains`](Monitor).
 type TrainCache = (Track, usize, f64, Result<PreparedTrain, WaysideError>);
+
+/// Most train preparations kept at once (distinct consists on one track state).
+const MAX_CACHED_TRAINS: usize = 4;
+
+/// Largest contact-force matrix store of one train, and of all kept trains together (bytes):
+/// 16 B per complex entry, (4N)² per grid frequency — 512 MiB is a 29-car train on 2400
+/// frequencies. A passage whose train would need more is counted `prediction_failed`.
+const MAX_TRAIN_BYTES: usize = 512 << 20;
 
 impl Monitor {
     /// A monitor predicting with `model`, judging with `spectra`.
@@ -164,7 +174,7 @@ impl Monitor {
             prepared: None,
             wayside_prepared: BTreeMap::new(),
             wayside_track: None,
-            wayside_train: None,
+            wayside_trains: Vec::new(),
         })
     }
 
@@ -695,27 +705,49 @@ impl Monitor {
         (result, refused)
     }
 
-    /// Makes `wayside_train` the preparation of `consist`'s cars on the current track
-    /// (requires `wayside_track` for it), unless it already is.
-    fn ensure_train(&mut self, inputs: &EngineInputs, consist: &Consist) {
+    /// The index in `wayside_trains` of the preparation of `consist`'s cars and spacing on
+    /// the current track, built (without wheel loads) unless it is there; `None` when the
+    /// train's matrices would exceed [`MAX_TRAIN_BYTES`].
+    fn ensure_train(&mut self, inputs: &EngineInputs, consist: &Consist) -> Option<usize> {
         let spacing = if consist.cars == 1 {
             0.0
         } else {
             consist.car_spacing_m
         };
-        if self.wayside_train.as_ref().is_some_and(|(t, cars, sp, _)| {
-            *t == inputs.track && *cars == consist.cars && *sp == spacing
-        }) {
-            return;
+        self.wayside_trains.retain(|(t, ..)| *t == inputs.track);
+        if let Some(i) = self
+            .wayside_trains
+            .iter()
+            .position(|(_, cars, sp, _)| *cars == consist.cars && *sp == spacing)
+        {
+            return Some(i);
         }
+        let n = consist.wheel_count();
+        let bytes = |points: usize| points.max(2).saturating_mul(n * n).saturating_mul(16);
+        if bytes(self.cfg.wayside_grid.points) > MAX_TRAIN_BYTES {
+            return None;
+        }
+        let geometry = Consist {
+            wheel_loads_n: None,
+            ..consist.clone()
+        };
         let train = match &self.wayside_track {
             Some((t, Ok(track))) if *t == inputs.track && consist.cars == 1 => {
-                PreparedTrain::from_track(track, inputs, consist)
+                PreparedTrain::from_track(track, inputs, &geometry)
             }
             Some((t, Err(e))) if *t == inputs.track => Err(WaysideError::Predict(e.clone())),
-            _ => PreparedTrain::new(inputs, consist, &self.cfg.wayside_grid),
+            _ => PreparedTrain::new(inputs, &geometry, &self.cfg.wayside_grid),
         };
-        self.wayside_train = Some((inputs.track.clone(), consist.cars, spacing, train));
+        self.wayside_trains
+            .push((inputs.track.clone(), consist.cars, spacing, train));
+        let stored = |c: &TrainCache| c.3.as_ref().map_or(0, |t| t.t.len() * 16);
+        while self.wayside_trains.len() > 1
+            && (self.wayside_trains.len() > MAX_CACHED_TRAINS
+                || self.wayside_trains.iter().map(stored).sum::<usize>() > MAX_TRAIN_BYTES)
+        {
+            let _ = self.wayside_trains.remove(0);
+        }
+        Some(self.wayside_trains.len() - 1)
     }
 
     /// The pass-by prediction of every monitored fixed wayside sensor for passage `p`, at the
@@ -733,18 +765,17 @@ impl Monitor {
         if self.cfg.wayside.is_empty() {
             return out;
         }
-        let consist = Consist::from_passage(p, &self.cfg.consist);
-        let mut train_ok = false;
-        if let Ok(c) = &consist {
-            self.ensure_train(inputs, c);
-            if let Some((_, _, _, Ok(t))) = &mut self.wayside_train {
-                train_ok = t.set_wheel_loads(c.wheel_loads_n.clone()).is_ok();
-            }
+        // The passage's train: its geometry prepared (or found), its wheel loads set; any
+        // failure leaves `train` None and every sensor unjudged.
+        let mut train_at = None;
+        if let Ok(c) = Consist::from_passage(p, &self.cfg.consist)
+            && let Some(i) = self.ensure_train(inputs, &c)
+            && let (_, _, _, Ok(t)) = &mut self.wayside_trains[i]
+            && t.set_wheel_loads(c.wheel_loads_n.clone()).is_ok()
+        {
+            train_at = Some(i);
         }
-        let train = match &self.wayside_train {
-            Some((_, _, _, Ok(t))) if train_ok => Some(t),
-            _ => None,
-        };
+        let train = train_at.and_then(|i| self.wayside_trains[i].3.as_ref().ok());
         let first = ws::first_chainage_m(
             self.cfg
                 .wayside

@@ -88,3 +88,27 @@ impl Drop for NodeProcess {
         let _ = self.child.wait();
     }
 }
+
+/// The node records each run into its own rosbag2 folder under `--record-dir`
+/// (`<prefix>_<UTC stamp>/`, with a metadata.yaml): the one folder of this run.
+#[allow(dead_code)] // not every test binary that includes this module records
+pub fn run_folder(record_dir: &std::path::Path) -> std::path::PathBuf {
+    let mut runs: Vec<std::path::PathBuf> = std::fs::read_dir(record_dir)
+        .expect("record dir")
+        .map(|e| e.expect("record dir entry").path())
+        .filter(|p| p.is_dir())
+        .collect();
+    assert_eq!(
+        runs.len(),
+        1,
+        "one run folder in {}: {runs:?}",
+        record_dir.display()
+    );
+    let run = runs.pop().unwrap();
+    assert!(
+        run.join("metadata.yaml").is_file(),
+        "no metadata.yaml in {}",
+        run.display()
+    );
+    run
+}

@@ -147,13 +147,6 @@ impl PreparedTrain {
         &self.consist
     }
 
-    /// Whether `consist` has the cars and car spacing this preparation was made for (the
-    /// contact-force matrices depend on nothing else of it).
-    pub fn same_geometry(&self, consist: &Consist) -> bool {
-        self.consist.cars == consist.cars
-            && (self.consist.cars == 1 || self.consist.car_spacing_m == consist.car_spacing_m)
-    }
-
     /// Replaces the static wheel loads (N, 4N values, or `None` for the engine's static load
     /// on every wheel), e.g. per passage from its `TrainPassage`: they enter only the
     /// quasi-static part (the contact is linearised at the engine's static load), so the
