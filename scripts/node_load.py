@@ -221,7 +221,7 @@ def run_load_in(a, work):
         del ws, dp
     finally:
         node.close()
-    files = sorted((work / "rec").glob("*.mcap"))
+    files = sorted((work / "rec").rglob("*.mcap"))  # in the run's rosbag2 folder
     got = bag_blocks(files)
     missing = {s: seq[s] - len(set(got.get(s, []))) for s in sensors}
     dups = {s: len(got.get(s, [])) - len(set(got.get(s, []))) for s in sensors}
@@ -281,7 +281,7 @@ def run_crash(a):
             del ws, dp
         finally:
             node.close()
-        raw = sorted((work / "rec").glob("*.mcap"))
+        raw = sorted((work / "rec").rglob("*.mcap"))  # in the run's rosbag2 folder
         rec = work / "recovered"
         rec.mkdir()
         outs = []
