@@ -17,7 +17,11 @@
 #![cfg(feature = "node")]
 
 mod netns;
+// Only its run-folder lookup is used here (this test drives its own node processes).
+#[allow(dead_code)]
+mod node_process;
 
+use node_process::run_folder;
 use serde_json::{Value, json};
 use std::collections::HashMap;
 use std::io::{BufRead, BufReader, Read};
@@ -811,27 +815,4 @@ fn run_in_netns() {
         rec_count(topics::DEVIATION),
     );
     std::fs::remove_dir_all(&work).ok();
-}
-
-/// The node records each run into its own rosbag2 folder under `--record-dir`
-/// (`<prefix>_<UTC stamp>/`, with a metadata.yaml): the one folder of this run.
-fn run_folder(record_dir: &std::path::Path) -> std::path::PathBuf {
-    let mut runs: Vec<std::path::PathBuf> = std::fs::read_dir(record_dir)
-        .expect("record dir")
-        .map(|e| e.expect("record dir entry").path())
-        .filter(|p| p.is_dir())
-        .collect();
-    assert_eq!(
-        runs.len(),
-        1,
-        "one run folder in {}: {runs:?}",
-        record_dir.display()
-    );
-    let run = runs.pop().unwrap();
-    assert!(
-        run.join("metadata.yaml").is_file(),
-        "no metadata.yaml in {}",
-        run.display()
-    );
-    run
 }
