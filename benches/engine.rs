@@ -2,7 +2,8 @@
 //! - full prediction, 4096 log-spaced frequencies 0.5–2000 Hz, all outputs, peaks and
 //!   bands (target ≤ 2 ms on one core); the same from a prepared track (per-speed part
 //!   only, target ≤ 0.5 ms), and the preparation itself — for exact spans and for the
-//!   paper's 7-element spans (what config/paper.yaml builds);
+//!   paper's 7-element spans (what config/paper.yaml builds); the prepared part also the
+//!   straightforward way (`predict_prepared_reference`, the same-run reference);
 //! - receptance of the 4 contacts + sensor over the same grid, symplectic vs a
 //!   finite-element rail just long enough for ≤ 1 % agreement (target ratio ≥ 100×);
 //! - natural frequencies, 20 modes with the fixed-point iteration (target ≤ 5 ms), rail
@@ -25,6 +26,7 @@ use symtrack::model::symplectic::InfiniteTrack;
 use symtrack::model::track::SpanModel;
 use symtrack::predict::{
     EngineInputs, FrequencyGrid, PreparedTrack, coupled_model, predict, predict_prepared,
+    predict_prepared_reference,
 };
 
 /// The system allocator, counting live and peak heap bytes (for the peak-memory figure).
@@ -127,6 +129,19 @@ fn bench_predict(c: &mut Criterion) {
                 black_box(predict_prepared(&prepared, &inp, inp.speed_mps, &GRID, 1000.0).unwrap())
             })
         });
+        // The same per-speed part the straightforward way (libm phase factors, one response
+        // and one summary at a time): the same-run reference of the prepared row.
+        g.bench_function(
+            format!("prepared_reference_4096_log_0.5-2000Hz/{name}"),
+            |b| {
+                b.iter(|| {
+                    black_box(
+                        predict_prepared_reference(&prepared, &inp, inp.speed_mps, &GRID, 1000.0)
+                            .unwrap(),
+                    )
+                })
+            },
+        );
         g.bench_function(format!("prepare_track_4096_log_0.5-2000Hz/{name}"), |b| {
             b.iter(|| black_box(PreparedTrack::new(&inp, &GRID).unwrap()))
         });

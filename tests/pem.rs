@@ -449,3 +449,70 @@ fn threaded_grid_equals_one_thread_bit_for_bit() {
         }
     }
 }
+
+/// The polynomial phase factors of the per-passage path (`lanes::sin_cos`) against libm's
+/// `sin_cos`, on the arguments the engine produces (|ωt| up to 2π·2500 Hz·40 s ≈ 6e5 rad:
+/// the rear wheel's lag at 0.5 m/s) up to the reduction limit: log-spaced magnitudes of both
+/// signs and the neighbours of multiples of π/2 (where the reduced argument cancels).
+/// Tolerance 2 ulps of 1 (4.4e-16, absolute): the reduced argument is within about 1 ulp of
+/// π/4 of the exact one (the head products are exact), fdlibm's kernels and libm are each
+/// within 1 ulp. Beyond the limit and for non-finite arguments the lanes are libm's own,
+/// and a 4-lane batch is the one-argument call bit for bit.
+#[test]
+fn polynomial_sin_cos_is_within_a_few_ulps_of_libm() {
+    use symtrack::model::lanes::{F4, Real, SIN_COS_REDUCED_MAX, sin_cos};
+    let mut args = vec![0.0, -0.0, 1e-300, 0.3, 0.785, 0.786, 1.0, 2.0, 3.0];
+    for e in 0..=600 {
+        let x = 1e-6 * 10f64.powf(e as f64 / 50.0);
+        if x <= SIN_COS_REDUCED_MAX {
+            args.extend([x, -x, x * 1.000_000_1]);
+        }
+    }
+    for k in [1.0, 2.0, 3.0, 4.0, 5.0, 1e3, 12345.0, 4e5, 636_000.0] {
+        let x = k * std::f64::consts::FRAC_PI_2;
+        let mut y = x;
+        for _ in 0..3 {
+            y = f64::from_bits(y.to_bits() - 1);
+        }
+        for _ in 0..7 {
+            args.extend([y, -y]);
+            y = f64::from_bits(y.to_bits() + 1);
+        }
+    }
+    let tol = 2.0 * f64::EPSILON;
+    let mut worst: f64 = 0.0;
+    for &x in &args {
+        let (s, c) = sin_cos(x);
+        let (ls, lc) = x.sin_cos();
+        let err = (s - ls).abs().max((c - lc).abs());
+        worst = worst.max(err);
+        assert!(err <= tol, "{x}: ({s}, {c}) vs libm ({ls}, {lc})");
+    }
+    eprintln!(
+        "worst |sin_cos − libm| over {} arguments: {worst:.2e}",
+        args.len()
+    );
+    for &x in &[
+        1.0e6 + 1.0,
+        -3.0e7,
+        1e300,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::NAN,
+    ] {
+        let (s, c) = sin_cos(x);
+        let same = |a: f64, b: f64| a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan());
+        assert!(same(s, x.sin()) && same(c, x.cos()), "{x}");
+    }
+    for ch in args.chunks_exact(4) {
+        for mix in [[ch[0], ch[1], ch[2], ch[3]], [ch[0], 2e6, ch[2], f64::NAN]] {
+            let (s4, c4) = sin_cos(F4(mix));
+            for (l, &x) in mix.iter().enumerate() {
+                let (s, c) = sin_cos(x);
+                let same =
+                    |a: f64, b: f64| a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan());
+                assert!(same(s4.lane(l), s) && same(c4.lane(l), c), "{x}");
+            }
+        }
+    }
+}

@@ -219,3 +219,127 @@ fn prepared_prediction_matches_the_block_system() {
         }
     }
 }
+
+/// The fast per-passage path (phase factors from the polynomial `lanes::sin_cos` on four
+/// frequencies at a time, all responses side by side, the one-pass summary) against the
+/// straightforward one (`predict_prepared_reference`: libm's `sin_cos` per wheel, each
+/// response and each summary on its own with the public functions), paper set, element and
+/// exact spans, speeds over the monitor's range (0.5 m/s gives phases up to ≈ 5e5 rad).
+/// The phase factors differ by ≤ 2 ulps (tests/pem.rs), so a response y = Σ R_j r̃_j
+/// differs by ≤ 2ε Σ|R_j r̃_j| and its PSD by ≤ 4ε (Σ_j |R_j r̃_j|)² (× ω⁴) plus the rounding
+/// of the sums and the square: checked to 2e-15 of that cancellation-free scale (measured
+/// worst 7.5e-16) and to 1e-12 relative to the PSD itself (measured worst 8e-14, where the
+/// wheels' contributions cancel most); peaks (same frequencies), RMS and bands are sums of
+/// non-negative terms, checked to 1e-12 relative.
+#[test]
+fn fast_per_passage_path_matches_the_libm_reference() {
+    use symtrack::model::pem::pseudo_excitation;
+    for span_model in [SpanModel::Elements, SpanModel::Exact] {
+        let mut inputs = paper(true);
+        inputs.track.span_model = span_model;
+        let prepared = PreparedTrack::new(&inputs, &GRID).unwrap();
+        for v in [0.5, 13.9, 41.7, 150.0] {
+            let a = predict_prepared(&prepared, &inputs, v, &GRID, 1000.0).unwrap();
+            let b = predict_prepared_reference(&prepared, &inputs, v, &GRID, 1000.0).unwrap();
+            let what = format!("{span_model:?} spans, {v} m/s");
+            let mut worst_scaled: f64 = 0.0;
+            let mut worst_rel: f64 = 0.0;
+            for (i, c) in prepared.condensed().iter().enumerate() {
+                let r = pseudo_excitation(&inputs.vehicle, &inputs.irregularity, v, c.freq_hz);
+                let m = c.response_matrix();
+                let w4 = (2.0 * PI * c.freq_hz).powi(4);
+                for (o, ((name, pa), (_, pb))) in a.psd.0.iter().zip(&b.psd.0).enumerate() {
+                    let scale: f64 = m[o].iter().zip(&r).map(|(x, y)| (x * y).norm()).sum();
+                    let scale = scale * scale * if o < 15 { w4 } else { 1.0 };
+                    let d = (pa[i] - pb[i]).abs();
+                    worst_scaled = worst_scaled.max(d / scale);
+                    worst_rel = worst_rel.max(d / pb[i]);
+                    assert!(
+                        d <= 2e-15 * scale && d <= 1e-12 * pb[i],
+                        "{what}: psd {name} at {} Hz",
+                        c.freq_hz
+                    );
+                }
+            }
+            let close = |x: f64, y: f64| (x - y).abs() <= 1e-12 * y.abs();
+            for ((name, ra), (_, rb)) in a.rms.0.iter().zip(&b.rms.0) {
+                assert!(close(*ra, *rb), "{what}: rms {name}");
+            }
+            for ((name, pa), (_, pb)) in a.bands.rms.0.iter().zip(&b.bands.rms.0) {
+                for (x, y) in pa.iter().zip(pb) {
+                    assert!(close(*x, *y), "{what}: band rms {name}");
+                }
+            }
+            for ((name, pa), (_, pb)) in a.peaks.0.iter().zip(&b.peaks.0) {
+                assert_eq!(pa.len(), pb.len(), "{what}: peaks {name}");
+                for (x, y) in pa.iter().zip(pb) {
+                    assert_eq!(x.frequency_hz, y.frequency_hz, "{what}: peaks {name}");
+                    assert!(close(x.psd, y.psd), "{what}: peaks {name}");
+                }
+            }
+            eprintln!(
+                "{what}: worst PSD difference {worst_scaled:.1e} of the scale, {worst_rel:.1e} relative"
+            );
+        }
+    }
+}
+
+/// The one-pass summary (all responses side by side) equals the straightforward summary
+/// of the PSDs it reports bit for bit: peaks by `find_peaks`, RMS by `trapezoid`, band mean
+/// squares by `band_mean_square_on_increasing_grid` per response — same terms in the same
+/// order, so any difference at all is a wrong index, order or band edge.
+#[test]
+fn fast_summary_equals_the_reference_bit_for_bit() {
+    use symtrack::spectra::bands::band_mean_square_on_increasing_grid;
+    use symtrack::spectra::{BandKind, bands_between};
+    let mut inputs = paper(true);
+    inputs.track.span_model = SpanModel::Exact;
+    let prepared = PreparedTrack::new(&inputs, &GRID).unwrap();
+    for v in [13.9, 83.3] {
+        let p = predict_prepared(&prepared, &inputs, v, &GRID, 1000.0).unwrap();
+        let f = &p.frequency_hz;
+        let bands: Vec<_> = bands_between(BandKind::ThirdOctave, f[0], f[f.len() - 1])
+            .into_iter()
+            .filter(|b| {
+                f.iter()
+                    .filter(|x| **x >= b.lower_hz && **x <= b.upper_hz)
+                    .count()
+                    >= 2
+            })
+            .collect();
+        assert_eq!(
+            p.bands.label,
+            bands.iter().map(|b| b.label.clone()).collect::<Vec<_>>()
+        );
+        for (o, (name, psd)) in p.psd.0.iter().enumerate() {
+            let peaks = find_peaks(f, psd, PEAKS_PER_OUTPUT);
+            let bits = |v: &[Peak]| {
+                v.iter()
+                    .map(|q| (q.frequency_hz.to_bits(), q.psd.to_bits()))
+                    .collect::<Vec<_>>()
+            };
+            assert_eq!(bits(&p.peaks.0[o].1), bits(&peaks), "peaks {name}");
+            assert_eq!(
+                p.rms.0[o].1.to_bits(),
+                trapezoid(f, psd).sqrt().to_bits(),
+                "rms {name}"
+            );
+            for (k, b) in bands.iter().enumerate() {
+                let ms = band_mean_square_on_increasing_grid(f, psd, b).unwrap_or(f64::NAN);
+                assert_eq!(
+                    p.bands.rms.0[o].1[k].to_bits(),
+                    ms.sqrt().to_bits(),
+                    "band {} {name}",
+                    b.label
+                );
+                let mean = ms / (b.upper_hz - b.lower_hz);
+                assert_eq!(
+                    p.bands.mean_psd.0[o].1[k].to_bits(),
+                    mean.to_bits(),
+                    "band {} {name}",
+                    b.label
+                );
+            }
+        }
+    }
+}

@@ -620,6 +620,75 @@ impl<M: Mask> Failures<M> {
     }
 }
 
+/// Largest |x| (rad) [`sin_cos`] reduces itself: the quadrant count k = round(2x/π) stays
+/// below 2²⁰, so k times the 33-bit head and second part of π/2 are exact products.
+pub const SIN_COS_REDUCED_MAX: f64 = 1.0e6;
+
+/// (sin x, cos x) per lane without libm calls (so that a batch vectorises): Cody–Waite
+/// reduction x = kπ/2 + r with π/2 in three parts (fdlibm's `pio2_1`, `pio2_2`, `pio2_2t`;
+/// the first two products are exact for |k| < 2²⁰, the subtraction of the head exact by
+/// Sterbenz), then fdlibm's minimax kernels on |r| ≤ π/4 (< 1 ulp each). The reduced argument
+/// is within about 1 ulp of π/4 of the exact one, so each result is within a few ulps
+/// (absolute) of libm's `sin_cos` — tests/pem.rs, `polynomial_sin_cos_is_within_a_few_ulps_of_libm`.
+/// Lanes with |x| > [`SIN_COS_REDUCED_MAX`] or not finite take libm's `sin`/`cos`. Every
+/// lane is the same IEEE operations as the `f64` call (the module's rule).
+#[inline(always)]
+pub fn sin_cos<R: Real>(x: R) -> (R, R) {
+    // Adding and subtracting 1.5·2⁵² rounds to the nearest integer (|v| < 2⁵¹).
+    const ROUND: f64 = 6_755_399_441_055_744.0;
+    const PIO2_1: f64 = 1.570_796_326_734_125_614_17e0;
+    const PIO2_2: f64 = 6.077_100_506_303_965_976_60e-11;
+    const PIO2_2T: f64 = 2.022_266_248_795_950_631_54e-21;
+    const S: [f64; 6] = [
+        -1.666_666_666_666_663_243_48e-1,
+        8.333_333_333_322_489_461_24e-3,
+        -1.984_126_982_985_794_931_34e-4,
+        2.755_731_370_707_006_767_89e-6,
+        -2.505_076_025_340_686_341_95e-8,
+        1.589_690_995_211_550_102_21e-10,
+    ];
+    const C: [f64; 6] = [
+        4.166_666_666_666_660_190_37e-2,
+        -1.388_888_888_887_410_957_49e-3,
+        2.480_158_728_947_672_941_78e-5,
+        -2.755_731_435_139_066_330_35e-7,
+        2.087_572_321_298_174_827_90e-9,
+        -1.135_964_755_778_819_482_65e-11,
+    ];
+    let reduced = x.abs().le(R::splat(SIN_COS_REDUCED_MAX));
+    // Out-of-range lanes are reduced as 0 (their result is replaced below).
+    let xr = R::select(reduced, x, R::splat(0.0));
+    let k = (xr * std::f64::consts::FRAC_2_PI + ROUND) - ROUND;
+    let r = ((xr - k * PIO2_1) - k * PIO2_2) - k * PIO2_2T;
+    // Quadrant q = k mod 4 ∈ {0, 1, 2, 3} (k/4 − 3/8 rounds to ⌊k/4⌋; all exact).
+    let q = k - (((k * 0.25 - 0.375) + ROUND) - ROUND) * 4.0;
+    let z = r * r;
+    let v = z * r;
+    // fdlibm's S2 + z(S3 + z(S4 + z(S5 + z S6))) and r + v(S1 + z·that), in the same
+    // operations (sums and products commute exactly).
+    let ps = (((z * S[5] + S[4]) * z + S[3]) * z + S[2]) * z + S[1];
+    let sin_r = r + v * (z * ps + S[0]);
+    let pc = z * ((((((z * C[5]) + C[4]) * z + C[3]) * z + C[2]) * z + C[1]) * z + C[0]);
+    let hz = z * 0.5;
+    let w = R::splat(1.0) - hz;
+    let cos_r = w + (((R::splat(1.0) - w) - hz) + z * pc);
+    let one = q.eq(R::splat(1.0));
+    let two = q.eq(R::splat(2.0));
+    let three = q.eq(R::splat(3.0));
+    let swap = one.or(three);
+    let (s, c) = (R::select(swap, cos_r, sin_r), R::select(swap, sin_r, cos_r));
+    let s = R::select(two.or(three), -s, s);
+    let c = R::select(one.or(two), -c, c);
+    if reduced.all() {
+        (s, c)
+    } else {
+        (
+            R::select(reduced, s, x.map(f64::sin)),
+            R::select(reduced, c, x.map(f64::cos)),
+        )
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

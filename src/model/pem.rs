@@ -79,9 +79,17 @@ pub struct CondensedFrequency {
     pub h: SMatrix<C64, 4, 4>,
     /// Sensor–contact receptance row h_s (m/N).
     pub hs: [C64; 4],
-    /// Response per unit irregularity at each wheel, rows in [`RESPONSE_ROWS`] order.
-    response: [[C64; 4]; RESPONSE_COUNT],
+    /// Response per unit irregularity at each wheel, rows in [`RESPONSE_ROWS`] order, stored
+    /// by columns: real parts `re[j][row]` and imaginary parts `im[j][row]` for wheel j,
+    /// row [`RESPONSE_COUNT`] (the padding to [`RESPONSE_LANES`]) zero, so that the
+    /// per-passage product with the excitation runs over contiguous rows.
+    re: [[f64; RESPONSE_LANES]; 4],
+    im: [[f64; RESPONSE_LANES]; 4],
 }
+
+/// [`RESPONSE_COUNT`] rounded up to a multiple of [`WIDTH`] (the row padding of
+/// [`CondensedFrequency::columns`]).
+pub const RESPONSE_LANES: usize = RESPONSE_COUNT.div_ceil(WIDTH) * WIDTH;
 
 /// Fewest frequencies per thread in [`CoupledModel::condense_grid_threads`] (about
 /// 0.2 ms of work at ~0.4 µs per frequency, well above a thread's spawn and join).
@@ -151,14 +159,38 @@ impl CondensedFrequency {
     /// Every response (rows of [`RESPONSE_ROWS`]) to the amplitudes `r`.
     #[inline]
     pub fn responses(&self, r: &[C64; 4]) -> [C64; RESPONSE_COUNT] {
-        self.response
+        self.response_matrix()
             .map(|row| row[0] * r[0] + row[1] * r[1] + row[2] * r[2] + row[3] * r[3])
     }
 
     /// Response per unit irregularity at each wheel: `y = R r`, rows in
     /// [`RESPONSE_ROWS`] order, one column per wheel.
-    pub fn response_matrix(&self) -> &[[C64; 4]; RESPONSE_COUNT] {
-        &self.response
+    pub fn response_matrix(&self) -> [[C64; 4]; RESPONSE_COUNT] {
+        std::array::from_fn(|i| std::array::from_fn(|j| C64::new(self.re[j][i], self.im[j][i])))
+    }
+
+    /// The response matrix by columns: (real, imaginary) parts, `[wheel][row]`, rows padded
+    /// with zeros to [`RESPONSE_LANES`].
+    #[inline(always)]
+    pub fn columns(&self) -> (&[[f64; RESPONSE_LANES]; 4], &[[f64; RESPONSE_LANES]; 4]) {
+        (&self.re, &self.im)
+    }
+
+    /// Columns of the lane `l` of a batched response matrix.
+    #[inline(always)]
+    fn columns_of_lane<R: Real>(
+        resp: &[[Cx<R>; 4]; RESPONSE_COUNT],
+        l: usize,
+    ) -> ([[f64; RESPONSE_LANES]; 4], [[f64; RESPONSE_LANES]; 4]) {
+        let mut re = [[0.0; RESPONSE_LANES]; 4];
+        let mut im = [[0.0; RESPONSE_LANES]; 4];
+        for (i, row) in resp.iter().enumerate() {
+            for j in 0..4 {
+                re[j][i] = row[j].re.lane(l);
+                im[j][i] = row[j].im.lane(l);
+            }
+        }
+        (re, im)
     }
 }
 
@@ -314,11 +346,13 @@ impl CoupledModel {
         if bad {
             return Err(SolveError::Singular(freq_hz));
         }
+        let (re, im) = CondensedFrequency::columns_of_lane(&resp, 0);
         Ok(CondensedFrequency {
             freq_hz,
             h: *h,
             hs: *hs,
-            response: resp.map(|row| row.map(|z| z.lane(0))),
+            re,
+            im,
         })
     }
 
@@ -463,11 +497,15 @@ impl CoupledModel {
         if bad.any() {
             return None;
         }
-        Some(std::array::from_fn(|l| CondensedFrequency {
-            freq_hz: f[l],
-            h: SMatrix::from_fn(|i, j| h[i][j].lane(l)),
-            hs: hs.map(|z| z.lane(l)),
-            response: resp.map(|row| row.map(|z| z.lane(l))),
+        Some(std::array::from_fn(|l| {
+            let (re, im) = CondensedFrequency::columns_of_lane(&resp, l);
+            CondensedFrequency {
+                freq_hz: f[l],
+                h: SMatrix::from_fn(|i, j| h[i][j].lane(l)),
+                hs: hs.map(|z| z.lane(l)),
+                re,
+                im,
+            }
         }))
     }
 

@@ -19,14 +19,14 @@ pub mod wayside;
 pub use error::PredictError;
 pub use grid::FrequencyGrid;
 pub use inputs::EngineInputs;
-pub use prepared::{PreparedTrack, predict_prepared};
+pub use prepared::{PreparedTrack, predict_prepared, predict_prepared_reference};
 pub use responses::{RESPONSES, Response, response};
 pub use summary::{
     BandTable, Ordered, PEAKS_PER_OUTPUT, PREDICT_SCHEMA, Peak, Prediction, find_peaks, trapezoid,
 };
 
 use crate::model::pem::{CoupledModel, PseudoResponse, SolveError};
-use responses::PsdTable;
+use responses::{PsdTable, excitation_grid};
 use summary::summarise;
 
 /// Pseudo responses on a grid.
@@ -69,14 +69,15 @@ pub fn predict_position_averaged(
     }
     let freq = grid.frequencies();
     let l = inputs.track.spacing_m;
+    // The excitation does not depend on where the vehicle stands in the span.
+    let r = excitation_grid(inputs, speed_mps, &freq);
     let mut sum = PsdTable::with_capacity(freq.len());
     for j in 0..phases {
         let mut at = inputs.clone();
         let xi = inputs.contact_phase_m + j as f64 * l / phases as f64;
         at.contact_phase_m = if xi >= l { xi - l } else { xi };
         let model = coupled_model(&at, speed_mps)?;
-        let mut table = PsdTable::with_capacity(freq.len());
-        model.condense_grid(&freq, |c| table.push(&c, &at, speed_mps))?;
+        let table = psd_table(&model, &freq, &r)?;
         if j == 0 {
             sum = table;
         } else {
@@ -90,8 +91,25 @@ pub fn predict_position_averaged(
         grid,
         pad_valid_max_hz,
         freq,
-        sum.into_named(),
+        &sum,
     ))
+}
+
+/// The PSD rows of `model` on `freq_hz` for the excitation `r` (one per frequency).
+fn psd_table(
+    model: &CoupledModel,
+    freq_hz: &[f64],
+    r: &[[crate::model::linalg::C64; 4]],
+) -> Result<PsdTable, SolveError> {
+    let mut table = PsdTable::with_capacity(freq_hz.len());
+    let mut next = r.iter();
+    model.condense_grid(freq_hz, |c| {
+        // condense_grid hands one condensation per frequency, in grid order.
+        if let Some(r) = next.next() {
+            table.push(&c, r);
+        }
+    })?;
+    Ok(table)
 }
 
 /// Runs the prediction at `speed_mps` on `grid`; `pad_valid_max_hz` is the upper end of the
@@ -104,14 +122,14 @@ pub fn predict(
 ) -> Result<Prediction, PredictError> {
     let freq = grid.frequencies();
     let model = coupled_model(inputs, speed_mps)?;
-    let mut table = PsdTable::with_capacity(freq.len());
-    model.condense_grid(&freq, |c| table.push(&c, inputs, speed_mps))?;
+    let r = excitation_grid(inputs, speed_mps, &freq);
+    let table = psd_table(&model, &freq, &r)?;
     Ok(summarise(
         inputs,
         speed_mps,
         grid,
         pad_valid_max_hz,
         freq,
-        table.into_named(),
+        &table,
     ))
 }

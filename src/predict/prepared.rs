@@ -3,8 +3,8 @@
 use super::error::PredictError;
 use super::grid::FrequencyGrid;
 use super::inputs::EngineInputs;
-use super::responses::PsdTable;
-use super::summary::{Prediction, summarise};
+use super::responses::{PsdTable, excitation_grid, psd_reference};
+use super::summary::{Prediction, summarise, summarise_reference};
 use super::{coupled_model, predict};
 use crate::model::pem::{CondensedFrequency, TrackMethod};
 use crate::model::track::Track;
@@ -105,16 +105,44 @@ pub fn predict_prepared(
     if !prepared.matches(inputs, grid) {
         return predict(inputs, speed_mps, grid, pad_valid_max_hz);
     }
+    let r = excitation_grid(inputs, speed_mps, &prepared.freq);
     let mut table = PsdTable::with_capacity(prepared.freq.len());
-    for c in &prepared.condensed {
-        table.push(c, inputs, speed_mps);
-    }
+    table.extend(&prepared.condensed, &r);
     Ok(summarise(
         inputs,
         speed_mps,
         grid,
         pad_valid_max_hz,
         prepared.freq.clone(),
-        table.into_named(),
+        &table,
+    ))
+}
+
+/// [`predict_prepared`] the straightforward way: per frequency libm's phase factors
+/// ([`pseudo_excitation`](crate::model::pem::pseudo_excitation)), the responses and their
+/// PSDs one at a time, then peaks, RMS and bands per response with [`find_peaks`],
+/// [`trapezoid`] and the band integral. The reference the fast per-passage path is tested
+/// and benchmarked against: its phase factors differ from libm's by a few ulps, everything
+/// else is the same operations (tests/predict_prepared.rs).
+///
+/// [`find_peaks`]: super::find_peaks
+/// [`trapezoid`]: super::trapezoid
+pub fn predict_prepared_reference(
+    prepared: &PreparedTrack,
+    inputs: &EngineInputs,
+    speed_mps: f64,
+    grid: &FrequencyGrid,
+    pad_valid_max_hz: f64,
+) -> Result<Prediction, PredictError> {
+    if !prepared.matches(inputs, grid) {
+        return predict(inputs, speed_mps, grid, pad_valid_max_hz);
+    }
+    Ok(summarise_reference(
+        inputs,
+        speed_mps,
+        grid,
+        pad_valid_max_hz,
+        prepared.freq.clone(),
+        psd_reference(&prepared.condensed, inputs, speed_mps),
     ))
 }
