@@ -388,7 +388,7 @@ fn batched_grid_equals_one_frequency_solve_bit_for_bit() {
             .map(|i| 0.5 * (4000.0_f64).powf(i as f64 / 1026.0))
             .collect();
         let mut batched = Vec::new();
-        m.condense_grid(&freq, |c| batched.push(c)).unwrap();
+        m.condense_grid(&freq, |c| batched.push(c.clone())).unwrap();
         assert_eq!(batched.len(), freq.len());
         let bits = |z: &C64| (z.re.to_bits(), z.im.to_bits());
         for (f, b) in freq.iter().zip(&batched) {
@@ -430,10 +430,11 @@ fn threaded_grid_equals_one_thread_bit_for_bit() {
         )
         .unwrap();
         let mut one = Vec::new();
-        m.condense_grid_threads(&freq, 1, |c| one.push(c)).unwrap();
+        m.condense_grid_threads(&freq, 1, |c| one.push(c.clone()))
+            .unwrap();
         for threads in [2, 3] {
             let mut many = Vec::new();
-            m.condense_grid_threads(&freq, threads, |c| many.push(c))
+            m.condense_grid_threads(&freq, threads, |c| many.push(c.clone()))
                 .unwrap();
             assert_eq!(many.len(), freq.len());
             for (a, b) in one.iter().zip(&many) {

@@ -176,21 +176,28 @@ impl CondensedFrequency {
         (&self.re, &self.im)
     }
 
-    /// Columns of the lane `l` of a batched response matrix.
+    /// All zeros at 0 Hz: the buffer the batched solve writes into.
+    fn zeroed() -> Self {
+        let z = C64::new(0.0, 0.0);
+        CondensedFrequency {
+            freq_hz: 0.0,
+            h: SMatrix::from_element(z),
+            hs: [z; 4],
+            re: [[0.0; RESPONSE_LANES]; 4],
+            im: [[0.0; RESPONSE_LANES]; 4],
+        }
+    }
+
+    /// Writes lane `l` of a batched response matrix into the columns (the padding row stays
+    /// as it is, zero).
     #[inline(always)]
-    fn columns_of_lane<R: Real>(
-        resp: &[[Cx<R>; 4]; RESPONSE_COUNT],
-        l: usize,
-    ) -> ([[f64; RESPONSE_LANES]; 4], [[f64; RESPONSE_LANES]; 4]) {
-        let mut re = [[0.0; RESPONSE_LANES]; 4];
-        let mut im = [[0.0; RESPONSE_LANES]; 4];
+    fn set_columns<R: Real>(&mut self, resp: &[[Cx<R>; 4]; RESPONSE_COUNT], l: usize) {
         for (i, row) in resp.iter().enumerate() {
             for j in 0..4 {
-                re[j][i] = row[j].re.lane(l);
-                im[j][i] = row[j].im.lane(l);
+                self.re[j][i] = row[j].re.lane(l);
+                self.im[j][i] = row[j].im.lane(l);
             }
         }
-        (re, im)
     }
 }
 
@@ -346,14 +353,12 @@ impl CoupledModel {
         if bad {
             return Err(SolveError::Singular(freq_hz));
         }
-        let (re, im) = CondensedFrequency::columns_of_lane(&resp, 0);
-        Ok(CondensedFrequency {
-            freq_hz,
-            h: *h,
-            hs: *hs,
-            re,
-            im,
-        })
+        let mut c = CondensedFrequency::zeroed();
+        c.freq_hz = freq_hz;
+        c.h = *h;
+        c.hs = *hs;
+        c.set_columns(&resp, 0);
+        Ok(c)
     }
 
     /// [`track_receptance`](Self::track_receptance) then [`condense`](Self::condense).
@@ -379,7 +384,7 @@ impl CoupledModel {
     pub fn condense_grid(
         &self,
         freq_hz: &[f64],
-        sink: impl FnMut(CondensedFrequency),
+        sink: impl FnMut(&CondensedFrequency),
     ) -> Result<(), SolveError> {
         #[cfg(feature = "parallel")]
         {
@@ -400,7 +405,7 @@ impl CoupledModel {
         &self,
         freq_hz: &[f64],
         threads: usize,
-        mut sink: impl FnMut(CondensedFrequency),
+        mut sink: impl FnMut(&CondensedFrequency),
     ) -> Result<(), SolveError> {
         let threads = threads
             .min(freq_hz.len() / MIN_FREQUENCIES_PER_THREAD)
@@ -415,7 +420,8 @@ impl CoupledModel {
                 .map(|ch| {
                     s.spawn(move || {
                         let mut v = Vec::with_capacity(ch.len());
-                        self.condense_grid_serial(ch, |c| v.push(c)).map(|()| v)
+                        self.condense_grid_serial(ch, |c| v.push(c.clone()))
+                            .map(|()| v)
                     })
                 })
                 .collect();
@@ -425,7 +431,7 @@ impl CoupledModel {
                 .collect()
         });
         for p in parts {
-            p?.into_iter().for_each(&mut sink);
+            p?.iter().for_each(&mut sink);
         }
         Ok(())
     }
@@ -434,79 +440,90 @@ impl CoupledModel {
     fn condense_grid_serial(
         &self,
         freq_hz: &[f64],
-        mut sink: impl FnMut(CondensedFrequency),
+        mut sink: impl FnMut(&CondensedFrequency),
     ) -> Result<(), SolveError> {
         let lanes = self.suspension_pattern
             && matches!(&self.solver, TrackSolver::Symplectic(t) if t.has_lanes());
         if !lanes {
             for &f in freq_hz {
-                sink(self.condense_at(f)?);
+                sink(&self.condense_at(f)?);
             }
             return Ok(());
         }
+        // The batch is written in place and handed out by reference (no per-frequency
+        // moves of the 1.6 kB condensations).
+        let mut batch: [CondensedFrequency; WIDTH] =
+            std::array::from_fn(|_| CondensedFrequency::zeroed());
         let mut chunks = freq_hz.chunks_exact(WIDTH);
         for ch in &mut chunks {
-            match self.condense_batch_dispatch([ch[0], ch[1], ch[2], ch[3]]) {
-                Some(batch) => batch.into_iter().for_each(&mut sink),
-                None => {
-                    for &f in ch {
-                        sink(self.condense_at(f)?);
-                    }
+            if self.condense_batch_dispatch([ch[0], ch[1], ch[2], ch[3]], &mut batch) {
+                batch.iter().for_each(&mut sink);
+            } else {
+                for &f in ch {
+                    sink(&self.condense_at(f)?);
                 }
             }
         }
         for &f in chunks.remainder() {
-            sink(self.condense_at(f)?);
+            sink(&self.condense_at(f)?);
         }
         Ok(())
     }
 
-    fn condense_batch_dispatch(&self, f: [f64; WIDTH]) -> Option<[CondensedFrequency; WIDTH]> {
+    fn condense_batch_dispatch(
+        &self,
+        f: [f64; WIDTH],
+        out: &mut [CondensedFrequency; WIDTH],
+    ) -> bool {
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the processor supports AVX2 (checked just above).
-            return unsafe { self.condense_batch_avx2(f) };
+            return unsafe { self.condense_batch_avx2(f, out) };
         }
-        self.condense_batch(f)
+        self.condense_batch(f, out)
     }
 
     /// [`condense_batch`](Self::condense_batch) compiled for AVX2 (4 f64 per instruction).
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    fn condense_batch_avx2(&self, f: [f64; WIDTH]) -> Option<[CondensedFrequency; WIDTH]> {
-        self.condense_batch(f)
+    fn condense_batch_avx2(&self, f: [f64; WIDTH], out: &mut [CondensedFrequency; WIDTH]) -> bool {
+        self.condense_batch(f, out)
     }
 
-    /// [`WIDTH`] frequencies side by side; None if any lane needs the one-frequency path.
+    /// [`WIDTH`] frequencies side by side, written into `out`; false (and `out` partly
+    /// written) if any lane needs the one-frequency path.
     #[inline(always)]
-    fn condense_batch(&self, f: [f64; WIDTH]) -> Option<[CondensedFrequency; WIDTH]> {
+    fn condense_batch(&self, f: [f64; WIDTH], out: &mut [CondensedFrequency; WIDTH]) -> bool {
         let TrackSolver::Symplectic(t) = &self.solver else {
-            return None;
+            return false;
         };
         let fr = F4(f);
-        let mut out = [Cx::<F4>::zero(); 20];
-        t.receptance_lanes(fr, &[0, 1, 2, 3], &mut out).ok()?;
-        let h: [[Cx<F4>; 4]; 4] = std::array::from_fn(|i| std::array::from_fn(|j| out[5 * j + i]));
-        let hs: [Cx<F4>; 4] = std::array::from_fn(|j| out[5 * j + 4]);
+        let mut rec = [Cx::<F4>::zero(); 20];
+        if t.receptance_lanes(fr, &[0, 1, 2, 3], &mut rec).is_err() {
+            return false;
+        }
+        let h: [[Cx<F4>; 4]; 4] = std::array::from_fn(|i| std::array::from_fn(|j| rec[5 * j + i]));
+        let hs: [Cx<F4>; 4] = std::array::from_fn(|j| rec[5 * j + 4]);
         let (k, c, m) = &self.matrices;
         let (kw, x, bad) = condense_onto_wheels_lanes::<F4>(k, c, m, fr * (2.0 * PI));
         if bad.any() {
-            return None;
+            return false;
         }
         let (resp, bad) = coupled_response::<F4>(&kw, &x, &h, &hs, self.hertz_n_per_m);
         if bad.any() {
-            return None;
+            return false;
         }
-        Some(std::array::from_fn(|l| {
-            let (re, im) = CondensedFrequency::columns_of_lane(&resp, l);
-            CondensedFrequency {
-                freq_hz: f[l],
-                h: SMatrix::from_fn(|i, j| h[i][j].lane(l)),
-                hs: hs.map(|z| z.lane(l)),
-                re,
-                im,
+        for (l, o) in out.iter_mut().enumerate() {
+            o.freq_hz = f[l];
+            for i in 0..4 {
+                for j in 0..4 {
+                    o.h[(i, j)] = h[i][j].lane(l);
+                }
+                o.hs[i] = hs[i].lane(l);
             }
-        }))
+            o.set_columns(&resp, l);
+        }
+        true
     }
 
     fn response(

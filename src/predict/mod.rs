@@ -106,7 +106,7 @@ fn psd_table(
     model.condense_grid(freq_hz, |c| {
         // condense_grid hands one condensation per frequency, in grid order.
         if let Some(r) = next.next() {
-            table.push(&c, r);
+            table.push(c, r);
         }
     })?;
     Ok(table)

@@ -47,7 +47,7 @@ impl PreparedTrack {
         // never read.
         let model = coupled_model(inputs, inputs.speed_mps)?;
         let mut condensed = Vec::with_capacity(freq.len());
-        model.condense_grid(&freq, |c| condensed.push(c))?;
+        model.condense_grid(&freq, |c| condensed.push(c.clone()))?;
         Ok(PreparedTrack {
             track: inputs.track.clone(),
             vehicle: inputs.vehicle,
