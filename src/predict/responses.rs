@@ -318,16 +318,26 @@ fn psd_row(c: &CondensedFrequency, r: &[C64; 4]) -> [f64; RESPONSE_LANES] {
     let w2 = (2.0 * PI * c.freq_hz).powi(2);
     let w4 = w2 * w2;
     let mut out = [0.0; RESPONSE_LANES];
-    for (o, out) in out.iter_mut().enumerate() {
+    // WIDTH rows at a time as lanes (each lane the same operations as one row alone).
+    for (k, out) in out.chunks_exact_mut(WIDTH).enumerate() {
+        let rows = |a: &[f64; RESPONSE_LANES]| F4::from_fn(|l| a[WIDTH * k + l]);
         let prod = |j: usize| {
-            let (a, b) = (re[j][o], im[j][o]);
+            let (a, b) = (rows(&re[j]), rows(&im[j]));
             (a * r[j].re - b * r[j].im, a * r[j].im + b * r[j].re)
         };
         let (p0, p1, p2, p3) = (prod(0), prod(1), prod(2), prod(3));
         let y_re = ((p0.0 + p1.0) + p2.0) + p3.0;
         let y_im = ((p0.1 + p1.1) + p2.1) + p3.1;
         let s = y_re * y_re + y_im * y_im;
-        *out = if o < ACCELERATION_ROWS { w4 * s } else { s };
+        // × ω⁴ for accelerations, × 1 (exact) for forces.
+        let scale = F4::from_fn(|l| {
+            if WIDTH * k + l < ACCELERATION_ROWS {
+                w4
+            } else {
+                1.0
+            }
+        });
+        out.copy_from_slice(&(scale * s).0);
     }
     out
 }

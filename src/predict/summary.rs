@@ -211,7 +211,7 @@ fn summaries(freq: &[f64], rows: &[[f64; RESPONSE_LANES]]) -> Summaries {
     for (i, w) in rows.windows(3).enumerate() {
         let mut any = false;
         for o in 0..RESPONSE_LANES {
-            any |= w[1][o] > w[0][o] && w[1][o] >= w[2][o];
+            any |= (w[1][o] > w[0][o]) & (w[1][o] >= w[2][o]);
         }
         if !any {
             continue;
