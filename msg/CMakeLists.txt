@@ -12,6 +12,8 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/TrackState.msg"
   "msg/PsdBands.msg"
   "msg/SpectrumDeviation.msg"
+  "msg/ParameterEstimate.msg"
+  "msg/TrackStateEstimate.msg"
   DEPENDENCIES builtin_interfaces std_msgs
 )
 

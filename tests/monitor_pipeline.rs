@@ -73,6 +73,7 @@ fn cdr(o: &Output) -> Vec<u8> {
         Output::Predicted(m) | Output::Measured(m) => m.to_cdr(),
         Output::Deviation(m) => m.to_cdr(),
         Output::Diagnostics(m) => m.to_cdr(),
+        Output::TrackStateEstimate(m) => m.to_cdr(),
     }
 }
 

@@ -649,7 +649,7 @@ fn run_in_netns() {
             Output::Deviation(d) => want_dev.push(d),
             Output::Measured(m) => want_meas.push(m),
             Output::Predicted(p) => want_pred.push(p),
-            Output::Diagnostics(_) => {}
+            Output::Diagnostics(_) | Output::TrackStateEstimate(_) => {}
         }
     }
     let n = n_sensors * n_passages;

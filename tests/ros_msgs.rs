@@ -51,6 +51,8 @@ fn all_types() -> Vec<Described> {
         describe::<TrackState>(),
         describe::<PsdBands>(),
         describe::<SpectrumDeviation>(),
+        describe::<ParameterEstimate>(),
+        describe::<TrackStateEstimate>(),
     ]
 }
 
@@ -116,9 +118,11 @@ fn symtrack_msgs_files_match_the_rust_types() {
         names,
         [
             "AccelerationBlock",
+            "ParameterEstimate",
             "PsdBands",
             "SpectrumDeviation",
             "TrackState",
+            "TrackStateEstimate",
             "TrainPassage"
         ]
     );

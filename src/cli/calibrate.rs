@@ -36,7 +36,7 @@ pub struct CalibrateArgs {
 
 pub fn run(a: CalibrateArgs) -> CliResult<()> {
     let loaded = super::load(&a.params, &[])?;
-    let passages = monitor_passages(&a.inputs, &loaded, &a.sensors, "calibrate")?;
+    let passages = monitor_passages(&a.inputs, &loaded, &a.sensors, "calibrate", None)?;
     let grid = site_grid(&loaded, &passages)?;
     let cfg = IdentifyConfig::default();
     let mut used = Vec::new();

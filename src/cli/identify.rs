@@ -1,9 +1,10 @@
 //! `symtrack identify BAGS… --params FILE`: per passage, the track state identified from the
 //! measured narrow-band spectra (pad-stiffness scale with its interval, generator state) and
-//! the likelihood-ratio test against the configured (calibrated) state
-//! ([`symtrack::monitor::identify`]). The bags go through the monitor pipeline as in
-//! `replay`, so the Welch spectra are the monitor's. Also the shared pieces of `calibrate`:
-//! the passages of some bags, and the site's track-state grid.
+//! the likelihood-ratio test against the configured (calibrated) state. The bags go through
+//! the monitor pipeline with its identification stage on
+//! ([`symtrack::monitor::identify::stage`]), so the spectra and the identification are the
+//! node's and `replay`'s. Also the shared pieces of `calibrate`: the passages of some bags,
+//! and the site's track-state grid.
 
 use super::{CliError, CliResult, ParamArgs};
 use clap::Args;
@@ -15,20 +16,20 @@ use std::path::PathBuf;
 use symtrack::bag::{BagReader, ReadOptions};
 use symtrack::config::LoadedParams;
 use symtrack::monitor::identify::{
-    GridSpec, IdentifyConfig, IdentifyError, PassageData, TrackGrid, TrackStateFit, fit,
-    passage_data,
+    IdentificationSettings, IdentifyError, PassageData, TrackGrid, TrackStateFit, passage_data,
 };
-use symtrack::monitor::{Monitor, PassageResult, Pipeline};
-use symtrack::msgs::{AccelerationBlock, RosMessage};
-use symtrack::simulation::PAPER_GENERATOR;
+use symtrack::monitor::{MAX_SPEED_MPS, Monitor, PassageResult, Pipeline};
+use symtrack::msgs::{AccelerationBlock, RosMessage, TrainPassage};
+use symtrack::predict::EngineInputs;
 
 /// Schema tag of `identify --json`.
 pub const IDENTIFY_SCHEMA: &str = "symtrack.identify/1";
 
 #[derive(Args, Debug)]
 #[command(
-    after_help = "The configured model (the parameter files, later ones overriding earlier) is the calibrated \
-site: a change is reported relative to it. Identified: pad K0 (as a scale on the configured K0) and the \
+    after_help = "The configured model (the parameter files, later ones overriding earlier) with the bags' TrackState \
+messages (generator, pad temperature, irregularity class) is the calibrated site: a change is reported \
+relative to it. The grid layout comes from the `identification:` section (its `enabled` is ignored). Identified: pad K0 (as a scale on the configured K0) and the \
 generator (as configured or flipped); the passage's irregularity level and each sensor's gain are profiled \
 out. Exit status 0 whatever the verdict, 2 for bad input."
 )]
@@ -64,12 +65,39 @@ fn ident_error(e: IdentifyError) -> CliError {
     CliError::Runtime(format!("identification: {e}"))
 }
 
-/// The monitor's evaluated passages of `inputs` (the `replay` loop without outputs).
+/// The grid's lowest speed for passages as slow as `slowest_mps`: 0.8 × it, within
+/// 1–100 m/s (the margin keeps a passage measured a little slower inside the grid).
+fn grid_min_speed(slowest_mps: f64) -> f64 {
+    (0.8 * slowest_mps).clamp(1.0, 100.0)
+}
+
+/// The slowest plausible `TrainPassage` speed in `inputs` (m/s), `None` without any.
+fn slowest_passage(inputs: &[PathBuf]) -> CliResult<Option<f64>> {
+    let mut slowest: Option<f64> = None;
+    let reader = BagReader::open_with(inputs, &ReadOptions::default())
+        .map_err(super::runtime("opening the bags"))?;
+    for m in reader {
+        let Ok(m) = m else { break };
+        if m.type_name() == TrainPassage::TYPE_NAME
+            && let Ok(p) = m.decode::<TrainPassage>()
+            && p.speed_mps.is_finite()
+            && p.speed_mps > 0.0
+            && p.speed_mps <= MAX_SPEED_MPS
+        {
+            slowest = Some(slowest.map_or(p.speed_mps, |s| s.min(p.speed_mps)));
+        }
+    }
+    Ok(slowest)
+}
+
+/// The monitor's evaluated passages of `inputs` (the `replay` loop without outputs), with
+/// the monitor's identification stage run on each when `identification` is given.
 pub(super) fn monitor_passages(
     inputs: &[PathBuf],
     loaded: &LoadedParams,
     sensors: &[String],
     command: &str,
+    identification: Option<IdentificationSettings>,
 ) -> CliResult<Vec<PassageResult>> {
     for p in inputs {
         if !p.exists() {
@@ -111,7 +139,8 @@ pub(super) fn monitor_passages(
             "{command}: no AccelerationBlock messages in the bags and no sensors configured"
         )));
     }
-    let cfg = loaded.monitor_config(ids);
+    let mut cfg = loaded.monitor_config(ids);
+    cfg.identification = identification.unwrap_or_default();
     let usage = |e: symtrack::monitor::MonitorError| CliError::Usage(format!("{command}: {e}"));
     let monitor =
         Monitor::new(loaded.track_model(), loaded.params.monitoring.clone(), cfg).map_err(usage)?;
@@ -125,9 +154,11 @@ pub(super) fn monitor_passages(
     Ok(pipeline.monitor().results().to_vec())
 }
 
-/// The site's track-state grid for `passages`: the configured model (generator as
-/// configured), the monitor's Welch settings at the passages' sample rate, the model's band
-/// (from 10 Hz, up to analysis.fmax_hz), speeds down to 0.8 × the slowest passage.
+/// The site's track-state grid for `passages` (calibration): the configured model
+/// (generator as configured), the layout of the `identification:` section (band from its
+/// `fmin_hz` up to analysis.fmax_hz, K0 range and step) at the passages' sample rate and the
+/// monitor's Welch settings, speeds down to 0.8 × the slowest passage — the grid the
+/// monitor's identification stage prepares ([`IdentificationSettings::grid_spec`]).
 pub(super) fn site_grid(loaded: &LoadedParams, passages: &[PassageResult]) -> CliResult<TrackGrid> {
     let Some(fs) = passages
         .iter()
@@ -140,22 +171,20 @@ pub(super) fn site_grid(loaded: &LoadedParams, passages: &[PassageResult]) -> Cl
         ));
     };
     let inputs = loaded.build(None);
-    let generator = loaded
-        .build(Some(true))
-        .track
-        .generator
-        .unwrap_or(PAPER_GENERATOR);
-    let welch = &loaded.params.monitoring.welch;
-    let mut spec = GridSpec::new(fs, welch.segment_len, generator);
-    spec.window = welch.window;
-    spec.fmax_hz = loaded.comparison_config().model_fmax_hz;
-    spec.fmin_hz = spec.fmin_hz.max(loaded.comparison_config().model_fmin_hz);
-    spec.sensor_offsets_m = vec![inputs.sensor_offset_m];
+    let generator = loaded.track_model().installed_generator;
     let slowest = passages
         .iter()
         .map(|p| p.speed_mps)
         .fold(f64::INFINITY, f64::min);
-    spec.min_speed_mps = (0.8 * slowest).clamp(1.0, 100.0);
+    let mut settings = loaded.params.identification.settings();
+    settings.min_speed_mps = grid_min_speed(slowest);
+    let spec = settings.grid_spec(
+        fs,
+        &loaded.params.monitoring.welch,
+        inputs.sensor_offset_m,
+        generator,
+        &loaded.comparison_config(),
+    );
     TrackGrid::prepare(&inputs, &spec).map_err(ident_error)
 }
 
@@ -189,63 +218,62 @@ pub fn run(a: IdentifyArgs) -> CliResult<()> {
         )));
     }
     let loaded = super::load(&a.params, &[])?;
-    let passages = monitor_passages(&a.inputs, &loaded, &a.sensors, "identify")?;
-    let grid = site_grid(&loaded, &passages)?;
-    let cfg = IdentifyConfig {
-        false_alarm_probability: a.false_alarm,
-        ..Default::default()
-    };
-    let mut rows = Vec::new();
-    for ((id, data), p) in passages_data(&loaded, &grid, &passages, cfg.min_snr)
-        .into_iter()
-        .zip(&passages)
-    {
-        let row = match data {
-            Ok((d, skipped)) => {
-                let sensors = p
-                    .sensors
-                    .iter()
-                    .map(|s| s.sensor_id.clone())
-                    .filter(|s| !skipped.iter().any(|(k, _)| k == s))
-                    .collect();
-                let r = fit(&grid, std::slice::from_ref(&d), &cfg);
-                PassageIdentification {
-                    passage_id: id,
-                    speed_mps: p.speed_mps,
-                    sensors,
-                    skipped_sensors: skipped
-                        .into_iter()
-                        .map(|(s, e)| (s, e.to_string()))
-                        .collect(),
-                    error: r.as_ref().err().map(|e| e.to_string()),
-                    fit: r.ok(),
-                }
-            }
-            Err(e) => PassageIdentification {
-                passage_id: id,
-                speed_mps: p.speed_mps,
-                sensors: vec![],
-                skipped_sensors: vec![],
-                fit: None,
-                error: Some(e.to_string()),
-            },
-        };
-        rows.push(row);
+    for p in &a.inputs {
+        if !p.exists() {
+            return Err(CliError::Usage(format!(
+                "identify: {} does not exist",
+                p.display()
+            )));
+        }
     }
+    // The monitor's identification stage, on whatever the `identification:` section says
+    // about the grid, with the test at --false-alarm and the grid reaching the bags' slowest
+    // passage.
+    let mut settings = loaded.params.identification.settings();
+    settings.enabled = true;
+    settings.estimate.false_alarm_probability = a.false_alarm;
+    if let Some(v) = slowest_passage(&a.inputs)? {
+        settings.min_speed_mps = grid_min_speed(v);
+    }
+    let passages = monitor_passages(&a.inputs, &loaded, &a.sensors, "identify", Some(settings))?;
+    if !passages.iter().any(|p| !p.sensors.is_empty()) {
+        return Err(CliError::Runtime(
+            "no evaluated passage with sensor data in the bags".into(),
+        ));
+    }
+    let rows: Vec<PassageIdentification> = passages
+        .iter()
+        .map(|p| {
+            let id = p.identification.clone();
+            PassageIdentification {
+                passage_id: p.passage_id.clone(),
+                speed_mps: p.speed_mps,
+                sensors: id.as_ref().map(|i| i.sensors.clone()).unwrap_or_default(),
+                skipped_sensors: id
+                    .as_ref()
+                    .map(|i| i.skipped_sensors.clone())
+                    .unwrap_or_default(),
+                fit: id.as_ref().and_then(|i| i.fit.clone()),
+                error: id.map_or(Some("not identified".into()), |i| i.error),
+            }
+        })
+        .collect();
+    let declared = loaded.build(None);
     let stdout = std::io::stdout();
     let mut out = stdout.lock();
     if a.json {
         let doc = serde_json::json!({
             "schema": IDENTIFY_SCHEMA,
-            "configured_generator": grid.generator(0).is_some(),
-            "configured_k0_n_per_m": grid.base().track.pad.k0_n_per_m,
+            "configured_generator": declared.track.generator.is_some(),
+            "configured_k0_n_per_m": declared.track.pad.k0_n_per_m,
             "false_alarm_probability": a.false_alarm,
             "passages": rows,
         });
         serde_json::to_writer(&mut out, &doc).map_err(super::runtime("JSON output"))?;
         writeln!(out).map_err(super::runtime("stdout"))?;
     } else {
-        write!(out, "{}", table(&rows, &grid, a.false_alarm)).map_err(super::runtime("stdout"))?;
+        write!(out, "{}", table(&rows, &declared, a.false_alarm))
+            .map_err(super::runtime("stdout"))?;
     }
     Ok(())
 }
@@ -281,13 +309,13 @@ pub(super) fn fit_line(f: &TrackStateFit) -> String {
     )
 }
 
-fn table(rows: &[PassageIdentification], grid: &TrackGrid, alpha: f64) -> String {
+fn table(rows: &[PassageIdentification], declared: &EngineInputs, alpha: f64) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
         "calibrated state: K0 = {:.4e} N/m, generator {}; test at {:.1} % false alarms per passage",
-        grid.base().track.pad.k0_n_per_m,
-        if grid.generator(0).is_some() {
+        declared.track.pad.k0_n_per_m,
+        if declared.track.generator.is_some() {
             "present"
         } else {
             "absent"

@@ -272,6 +272,18 @@ fn print_summary(outcome: &ReplayOutcome) {
                 "", p.channel, p.label, p.flagged_in, p.window
             );
         }
+        if let Some(id) = &r.identification {
+            match (&id.fit, &id.error) {
+                (Some(f), _) => {
+                    println!("{:<12} track state: {}", "", super::identify::fit_line(f))
+                }
+                (None, e) => println!(
+                    "{:<12} track state: not identified: {}",
+                    "",
+                    e.as_deref().unwrap_or("no estimate")
+                ),
+            }
+        }
     }
     let v: Vec<String> = s.verdicts.iter().map(|(k, n)| format!("{k} {n}")).collect();
     println!(

@@ -524,6 +524,9 @@ fn passage(h: &mut String, r: &PassageResult) -> Result<(), String> {
         h.push_str(&p.join("; "));
         h.push_str("</p>\n");
     }
+    if let Some(id) = &r.identification {
+        track_state(h, id);
+    }
     for s in &r.sensors {
         let channel = r.report.channels.iter().find(|c| c.channel == s.sensor_id);
         let _ = write!(
@@ -547,6 +550,118 @@ fn passage(h: &mut String, r: &PassageResult) -> Result<(), String> {
     }
     h.push_str("</section>\n");
     Ok(())
+}
+
+/// The passage's identified track state: the decision (`data-decision` CHANGED, AS_DECLARED
+/// or NOT_IDENTIFIED) and the estimates with their intervals and the test.
+fn track_state(h: &mut String, id: &symtrack::monitor::identify::PassageIdentification) {
+    let decision = match &id.fit {
+        Some(f) if f.glrt.changed => "CHANGED",
+        Some(_) => "AS_DECLARED",
+        None => "NOT_IDENTIFIED",
+    };
+    let _ = write!(
+        h,
+        "<div class=\"track-state\" data-decision=\"{decision}\">\n<h3>Track state — <span class=\"decision\">{}</span></h3>\n",
+        match decision {
+            "CHANGED" => "track changed",
+            "AS_DECLARED" => "as declared",
+            _ => "not identified",
+        }
+    );
+    let Some(f) = &id.fit else {
+        let _ = writeln!(
+            h,
+            "<p class=\"not-identified\">{}</p>\n</div>",
+            esc(id.error.as_deref().unwrap_or("no estimate"))
+        );
+        return;
+    };
+    h.push_str("<table class=\"track-state\">");
+    let row = |h: &mut String, k: &str, cell: String| {
+        let _ = write!(h, "<tr><th>{k}</th>{cell}</tr>");
+    };
+    let (lo, hi) = f.k0_scale_interval;
+    row(
+        h,
+        "pad K0 scale (1)",
+        num_cell("k0_scale", Some(f.k0_scale), |v| format!("{v:.4}")),
+    );
+    row(
+        h,
+        &format!("{:.0} % interval (1)", f.confidence * 100.0),
+        format!(
+            "<td data-key=\"k0_scale_interval\" data-value=\"[{},{}]\">{}{lo:.4} – {hi:.4}{}</td>",
+            json_num(lo),
+            json_num(hi),
+            if f.interval_open.0 { "≤ " } else { "" },
+            if f.interval_open.1 { " +" } else { "" }
+        ),
+    );
+    row(
+        h,
+        "pad K0 (N/m)",
+        num_cell(
+            "pad_k0_n_per_m",
+            Some(f.k0_scale * id.declared_k0_n_per_m),
+            sci,
+        ),
+    );
+    row(
+        h,
+        "generator",
+        format!(
+            "<td class=\"t\" data-key=\"generator_present\" data-value=\"{}\">{}{}</td>",
+            f.generator_present,
+            if f.generator_present {
+                "present"
+            } else {
+                "absent"
+            },
+            if f.generator_changed {
+                " (changed)"
+            } else {
+                ""
+            }
+        ),
+    );
+    row(
+        h,
+        "likelihood ratio Λ (1)",
+        num_cell("glrt_statistic", Some(f.glrt.statistic), |v| {
+            format!("{v:.2}")
+        }),
+    );
+    row(
+        h,
+        &format!(
+            "threshold at {:.1} % false alarms (1)",
+            f.glrt.false_alarm_probability * 100.0
+        ),
+        num_cell("glrt_threshold", Some(f.glrt.threshold), |v| {
+            format!("{v:.2}")
+        }),
+    );
+    row(
+        h,
+        "deviance per bin (1)",
+        num_cell("deviance_per_bin", Some(f.deviance_per_bin), |v| {
+            format!("{v:.3}")
+        }),
+    );
+    row(
+        h,
+        "sensors",
+        format!(
+            "<td class=\"t\">{}</td>",
+            id.sensors
+                .iter()
+                .map(|s| esc(s))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    );
+    h.push_str("</table>\n</div>\n");
 }
 
 fn strip_xml_declaration(svg: &str) -> &str {

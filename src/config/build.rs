@@ -56,6 +56,7 @@ impl LoadedParams {
         );
         cfg.wayside_table = w.sensor_settings();
         cfg.consist = self.params.consist.consist();
+        cfg.identification = self.params.identification.settings();
         cfg.wayside_grid = crate::predict::FrequencyGrid {
             fmin_hz: a.fmin_hz,
             fmax_hz: a.fmax_hz,

@@ -15,6 +15,7 @@ mod build;
 mod consist;
 pub mod csv;
 mod error;
+mod identification;
 mod node;
 mod overrides;
 mod roughness;
@@ -24,6 +25,7 @@ mod wayside;
 
 pub use consist::ConsistConfig;
 pub use error::ConfigError;
+pub use identification::IdentificationConfig;
 pub use node::*;
 pub use overrides::apply_override;
 pub use schema::*;

@@ -45,6 +45,10 @@ pub struct Params {
     /// fields have defaults (one car), see [`crate::config::ConsistConfig`].
     #[serde(default)]
     pub consist: super::ConsistConfig,
+    /// Per-passage identification of the track state in the monitor; all fields have
+    /// defaults (off), see [`crate::config::IdentificationConfig`].
+    #[serde(default)]
+    pub identification: super::IdentificationConfig,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -355,6 +355,9 @@ impl Params {
         if let Err(e) = self.consist.validate() {
             c.0.push(e);
         }
+        if let Err(e) = self.identification.validate() {
+            c.0.push(e);
+        }
         match c.0.into_iter().next() {
             Some(e) => Err(e),
             None => Ok(()),

@@ -18,9 +18,12 @@
 //! `symtrack.schema`, e.g. `symtrack.bands/1`). Values are the f64 the monitor computed,
 //! the same ones the JSON report (`replay --report`) prints.
 //!
-//! Identification estimates are not part of the replay results
-//! ([`crate::monitor::PassageResult`] carries none; `symtrack identify` computes them on its
-//! own), so there is no `identification.parquet` yet.
+//! With the monitor's identification on, a third file:
+//!
+//! * `identification.parquet` — one row per identified passage: the decision, the pad K0
+//!   scale with its interval and the K0 in N/m, the generator state, the likelihood-ratio
+//!   statistics, threshold and false-alarm probability, the fit quality, why a passage was
+//!   not identified, and the (placeholder) sequential statistic.
 
 mod error;
 #[cfg(feature = "parquet")]
@@ -39,6 +42,10 @@ pub const BANDS_FILE: &str = "bands.parquet";
 pub const PASSAGES_SCHEMA: &str = "symtrack.passages/1";
 /// Schema version of `bands.parquet` (file metadata key [`SCHEMA_KEY`]).
 pub const BANDS_SCHEMA: &str = "symtrack.bands/1";
+/// File name of the identification table (written only when some passage was identified).
+pub const IDENTIFICATION_FILE: &str = "identification.parquet";
+/// Schema version of `identification.parquet`.
+pub const IDENTIFICATION_SCHEMA: &str = "symtrack.identification/1";
 /// Parquet file metadata key of the schema version.
 pub const SCHEMA_KEY: &str = "symtrack.schema";
 
@@ -49,9 +56,12 @@ pub struct TablesWritten {
     pub passages: (PathBuf, usize),
     /// The bands table and its row count.
     pub bands: (PathBuf, usize),
+    /// The identification table and its row count (when some passage was identified).
+    pub identification: Option<(PathBuf, usize)>,
 }
 
-/// Writes `passages.parquet` and `bands.parquet` for `results` into `dir` (created if
+/// Writes `passages.parquet` and `bands.parquet` (and `identification.parquet` when some
+/// result carries an identification) for `results` into `dir` (created if
 /// missing; existing tables replaced). `sources` are the bag paths the results came from,
 /// stored in every row. Each file is written under a temporary name and renamed, so a glob
 /// over output folders never sees half a table.

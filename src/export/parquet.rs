@@ -1,9 +1,10 @@
 //! The passages and bands tables as Arrow record batches, written as zstd-compressed Parquet.
 
 use super::{
-    BANDS_FILE, BANDS_SCHEMA, ExportError, PASSAGES_FILE, PASSAGES_SCHEMA, SCHEMA_KEY,
-    TablesWritten, direction_name,
+    BANDS_FILE, BANDS_SCHEMA, ExportError, IDENTIFICATION_FILE, IDENTIFICATION_SCHEMA,
+    PASSAGES_FILE, PASSAGES_SCHEMA, SCHEMA_KEY, TablesWritten, direction_name,
 };
+use crate::monitor::identify::{PassageIdentification, TrackStateFit};
 use crate::monitor::{PassageResult, SensorResult};
 use crate::spectra::{BandDeviation, ChannelReport};
 use ::parquet::arrow::ArrowWriter;
@@ -467,6 +468,265 @@ fn bands_table(sources: &[String], results: &[PassageResult]) -> Vec<Column> {
     ]
 }
 
+/// `identification.parquet`: one row per identified passage (identification on).
+fn identification_table(sources: &[String], results: &[PassageResult]) -> Vec<Column> {
+    let r: Vec<(&PassageResult, &PassageIdentification)> = results
+        .iter()
+        .filter_map(|p| p.identification.as_ref().map(|i| (p, i)))
+        .collect();
+    let n = r.len();
+    let fit = |f: fn(&TrackStateFit) -> f64| -> ArrayRef {
+        opt_f64s(r.iter().map(|(_, i)| i.fit.as_ref().map(f)))
+    };
+    let fit_bool = |f: fn(&TrackStateFit) -> bool| -> ArrayRef {
+        Arc::new(BooleanArray::from_iter(
+            r.iter().map(|(_, i)| i.fit.as_ref().map(f)),
+        ))
+    };
+    vec![
+        column(
+            "sources",
+            string_list(),
+            false,
+            "",
+            "bag paths given to the replay that produced this row",
+            string_lists((0..n).map(|_| sources)),
+        ),
+        column(
+            "passage_id",
+            DataType::Utf8,
+            false,
+            "",
+            "TrainPassage.passage_id",
+            strings(r.iter().map(|(p, _)| &p.passage_id)),
+        ),
+        column(
+            "start_ns",
+            DataType::Int64,
+            false,
+            "ns",
+            "passage start, ns since the Unix epoch",
+            Arc::new(Int64Array::from_iter_values(
+                r.iter().map(|(p, _)| p.start_ns),
+            )),
+        ),
+        column(
+            "start_time",
+            utc(),
+            false,
+            "",
+            "passage start as a UTC timestamp (the same instant as start_ns)",
+            timestamps(r.iter().map(|(p, _)| p.start_ns)),
+        ),
+        column(
+            "speed_mps",
+            DataType::Float64,
+            false,
+            "m/s",
+            "mean speed over the section",
+            f64s(r.iter().map(|(p, _)| p.speed_mps)),
+        ),
+        column(
+            "sensors",
+            string_list(),
+            false,
+            "",
+            "sensors whose spectra entered the fit",
+            string_lists(r.iter().map(|(_, i)| i.sensors.as_slice())),
+        ),
+        column(
+            "decision",
+            DataType::Utf8,
+            false,
+            "",
+            "changed (the test rejects the declared track state), as_declared or not_identified",
+            strings(r.iter().map(|(_, i)| match &i.fit {
+                Some(f) if f.glrt.changed => "changed",
+                Some(_) => "as_declared",
+                None => "not_identified",
+            })),
+        ),
+        column(
+            "k0_scale",
+            DataType::Float64,
+            true,
+            "1",
+            "pad stiffness K0 relative to the declared K0, maximum likelihood (null = not identified)",
+            fit(|f| f.k0_scale),
+        ),
+        column(
+            "k0_scale_lower",
+            DataType::Float64,
+            true,
+            "1",
+            "lower end of the K0-scale interval (the grid's edge when k0_scale_lower_open)",
+            fit(|f| f.k0_scale_interval.0),
+        ),
+        column(
+            "k0_scale_upper",
+            DataType::Float64,
+            true,
+            "1",
+            "upper end of the K0-scale interval (the grid's edge when k0_scale_upper_open)",
+            fit(|f| f.k0_scale_interval.1),
+        ),
+        column(
+            "k0_scale_lower_open",
+            DataType::Boolean,
+            true,
+            "",
+            "the interval's true lower end lies below the identified range",
+            fit_bool(|f| f.interval_open.0),
+        ),
+        column(
+            "k0_scale_upper_open",
+            DataType::Boolean,
+            true,
+            "",
+            "the interval's true upper end lies above the identified range",
+            fit_bool(|f| f.interval_open.1),
+        ),
+        column(
+            "interval_confidence",
+            DataType::Float64,
+            true,
+            "1",
+            "confidence of the K0-scale interval",
+            fit(|f| f.confidence),
+        ),
+        column(
+            "ln_k0_scale_sigma",
+            DataType::Float64,
+            true,
+            "1",
+            "Fisher standard error of ln(K0 scale)",
+            fit(|f| f.ln_k0_scale_sigma),
+        ),
+        column(
+            "declared_k0_n_per_m",
+            DataType::Float64,
+            false,
+            "N/m",
+            "pad K0 of the declared track state (the scale is relative to it)",
+            f64s(r.iter().map(|(_, i)| i.declared_k0_n_per_m)),
+        ),
+        column(
+            "pad_k0_n_per_m",
+            DataType::Float64,
+            true,
+            "N/m",
+            "identified pad K0 = k0_scale x declared_k0_n_per_m",
+            opt_f64s(
+                r.iter()
+                    .map(|(_, i)| i.fit.as_ref().map(|f| f.k0_scale * i.declared_k0_n_per_m)),
+            ),
+        ),
+        column(
+            "declared_generator",
+            DataType::Boolean,
+            false,
+            "",
+            "the declared track state has the generator on the rail",
+            Arc::new(BooleanArray::from_iter(
+                r.iter().map(|(_, i)| Some(i.declared_generator)),
+            )),
+        ),
+        column(
+            "generator_present",
+            DataType::Boolean,
+            true,
+            "",
+            "the best state has the generator on the rail",
+            fit_bool(|f| f.generator_present),
+        ),
+        column(
+            "generator_changed",
+            DataType::Boolean,
+            true,
+            "",
+            "the best state has the generator flipped relative to the declared state",
+            fit_bool(|f| f.generator_changed),
+        ),
+        column(
+            "glrt_statistic",
+            DataType::Float64,
+            true,
+            "1",
+            "2 x log-likelihood ratio of the best state against the declared one",
+            fit(|f| f.glrt.statistic),
+        ),
+        column(
+            "glrt_statistic_k0",
+            DataType::Float64,
+            true,
+            "1",
+            "the pad part of the statistic (generator as declared)",
+            fit(|f| f.glrt.statistic_k0),
+        ),
+        column(
+            "glrt_statistic_generator",
+            DataType::Float64,
+            true,
+            "1",
+            "2 x log-likelihood ratio of the flipped generator against the declared one (> 0 favours a change)",
+            fit(|f| f.glrt.statistic_generator),
+        ),
+        column(
+            "glrt_threshold",
+            DataType::Float64,
+            true,
+            "1",
+            "rejection threshold (chi-square(1) quantile)",
+            fit(|f| f.glrt.threshold),
+        ),
+        column(
+            "false_alarm_probability",
+            DataType::Float64,
+            true,
+            "1",
+            "per-passage false-alarm probability the threshold is set for",
+            fit(|f| f.glrt.false_alarm_probability),
+        ),
+        column(
+            "deviance_per_bin",
+            DataType::Float64,
+            true,
+            "1",
+            "mean Gamma deviance per Welch bin at the estimate (about 1 for a good fit)",
+            fit(|f| f.deviance_per_bin),
+        ),
+        column(
+            "n_bins",
+            DataType::UInt64,
+            true,
+            "",
+            "Welch bins used, all sensors",
+            Arc::new(UInt64Array::from_iter(
+                r.iter()
+                    .map(|(_, i)| i.fit.as_ref().map(|f| f.n_bins as u64)),
+            )),
+        ),
+        column(
+            "sequential_statistic",
+            DataType::Float64,
+            true,
+            "1",
+            "across-passage (CUSUM) statistic; null = not computed",
+            opt_f64s(r.iter().map(|(_, i)| i.sequential_statistic)),
+        ),
+        column(
+            "error",
+            DataType::Utf8,
+            true,
+            "",
+            "why the passage was not identified (null when identified)",
+            Arc::new(StringArray::from_iter(
+                r.iter().map(|(_, i)| i.error.as_deref()),
+            )),
+        ),
+    ]
+}
+
 /// The serialised name of a flag (as in the JSON report).
 fn flag_name(f: crate::spectra::DeviationFlag) -> &'static str {
     use crate::spectra::DeviationFlag::*;
@@ -548,7 +808,7 @@ fn write_table(
 
 /// Moves the written temporary tables to their names; on the first failure the temporary
 /// files not yet moved are removed.
-fn publish(dir: &Path, tables: [(&str, PathBuf); 2]) -> Result<(), ExportError> {
+fn publish(dir: &Path, tables: Vec<(&str, PathBuf)>) -> Result<(), ExportError> {
     let mut pending: Vec<PathBuf> = tables.iter().map(|(_, t)| t.clone()).collect();
     for (name, tmp) in tables {
         let path = dir.join(name);
@@ -596,12 +856,32 @@ pub(super) fn write_tables(
             return Err(e);
         }
     };
-    publish(
-        dir,
-        [(PASSAGES_FILE, passages_tmp), (BANDS_FILE, bands_tmp)],
-    )?;
+    let mut tables = vec![(PASSAGES_FILE, passages_tmp), (BANDS_FILE, bands_tmp)];
+    let mut identification = None;
+    if results.iter().any(|r| r.identification.is_some()) {
+        match write_table(
+            dir,
+            IDENTIFICATION_FILE,
+            "identification",
+            IDENTIFICATION_SCHEMA,
+            identification_table(sources, results),
+        ) {
+            Ok((tmp, rows)) => {
+                tables.push((IDENTIFICATION_FILE, tmp));
+                identification = Some((dir.join(IDENTIFICATION_FILE), rows));
+            }
+            Err(e) => {
+                for (_, t) in &tables {
+                    let _ = std::fs::remove_file(t);
+                }
+                return Err(e);
+            }
+        }
+    }
+    publish(dir, tables)?;
     Ok(TablesWritten {
         passages: (dir.join(PASSAGES_FILE), passage_rows),
         bands: (dir.join(BANDS_FILE), band_rows),
+        identification,
     })
 }

@@ -161,6 +161,7 @@ pub fn run(
         topics.measured_bands.as_str(),
         topics.spectrum_deviation.as_str(),
         topics.diagnostics.as_str(),
+        topics.track_state_estimate.as_str(),
     ]
     .into();
     let emit = |outs: Vec<Emitted>, messages: &mut Vec<KeptMessage>| {

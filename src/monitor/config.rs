@@ -6,6 +6,7 @@
 
 use super::compare::{ComparisonConfig, DEFAULT_NOISE_FLOOR_PSD};
 use super::error::MonitorError;
+use super::identify::IdentificationSettings;
 use super::outputs::Output;
 use crate::model::track::Generator;
 use crate::msgs::names::validate_topic;
@@ -30,6 +31,8 @@ pub mod topics {
     pub const DEVIATION: &str = "/symtrack/spectrum_deviation";
     /// Output: [`crate::msgs::DiagnosticArray`].
     pub const DIAGNOSTICS: &str = "/diagnostics";
+    /// Output: [`crate::msgs::TrackStateEstimate`] (at passage end, with identification on).
+    pub const TRACK_STATE_ESTIMATE: &str = "/symtrack/track_state_estimate";
 }
 
 /// The physics the monitor predicts with: the configured engine inputs, and the harvester
@@ -86,6 +89,9 @@ pub struct MonitorConfig {
     /// loads (with them, their number sets the cars and their values the static loads,
     /// [`Consist::from_passage`]). Default: one car.
     pub consist: Consist,
+    /// Per-passage identification of the track state ([`super::identify::stage`]); off by
+    /// default.
+    pub identification: IdentificationSettings,
 }
 
 /// How one fixed wayside sensor is predicted. The measured estimate's Welch settings, band
@@ -155,6 +161,7 @@ impl MonitorConfig {
                 log: false,
             },
             consist: Consist::single(),
+            identification: IdentificationSettings::default(),
         }
     }
 }
@@ -333,6 +340,8 @@ pub struct TopicsConfig {
     pub measured_bands: String,
     pub spectrum_deviation: String,
     pub diagnostics: String,
+    /// Output of the identification stage (published only with identification on).
+    pub track_state_estimate: String,
 }
 
 impl Default for TopicsConfig {
@@ -345,6 +354,7 @@ impl Default for TopicsConfig {
             measured_bands: topics::MEASURED.into(),
             spectrum_deviation: topics::DEVIATION.into(),
             diagnostics: topics::DIAGNOSTICS.into(),
+            track_state_estimate: topics::TRACK_STATE_ESTIMATE.into(),
         }
     }
 }
@@ -357,11 +367,12 @@ impl TopicsConfig {
             Output::Measured(_) => &self.measured_bands,
             Output::Deviation(_) => &self.spectrum_deviation,
             Output::Diagnostics(_) => &self.diagnostics,
+            Output::TrackStateEstimate(_) => &self.track_state_estimate,
         }
     }
 
     /// Every topic by its field name, inputs first.
-    pub fn named(&self) -> [(&'static str, &str); 7] {
+    pub fn named(&self) -> [(&'static str, &str); 8] {
         [
             ("acceleration", &self.acceleration),
             ("train_passage", &self.train_passage),
@@ -370,6 +381,7 @@ impl TopicsConfig {
             ("measured_bands", &self.measured_bands),
             ("spectrum_deviation", &self.spectrum_deviation),
             ("diagnostics", &self.diagnostics),
+            ("track_state_estimate", &self.track_state_estimate),
         ]
     }
 

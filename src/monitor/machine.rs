@@ -5,9 +5,11 @@ use super::compare::{compare_bands, compare_spectrum, predict_band};
 use super::config::{MonitorConfig, TrackModel};
 use super::error::MonitorError;
 use super::events::{BadCause, Event, MAX_LOG_TIME_NS, MAX_SPEED_MPS};
+use super::identify::{IdentificationStage, PassageIdentification};
 use super::imu::MAX_BLOCK_SAMPLES;
 use super::outputs::{
-    Output, SensorBands, SensorHealth, diagnostics, passage_end_messages, predicted_bands,
+    Output, SensorBands, SensorHealth, TrackHealth, diagnostics, passage_end_messages,
+    predicted_bands, track_state_estimate,
 };
 use super::results::{MonitorSummary, PassageResult, SensorResult};
 use super::track_state::{TrackCondition, parse_class};
@@ -30,6 +32,8 @@ use std::collections::{BTreeMap, VecDeque};
 struct Pending {
     msg: TrainPassage,
     track: TrackCondition,
+    /// Section id of the track state at the passage's start.
+    section_id: String,
     freq: Vec<f64>,
     psd: Vec<f64>,
     wayside: BTreeMap<String, Option<WaysidePending>>,
@@ -86,10 +90,22 @@ pub struct Monitor {
     /// [`MAX_CACHED_TRAINS`] entries and [`MAX_TRAIN_BYTES`] of matrices in all, the oldest
     /// dropped first. A failed preparation is kept like the others.
     wayside_trains: Vec<TrainCache>,
+    /// The identification stage (`cfg.identification.enabled`), holding the track-state grid
+    /// of the declared state; prepared with the first identified passage (its sample rate)
+    /// and again in `prepare` when the track state changes.
+    identification: Option<IdentificationStage>,
+    /// Section id of the latest `TrackState` (`""` before any).
+    section_id: String,
+    /// The last identified passage (id, identification), for the diagnostics.
+    last_identified: Option<(String, PassageIdentification)>,
 }
 
 /// See [`Monitor::wayside_trains`](Monitor).
 type TrainCache = (Track, usize, f64, Result<PreparedTrain, WaysideError>);
+
+/// The predicted response identification requires (the grid's sensor row is the rail at the
+/// sensor).
+const IDENTIFIED_OUTPUT: &str = "rail_sensor_accel";
 
 /// Most train preparations kept at once (distinct consists on one track state).
 const MAX_CACHED_TRAINS: usize = 4;
@@ -148,6 +164,24 @@ impl Monitor {
                 ));
             }
         }
+        if cfg.identification.enabled {
+            cfg.identification
+                .validate()
+                .map_err(|e| e.within("identification"))?;
+            if cfg.output != IDENTIFIED_OUTPUT {
+                return Err(MonitorError::invalid(
+                    "output",
+                    &cfg.output,
+                    format!(
+                        "must be {IDENTIFIED_OUTPUT} with identification enabled (the track-state grid models the rail at the sensor)"
+                    ),
+                ));
+            }
+        }
+        let identification = cfg
+            .identification
+            .enabled
+            .then(|| IdentificationStage::new(cfg.identification.clone()));
         let tracker = PersistenceTracker::new(spectra.deviation.persistence.clone())?;
         let track = TrackCondition {
             generator: model.inputs.track.generator.is_some(),
@@ -175,6 +209,9 @@ impl Monitor {
             wayside_prepared: BTreeMap::new(),
             wayside_track: None,
             wayside_trains: Vec::new(),
+            identification,
+            section_id: String::new(),
+            last_identified: None,
         })
     }
 
@@ -262,6 +299,7 @@ impl Monitor {
             self.track.irregularity_class = class;
         }
         self.track.generator = t.generator_installed;
+        self.section_id = t.section_id;
         let has_table = self.model.inputs.track.pad.temperature.is_some();
         self.track.pad_temperature_c =
             (has_table && t.pad_temperature_c.is_finite()).then_some(t.pad_temperature_c);
@@ -302,6 +340,18 @@ impl Monitor {
         if monitored {
             let consist = self.cfg.consist.clone();
             self.ensure_train(&inputs, &consist);
+        }
+        if let Some(stage) = self.identification.as_mut()
+            && let Some(fs) = stage.prepared_rate_hz()
+        {
+            let spec = stage.settings().grid_spec(
+                fs,
+                &self.spectra.welch,
+                inputs.sensor_offset_m,
+                self.model.installed_generator,
+                &self.cfg.comparison,
+            );
+            stage.prepare(&inputs, &spec);
         }
         for (id, setup) in &self.cfg.wayside {
             if !self.sensors.contains_key(id) {
@@ -374,18 +424,20 @@ impl Monitor {
     /// generator as the track state says, the pad at the reported temperature (when a table
     /// is configured) and the reported irregularity class.
     fn inputs(&self) -> EngineInputs {
+        self.inputs_for(&self.track)
+    }
+
+    /// The engine inputs of track state `track` (see [`Monitor::inputs`]).
+    fn inputs_for(&self, track: &TrackCondition) -> EngineInputs {
         let mut inputs = self.model.inputs.clone();
-        inputs.track.generator = self
-            .track
-            .generator
-            .then_some(self.model.installed_generator);
+        inputs.track.generator = track.generator.then_some(self.model.installed_generator);
         if let (Some(t), Some(table)) = (
-            self.track.pad_temperature_c,
+            track.pad_temperature_c,
             inputs.track.pad.temperature.as_mut(),
         ) {
             table.temperature_c = t;
         }
-        if let Some(s) = parse_class(&self.track.irregularity_class) {
+        if let Some(s) = parse_class(&track.irregularity_class) {
             inputs.irregularity.spectrum = s;
         }
         inputs
@@ -517,6 +569,7 @@ impl Monitor {
         self.pending.push(Pending {
             msg: p,
             track: self.track.clone(),
+            section_id: self.section_id.clone(),
             freq,
             psd,
             wayside,
@@ -635,7 +688,7 @@ impl Monitor {
             .verdicts
             .entry(verdict.name().to_string())
             .or_default() += 1;
-        self.results.push(PassageResult {
+        let mut result = PassageResult {
             passage_id: p.msg.passage_id.clone(),
             train_id: p.msg.train_id.clone(),
             speed_mps: p.msg.speed_mps,
@@ -648,9 +701,40 @@ impl Monitor {
             sensors,
             missing_sensors: missing,
             report,
+            identification: None,
             predicted_freq_hz: p.freq,
             predicted_psd: p.psd,
-        });
+        };
+        let base = self
+            .identification
+            .is_some()
+            .then(|| self.inputs_for(&result.track));
+        if let (Some(stage), Some(base)) = (self.identification.as_mut(), base) {
+            let wayside = &self.cfg.wayside;
+            let excluded = |id: &str| {
+                wayside.contains_key(id).then(|| {
+                    "fixed wayside sensor (the track-state grid models the vehicle-frame response)"
+                        .to_string()
+                })
+            };
+            let id = stage.identify(
+                &base,
+                self.model.installed_generator,
+                &result,
+                &self.spectra.welch,
+                &self.cfg.comparison,
+                &excluded,
+            );
+            out.push(Output::TrackStateEstimate(track_state_estimate(
+                at,
+                &p.section_id,
+                &result.passage_id,
+                &id,
+            )));
+            self.last_identified = Some((result.passage_id.clone(), id.clone()));
+            result.identification = Some(id);
+        }
+        self.results.push(result);
         if let Some(max) = self.cfg.max_retained_results {
             let excess = self.results.len().saturating_sub(max);
             self.results.drain(..excess);
@@ -902,6 +986,13 @@ impl Monitor {
                 bad: &st.bad,
             }),
             &self.bad,
+            self.identification.as_ref().map(|_| TrackHealth {
+                section_id: &self.section_id,
+                last: self
+                    .last_identified
+                    .as_ref()
+                    .map(|(pid, id)| (pid.as_str(), id)),
+            }),
         )
     }
 }

@@ -1,11 +1,15 @@
 //! What comes out of the monitor, as the ROS 2 messages the node publishes and bags store:
 //! predicted bands at passage start, measured bands and the deviation at passage end, and the
-//! diagnostics array (per sensor OK/WARN/ERROR/STALE, and the input's bad-message counts).
+//! diagnostics array (per sensor OK/WARN/ERROR/STALE, the input's bad-message counts and,
+//! with identification on, the track state of the section), and the identified track state
+//! of each passage.
 
 use super::config::topics;
 use super::events::BadCause;
+use super::identify::PassageIdentification;
 use crate::msgs::{
-    DiagnosticArray, DiagnosticStatus, Header, KeyValue, PsdBands, SpectrumDeviation, Time,
+    DiagnosticArray, DiagnosticStatus, Header, KeyValue, ParameterEstimate, PsdBands,
+    SpectrumDeviation, Time, TrackStateEstimate,
 };
 use crate::spectra::{Band, DeviationFlag, Severity};
 use std::collections::BTreeMap;
@@ -19,6 +23,8 @@ pub enum Output {
     Measured(PsdBands),
     Deviation(SpectrumDeviation),
     Diagnostics(DiagnosticArray),
+    /// The track state identified from one passage (identification on).
+    TrackStateEstimate(TrackStateEstimate),
 }
 
 impl Output {
@@ -29,6 +35,7 @@ impl Output {
             Output::Measured(_) => topics::MEASURED,
             Output::Deviation(_) => topics::DEVIATION,
             Output::Diagnostics(_) => topics::DIAGNOSTICS,
+            Output::TrackStateEstimate(_) => topics::TRACK_STATE_ESTIMATE,
         }
     }
 }
@@ -152,6 +159,86 @@ pub(super) fn passage_end_messages(
     [Output::Measured(measured), Output::Deviation(deviation)]
 }
 
+/// The [`TrackStateEstimate`] of one identified passage: the K0 scale (dimensionless) and
+/// the pad K0 (N/m) with their intervals (±∞ where the interval is open at the grid's edge),
+/// the generator state, the test and its χ²₁ p-value (Wilks, as the threshold).
+pub(super) fn track_state_estimate(
+    at_ns: u64,
+    section_id: &str,
+    passage_id: &str,
+    id: &PassageIdentification,
+) -> TrackStateEstimate {
+    let mut m = TrackStateEstimate {
+        header: stamp(at_ns),
+        section_id: section_id.to_string(),
+        passage_id: passage_id.to_string(),
+        sensor_ids: id.sensors.clone(),
+        declared_generator: id.declared_generator,
+        generator_present: id.declared_generator,
+        interval_confidence: f64::NAN,
+        glrt_statistic: f64::NAN,
+        glrt_threshold: f64::NAN,
+        false_alarm_probability: f64::NAN,
+        p_value: f64::NAN,
+        decision: TrackStateEstimate::DECISION_NOT_IDENTIFIED,
+        sequential_statistic: id.sequential_statistic.unwrap_or(f64::NAN),
+        deviance_per_bin: f64::NAN,
+        message: id.error.clone().unwrap_or_default(),
+        ..Default::default()
+    };
+    let Some(f) = &id.fit else { return m };
+    let (lo, hi) = f.k0_scale_interval;
+    let lo = if f.interval_open.0 {
+        f64::NEG_INFINITY
+    } else {
+        lo
+    };
+    let hi = if f.interval_open.1 { f64::INFINITY } else { hi };
+    let k0 = id.declared_k0_n_per_m;
+    m.estimates = vec![
+        ParameterEstimate {
+            name: "k0_scale".into(),
+            value: f.k0_scale,
+            lower: lo,
+            upper: hi,
+            unit: "1".into(),
+        },
+        ParameterEstimate {
+            name: "pad_k0".into(),
+            value: f.k0_scale * k0,
+            lower: lo * k0,
+            upper: hi * k0,
+            unit: "N/m".into(),
+        },
+    ];
+    m.interval_confidence = f.confidence;
+    m.generator_present = f.generator_present;
+    m.glrt_statistic = f.glrt.statistic;
+    m.glrt_threshold = f.glrt.threshold;
+    m.false_alarm_probability = f.glrt.false_alarm_probability;
+    m.p_value = chi2_1_tail(f.glrt.statistic);
+    m.decision = if f.glrt.changed {
+        TrackStateEstimate::DECISION_CHANGED
+    } else {
+        TrackStateEstimate::DECISION_AS_DECLARED
+    };
+    m.deviance_per_bin = f.deviance_per_bin;
+    m.n_bins = u32::try_from(f.n_bins).unwrap_or(u32::MAX);
+    m
+}
+
+/// `P(χ²₁ > x) = erfc(√(x/2))`, accurate in the far tail (no `1 − cdf` cancellation).
+fn chi2_1_tail(x: f64) -> f64 {
+    statrs::function::erf::erfc((x.max(0.0) / 2.0).sqrt())
+}
+
+/// The section's track state as the diagnostics report it (identification on).
+pub(super) struct TrackHealth<'a> {
+    pub section_id: &'a str,
+    /// Passage id and identification of the last identified passage.
+    pub last: Option<(&'a str, &'a PassageIdentification)>,
+}
+
 /// One sensor's state as the diagnostics report it.
 pub(super) struct SensorHealth<'a> {
     pub sensor_id: &'a str,
@@ -167,6 +254,7 @@ pub(super) fn diagnostics<'a>(
     stale_timeout_s: f64,
     sensors: impl Iterator<Item = SensorHealth<'a>>,
     bad: &BTreeMap<BadCause, u64>,
+    track: Option<TrackHealth<'_>>,
 ) -> DiagnosticArray {
     let mut status = Vec::new();
     for st in sensors {
@@ -230,8 +318,63 @@ pub(super) fn diagnostics<'a>(
             })
             .collect(),
     });
+    if let Some(t) = track {
+        status.push(track_status(&t));
+    }
     DiagnosticArray {
         header: stamp(now_ns),
         status,
+    }
+}
+
+/// WARN "track changed" when the last identified passage's test rejected the declared state;
+/// OK otherwise (also before any passage, and when the last one could not be identified,
+/// which says nothing about the track).
+fn track_status(t: &TrackHealth<'_>) -> DiagnosticStatus {
+    let section = if t.section_id.is_empty() {
+        "section"
+    } else {
+        t.section_id
+    };
+    let mut values = Vec::new();
+    let kv = |k: &str, v: String| KeyValue {
+        key: k.into(),
+        value: v,
+    };
+    let (level, message) = match t.last {
+        None => (
+            DiagnosticStatus::OK,
+            "no passage identified yet".to_string(),
+        ),
+        Some((pid, id)) => {
+            values.push(kv("last_passage", pid.to_string()));
+            match &id.fit {
+                Some(f) => {
+                    values.push(kv("k0_scale", format!("{:.4}", f.k0_scale)));
+                    values.push(kv("generator_present", f.generator_present.to_string()));
+                    values.push(kv("glrt_statistic", format!("{:.3}", f.glrt.statistic)));
+                    values.push(kv("glrt_threshold", format!("{:.3}", f.glrt.threshold)));
+                    if f.glrt.changed {
+                        (DiagnosticStatus::WARN, "track changed".to_string())
+                    } else {
+                        (DiagnosticStatus::OK, "track as declared".to_string())
+                    }
+                }
+                None => (
+                    DiagnosticStatus::OK,
+                    format!(
+                        "last passage not identified: {}",
+                        id.error.as_deref().unwrap_or("no estimate")
+                    ),
+                ),
+            }
+        }
+    };
+    DiagnosticStatus {
+        level,
+        name: format!("symtrack_monitor: track {section}"),
+        message,
+        hardware_id: String::new(),
+        values,
     }
 }

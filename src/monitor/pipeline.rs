@@ -265,6 +265,7 @@ pub fn output_cdr(o: &Output) -> (TypeInfo, Vec<u8>) {
         Output::Predicted(m) | Output::Measured(m) => of(m),
         Output::Deviation(m) => of(m),
         Output::Diagnostics(m) => of(m),
+        Output::TrackStateEstimate(m) => of(m),
     }
 }
 

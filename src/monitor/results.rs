@@ -1,5 +1,6 @@
 //! What the monitor keeps of each evaluated passage (reports, plots) and its run totals.
 
+use super::identify::PassageIdentification;
 use super::track_state::TrackCondition;
 use crate::spectra::{DeviationFlag, PassageReport, Severity};
 use serde::Serialize;
@@ -51,6 +52,9 @@ pub struct PassageResult {
     /// Sensors without usable data in the passage.
     pub missing_sensors: Vec<String>,
     pub report: PassageReport,
+    /// The track state identified from the passage (identification on; absent otherwise).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub identification: Option<PassageIdentification>,
     /// Prediction (for plots).
     #[serde(skip)]
     pub predicted_freq_hz: Vec<f64>,

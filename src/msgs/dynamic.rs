@@ -5,7 +5,7 @@
 
 use super::{
     AccelerationBlock, DiagnosticArray, Imu, Log, MsgError, PsdBands, RosMessage,
-    SpectrumDeviation, TrackState, TrainPassage,
+    SpectrumDeviation, TrackState, TrackStateEstimate, TrainPassage,
 };
 
 /// Decodes the CDR payload `data` (with its 4-byte encapsulation header) of a message of
@@ -21,6 +21,7 @@ pub fn decode_json(type_name: &str, data: &[u8]) -> Result<serde_json::Value, Ms
         TrackState::TYPE_NAME => json::<TrackState>(data),
         PsdBands::TYPE_NAME => json::<PsdBands>(data),
         SpectrumDeviation::TYPE_NAME => json::<SpectrumDeviation>(data),
+        TrackStateEstimate::TYPE_NAME => json::<TrackStateEstimate>(data),
         DiagnosticArray::TYPE_NAME => json::<DiagnosticArray>(data),
         Imu::TYPE_NAME => json::<Imu>(data),
         Log::TYPE_NAME => json::<Log>(data),

@@ -2,7 +2,8 @@
 //! consumes and publishes, what bags store.
 //!
 //! * [`types`]: Rust mirrors of `msg/*.msg` (package `symtrack_msgs`: [`AccelerationBlock`],
-//!   [`TrainPassage`], [`TrackState`], [`PsdBands`], [`SpectrumDeviation`]) and of the
+//!   [`TrainPassage`], [`TrackState`], [`PsdBands`], [`SpectrumDeviation`],
+//!   [`TrackStateEstimate`], [`ParameterEstimate`]) and of the
 //!   standard types reused (`builtin_interfaces/Time`, `std_msgs/Header`, `diagnostic_msgs/*`,
 //!   `sensor_msgs/Imu`, `geometry_msgs/{Quaternion, Vector3}`, `rcl_interfaces/Log`);
 //! * [`RosMessage`]: type name, `.msg` text, fields and constants (checked against `msg/` by

@@ -69,6 +69,8 @@ pub fn known_definitions() -> &'static [(&'static str, &'static str)] {
         TrackState,
         PsdBands,
         SpectrumDeviation,
+        ParameterEstimate,
+        TrackStateEstimate,
     )
 }
 

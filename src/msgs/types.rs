@@ -1,7 +1,8 @@
 //! Rust mirrors of the ROS 2 messages the node publishes, subscribes to and records.
 //!
 //! * `symtrack_msgs` (this repository's interface package, `msg/*.msg`): [`AccelerationBlock`],
-//!   [`TrainPassage`], [`TrackState`], [`PsdBands`], [`SpectrumDeviation`];
+//!   [`TrainPassage`], [`TrackState`], [`PsdBands`], [`SpectrumDeviation`],
+//!   [`TrackStateEstimate`] (with [`ParameterEstimate`]);
 //! * standard interfaces, reused rather than re-invented: `builtin_interfaces/Time` ([`Time`]),
 //!   `std_msgs/Header` ([`Header`]), `diagnostic_msgs/{DiagnosticArray, DiagnosticStatus,
 //!   KeyValue}`, `sensor_msgs/Imu` (one acceleration sample per message) with
@@ -449,5 +450,74 @@ ros_message! {
         SEVERITY_WARN: u8 = 1;
         /// = `DiagnosticStatus::ERROR`.
         SEVERITY_ERROR: u8 = 2;
+    }
+}
+
+ros_message! {
+    "symtrack_msgs/msg/ParameterEstimate", include_str!("../../msg/msg/ParameterEstimate.msg");
+    /// One identified track-state parameter with its confidence interval.
+    #[derive(Default)]
+    pub struct ParameterEstimate {
+        /// Parameter name (`"k0_scale"`, `"pad_k0"`).
+        pub name: String,
+        /// Maximum-likelihood estimate, in `unit`.
+        pub value: f64,
+        /// Lower end of the interval, in `unit`; −∞ = open.
+        pub lower: f64,
+        /// Upper end of the interval, in `unit`; +∞ = open.
+        pub upper: f64,
+        /// SI unit (`"1"` = dimensionless).
+        pub unit: String,
+    }
+}
+
+ros_message! {
+    "symtrack_msgs/msg/TrackStateEstimate", include_str!("../../msg/msg/TrackStateEstimate.msg");
+    /// The track state identified from one passage relative to the declared state, and the
+    /// likelihood-ratio test of "as declared" against "changed".
+    #[derive(Default)]
+    pub struct TrackStateEstimate {
+        /// `stamp`: time of the evaluation.
+        pub header: Header,
+        /// [`TrackState::section_id`] (`""` = none received).
+        pub section_id: String,
+        /// [`TrainPassage::passage_id`].
+        pub passage_id: String,
+        /// Sensors whose spectra entered the fit.
+        pub sensor_ids: Vec<String>,
+        /// Identified parameters with their intervals.
+        pub estimates: Vec<ParameterEstimate>,
+        /// [1] Confidence of the intervals.
+        pub interval_confidence: f64,
+        /// The declared state has the generator on the rail.
+        pub declared_generator: bool,
+        /// The best state has the generator on the rail.
+        pub generator_present: bool,
+        /// [1] 2 × log-likelihood ratio, best state against declared.
+        pub glrt_statistic: f64,
+        /// [1] Rejection threshold (χ²₁ quantile).
+        pub glrt_threshold: f64,
+        /// [1] Per-passage false-alarm probability of the threshold.
+        pub false_alarm_probability: f64,
+        /// [1] χ²₁ tail probability of `glrt_statistic`; NaN = not identified.
+        pub p_value: f64,
+        /// One of `DECISION_*`.
+        pub decision: u8,
+        /// [1] Across-passage (CUSUM) statistic; NaN = not computed.
+        pub sequential_statistic: f64,
+        /// [1] Mean Gamma deviance per bin at the estimate (≈ 1 = good fit).
+        pub deviance_per_bin: f64,
+        /// [1] Welch bins used.
+        pub n_bins: u32,
+        /// Why not identified; `""` otherwise.
+        pub message: String,
+    }
+    consts {
+        /// The test accepts the declared state.
+        DECISION_AS_DECLARED: u8 = 0;
+        /// The test rejects it: the track changed.
+        DECISION_CHANGED: u8 = 1;
+        /// No estimate (see `message`).
+        DECISION_NOT_IDENTIFIED: u8 = 2;
     }
 }

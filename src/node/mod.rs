@@ -28,8 +28,9 @@ pub use recorder::BoundedRecorder;
 pub use run::{NodeReport, NodeRunOptions, dds_environment, run};
 
 use crate::msgs::{
-    AccelerationBlock, DiagnosticArray, DiagnosticStatus, Header, Imu, KeyValue, Log, PsdBands,
-    Quaternion, SpectrumDeviation, Time, TrackState, TrainPassage, Vector3,
+    AccelerationBlock, DiagnosticArray, DiagnosticStatus, Header, Imu, KeyValue, Log,
+    ParameterEstimate, PsdBands, Quaternion, SpectrumDeviation, Time, TrackState,
+    TrackStateEstimate, TrainPassage, Vector3,
 };
 
 /// ros2-client publishes and subscribes types carrying its marker trait; the message types
@@ -52,4 +53,6 @@ ros2_messages!(
     TrackState,
     PsdBands,
     SpectrumDeviation,
+    ParameterEstimate,
+    TrackStateEstimate,
 );

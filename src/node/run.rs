@@ -15,7 +15,7 @@ use crate::config::{DurabilityKind, LoadedParams, QosSetting, ReliabilityKind};
 use crate::monitor::{Monitor, MonitorSummary, Output, Pipeline, output_cdr};
 use crate::msgs::{
     AccelerationBlock, DiagnosticArray, DiagnosticStatus, Header, Imu, KeyValue, Log, PsdBands,
-    RosMessage, SpectrumDeviation, Time, TrackState, TrainPassage, TypeInfo,
+    RosMessage, SpectrumDeviation, Time, TrackState, TrackStateEstimate, TrainPassage, TypeInfo,
 };
 use futures::StreamExt;
 use ros2_client::log::LogLevel;
@@ -252,6 +252,8 @@ struct Publishers {
     measured: Publisher<PsdBands>,
     deviation: Publisher<SpectrumDeviation>,
     diagnostics: Publisher<DiagnosticArray>,
+    /// Created only with `identification.enabled` (the only case the monitor emits it).
+    track_state_estimate: Option<Publisher<TrackStateEstimate>>,
     /// The Foxglove live view (`node.foxglove.enabled`).
     #[cfg(feature = "foxglove")]
     live: Option<super::foxglove::LiveView>,
@@ -288,6 +290,13 @@ impl Publishers {
                 .async_publish(m)
                 .await
                 .map_err(|e| NodeError::dds("publish", e)),
+            Output::TrackStateEstimate(m) => match &self.track_state_estimate {
+                Some(p) => p
+                    .async_publish(m)
+                    .await
+                    .map_err(|e| NodeError::dds("publish", e)),
+                None => Ok(()),
+            },
         };
         r
     }
@@ -408,18 +417,27 @@ pub async fn run(opts: NodeRunOptions) -> Result<NodeReport, NodeError> {
         ..
     } = inputs;
     drop(tx);
-    let out_topics = [
+    let identifying = loaded.params.identification.enabled;
+    let mut out_topics = vec![
         (&t.predicted_bands, PsdBands::type_info()),
         (&t.measured_bands, PsdBands::type_info()),
         (&t.spectrum_deviation, SpectrumDeviation::type_info()),
         (&t.diagnostics, DiagnosticArray::type_info()),
     ];
+    if identifying {
+        out_topics.push((&t.track_state_estimate, TrackStateEstimate::type_info()));
+    }
     #[allow(unused_mut)]
     let mut pubs = Publishers {
         predicted: publisher(&mut node, &t.predicted_bands, &q.outputs)?,
         measured: publisher(&mut node, &t.measured_bands, &q.outputs)?,
         deviation: publisher(&mut node, &t.spectrum_deviation, &q.outputs)?,
         diagnostics: publisher(&mut node, &t.diagnostics, &q.outputs)?,
+        track_state_estimate: if identifying {
+            Some(publisher(&mut node, &t.track_state_estimate, &q.outputs)?)
+        } else {
+            None
+        },
         #[cfg(feature = "foxglove")]
         live: None,
     };
@@ -748,6 +766,19 @@ async fn handle_done(
                 e.log_time_ns,
                 now_ns(),
                 data,
+            );
+        }
+        if let Output::TrackStateEstimate(m) = &e.output
+            && m.decision == TrackStateEstimate::DECISION_CHANGED
+        {
+            say!(
+                *node,
+                recorder,
+                LogLevel::Warn,
+                "passage {}: track changed (likelihood ratio {:.1} > {:.2})",
+                m.passage_id,
+                m.glrt_statistic,
+                m.glrt_threshold
             );
         }
         if let Output::Deviation(d) = &e.output
