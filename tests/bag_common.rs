@@ -222,6 +222,7 @@ pub fn reencode(type_name: &str, cdr: &[u8]) -> Vec<u8> {
         PsdBands::TYPE_NAME => r::<PsdBands>(cdr),
         SpectrumDeviation::TYPE_NAME => r::<SpectrumDeviation>(cdr),
         DiagnosticArray::TYPE_NAME => r::<DiagnosticArray>(cdr),
+        TrackStateEstimate::TYPE_NAME => r::<TrackStateEstimate>(cdr),
         other => panic!("no Rust type for {other}"),
     }
 }
