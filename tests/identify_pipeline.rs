@@ -11,8 +11,14 @@
 //! it), `passage_data` and `fit` — so the stage adds plumbing, not different numbers;
 //! (2) `symtrack identify --json` reports those same numbers; (3) a softened passage is
 //! reported CHANGED in replay's JSON, HTML and Parquet and a healthy one is not (the
-//! softening moves the rail resonances by several per cent; the test's χ²₁ threshold at 1 %
-//! is 6.63, and the figures below show Λ far above / below it).
+//! softening moves the rail resonances by several per cent; the χ²₁ threshold at 1 % is
+//! 6.63). Figures with these seeds (replay of the two bags): healthy 18 m/s K0 × 1.015
+//! [0.963, 1.067], Λ = 0.3; healthy 22 m/s K0 × 1.052 [1.002, 1.102], Λ = 4.1; softened
+//! 22 m/s K0 × 0.630 [0.585, 0.674], Λ = 254.5 — while the 1/3-octave rule says OK for all
+//! three. The healthy margin is not large (4.1 against 6.63; the demo synthesis
+//! interpolates the model PSD linearly on a 2048-point log grid, a small bias toward
+//! K0 > 1), so the seeds are fixed; a 1 % false-alarm rate means about one healthy passage
+//! in a hundred is expected above the threshold with other seeds.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
