@@ -306,7 +306,12 @@ fn extend_rows(
     condensed: &[CondensedFrequency],
     r: &[[C64; 4]],
 ) {
-    rows.extend(condensed.iter().zip(r).map(|(c, r)| psd_row(c, r)));
+    // A plain loop, so that psd_row is inlined here and compiled for the caller's target
+    // features (through `Vec::extend` the fold was an out-of-line function without AVX2).
+    rows.reserve(condensed.len());
+    for (c, r) in condensed.iter().zip(r) {
+        rows.push(psd_row(c, r));
+    }
 }
 
 /// One row of [`PsdTable`]: per response |Σ_j R_j r̃_j|² with the products and sums of
