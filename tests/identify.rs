@@ -80,6 +80,12 @@ fn welch_of(m: &ModelSpectrum, duration_s: f64, seed: u64) -> WelchEstimate {
 
 /// One passage, two sensors, random level (±6 dB) and gains (±2 dB) from `seed`; identified.
 fn passage(grid: &TrackGrid, m: &ModelSpectrum, duration_s: f64, seed: u64) -> TrackStateFit {
+    let data = [passage_input(grid, m, duration_s, seed)];
+    fit(grid, &data, &IdentifyConfig::default()).unwrap()
+}
+
+/// The data of [`passage`], not yet identified.
+fn passage_input(grid: &TrackGrid, m: &ModelSpectrum, duration_s: f64, seed: u64) -> PassageData {
     let mut rng = StdRng::seed_from_u64(seed ^ 0x5eed);
     let level_db: f64 = rng.random_range(-6.0..6.0);
     let spectra = grid.spectra_at(m.speed_mps).unwrap();
@@ -92,8 +98,20 @@ fn passage(grid: &TrackGrid, m: &ModelSpectrum, duration_s: f64, seed: u64) -> T
             MeasuredBins::select(grid, &spectra, &est, 0, NOISE, 1.0).unwrap()
         })
         .collect();
-    let data = [PassageData { spectra, sensors }];
-    fit(grid, &data, &IdentifyConfig::default()).unwrap()
+    PassageData { spectra, sensors }
+}
+
+/// The paper model with the generator on the rail (a site calibrated with it present).
+fn healthy_with_generator() -> EngineInputs {
+    let mut i = healthy();
+    i.track.generator = Some(PAPER_GENERATOR);
+    i
+}
+
+/// The grid around [`healthy_with_generator`]: its flipped state is "generator removed".
+fn grid_with_generator() -> &'static TrackGrid {
+    static G: OnceLock<TrackGrid> = OnceLock::new();
+    G.get_or_init(|| TrackGrid::prepare(&healthy_with_generator(), &spec()).unwrap())
 }
 
 fn scaled_k0(factor: f64) -> EngineInputs {
@@ -218,25 +236,18 @@ fn healthy_false_alarms_and_wilks() {
     assert!((mean_scale - 1.0).abs() < 0.02, "{mean_scale}");
 }
 
-/// Detection per "6-car" passage of K0 × 0.8, K0 × 1.25 and an added generator (20
-/// passages each, bounded): every passage must be detected (the issue's target is ≥ 95 %;
+/// Detection per "6-car" passage of K0 × 0.8, K0 × 1.25, an added generator (site
+/// calibrated without) and a removed generator (site calibrated with it; the paper model
+/// without it as data) (20 passages each, bounded): every passage must be detected (the issue's target is ≥ 95 %;
 /// 20/20 is what a power ≥ 99.5 % gives with probability ≥ 0.9), the right state chosen,
 /// and the K0 estimate within 2 % bias and 5 % spread of the truth (issue targets).
 #[test]
 fn detects_pad_and_generator_changes() {
-    let g = grid();
-    for (label, inputs, truth) in [
-        ("K0 x 0.8", scaled_k0(0.8), Some(0.8)),
-        ("K0 x 1.25", scaled_k0(1.25), Some(1.25)),
-        (
-            "generator added",
-            {
-                let mut i = healthy();
-                i.track.generator = Some(PAPER_GENERATOR);
-                i
-            },
-            None,
-        ),
+    for (label, g, inputs, truth) in [
+        ("K0 x 0.8", grid(), scaled_k0(0.8), Some(0.8)),
+        ("K0 x 1.25", grid(), scaled_k0(1.25), Some(1.25)),
+        ("generator added", grid(), healthy_with_generator(), None),
+        ("generator removed", grid_with_generator(), healthy(), None),
     ] {
         let m = model(&inputs, SPEED);
         let fits: Vec<TrackStateFit> = (0..20).map(|i| passage(g, &m, TRAIN_S, 500 + i)).collect();
@@ -264,9 +275,10 @@ fn detects_pad_and_generator_changes() {
                 eprintln!("{label}: 95 % interval covers the truth {covered}/20");
             }
             None => {
+                let present = label == "generator added";
                 assert!(
                     fits.iter()
-                        .all(|f| f.generator_changed && f.generator_present),
+                        .all(|f| f.generator_changed && f.generator_present == present),
                     "{label}"
                 );
                 assert!((mean - 1.0).abs() <= 0.02, "{label}: {mean}");
@@ -335,21 +347,13 @@ fn false_alarm_report() {
 #[test]
 #[ignore]
 fn detection_report() {
-    let g = grid();
     let cases = [
-        ("K0 x 0.8", scaled_k0(0.8), 0.8),
-        ("K0 x 1.25", scaled_k0(1.25), 1.25),
-        (
-            "generator added",
-            {
-                let mut i = healthy();
-                i.track.generator = Some(PAPER_GENERATOR);
-                i
-            },
-            1.0,
-        ),
+        ("K0 x 0.8", grid(), scaled_k0(0.8), 0.8),
+        ("K0 x 1.25", grid(), scaled_k0(1.25), 1.25),
+        ("generator added", grid(), healthy_with_generator(), 1.0),
+        ("generator removed", grid_with_generator(), healthy(), 1.0),
     ];
-    for (label, inputs, truth) in &cases {
+    for (label, g, inputs, truth) in &cases {
         let m = model(inputs, SPEED);
         let fits: Vec<TrackStateFit> = (0..100)
             .map(|i| passage(g, &m, TRAIN_S, 30_000 + i))
@@ -369,7 +373,7 @@ fn detection_report() {
     }
     let car_s = 19.6 / SPEED;
     let car_s = car_s.max(SEG as f64 / FS + 1e-3);
-    for (label, inputs, _) in &cases {
+    for (label, g, inputs, _) in &cases {
         let m = model(inputs, SPEED);
         let per = (0..100)
             .filter(|&i| passage(g, &m, car_s, 40_000 + i).glrt.changed)
@@ -389,6 +393,7 @@ fn detection_report() {
         );
     }
     let m = model(&healthy(), SPEED);
+    let g = grid();
     let fa = (0..100)
         .filter(|&r| joint(g, &m, car_s, 60_000 + 100 * r, 5).glrt.changed)
         .count();
@@ -437,4 +442,192 @@ fn misspecification_report() {
         // 1 % test exceeds it with probability 0.003). Measured: 2/100 and 2/100.
         assert!(after <= 4, "{label}: {after}/100 after calibration");
     }
+}
+
+/// Speed-dependent setup for the bin-statistics tests: the healthy model at `speed` and a
+/// "6-car" duration.
+fn six_car_s(speed: f64) -> f64 {
+    6.0 * 19.6 / speed
+}
+
+/// Diagnosis of the false-alarm excess and check of the computed Welch bin covariance
+/// ([`symtrack::monitor::identify::kernel::CovarianceKernel`]) against a Monte Carlo of
+/// 300 synthesized healthy "6-car" passages at 100 km/h (level fixed, so `c = 1`; ~9
+/// segments, ν ≈ 17): per bin of the fitted band the empirical variance of Ŝ_b against
+/// the computed one, and the empirical correlation of bins two apart (the decimated
+/// likelihood's neighbours) against the computed one. Independent chain: FFT synthesis of
+/// whole records + the crate's Welch vs the fine-grid kernel sum.
+/// Tolerances: the per-bin variance estimate from 300 draws has relative s.d. ≈ √(2/300)
+/// ≈ 8 % (more with the Gamma's kurtosis); averaged over ~950 bins (neighbours
+/// correlated, ≈ 300 effective) the mean ratio has s.d. ≲ 0.6 %: required within ±4 %.
+/// Mean correlation at distance 2: s.d. per pair ≈ 1/√300, mean over bins ≲ 0.005:
+/// required within ±0.01 of the computed value (≈ 3 s.d.). Diagnosis (measured 11:45 UTC):
+/// the variance is as the flat-spectrum Gamma says (ratio 1.003), but bins two apart
+/// correlate 0.039 (computed 0.0386) instead of the flat 1/36 = 0.028 — the ripple's share;
+/// required: computed > 1/36 + 0.005. Together with the neighbours' 1/36 this makes the
+/// likelihood over-confident by λ ≈ 1.07 (glrt module docs), not the 19 % once suspected.
+#[test]
+fn bin_covariance_matches_monte_carlo() {
+    let g = grid();
+    let speed = 27.78;
+    let m = model(&healthy(), speed);
+    let sp = g.spectra_at(speed).unwrap();
+    let (first, n) = g.bins();
+    let reps = 300;
+    let ests: Vec<WelchEstimate> = (0..reps)
+        .map(|r| welch_of(&m, six_car_s(speed), 3_000 + r))
+        .collect();
+    let e0 = &ests[0];
+    let kernel = g.covariance_kernel();
+    let lag = sp.tau_max_s() * FS;
+    let hop = e0.config.hop_len();
+    let max_shift = ((SEG as f64 + lag) / hop as f64).ceil() as usize;
+    let taps = kernel.pair_taps(hop, &e0.segments_per_run, max_shift);
+    let fine: Vec<f64> = sp.null_fine(0).iter().map(|x| x + NOISE).collect();
+    let mu: Vec<f64> = sp
+        .ln_node(0, sp.calibrated_node(), 0)
+        .iter()
+        .map(|v| v.exp() + NOISE)
+        .collect();
+    let col = |b: usize| -> Vec<f64> { ests.iter().map(|e| e.psd[first + b]).collect() };
+    let mean_of = |x: &[f64]| x.iter().sum::<f64>() / x.len() as f64;
+    let cols: Vec<Vec<f64>> = (0..n).map(col).collect();
+    let means: Vec<f64> = cols.iter().map(|c| mean_of(c)).collect();
+    let var = |b: usize| -> f64 {
+        cols[b].iter().map(|x| (x - means[b]).powi(2)).sum::<f64>() / (reps - 1) as f64
+    };
+    let cov = |b: usize, d: usize| -> f64 {
+        cols[b]
+            .iter()
+            .zip(&cols[b + d])
+            .map(|(x, y)| (x - means[b]) * (y - means[b + d]))
+            .sum::<f64>()
+            / (reps - 1) as f64
+    };
+    let (mut r_exact, mut r_flat, mut c_emp, mut c_exact, mut c_far_emp, mut c_far) =
+        (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+    let nb = n - 6;
+    for b in 0..nb {
+        let v = var(b);
+        let v_exact = taps.covariance(&fine, b, 0);
+        r_exact += v / v_exact / nb as f64;
+        r_flat += v / (2.0 * mu[b] * mu[b] / e0.edof) / nb as f64;
+        let den = (var(b) * var(b + 2)).sqrt();
+        c_emp += cov(b, 2) / den / nb as f64;
+        let den_x = (v_exact * taps.covariance(&fine, b + 2, 0)).sqrt();
+        c_exact += taps.covariance(&fine, b, 2) / den_x / nb as f64;
+        c_far_emp += cov(b, 4) / (var(b) * var(b + 4)).sqrt() / nb as f64;
+        c_far += taps.covariance(&fine, b, 4)
+            / (v_exact * taps.covariance(&fine, b + 4, 0)).sqrt()
+            / nb as f64;
+    }
+    eprintln!(
+        "100 km/h, ν = {:.1}: Var(Ŝ)/computed {r_exact:.4}, Var(Ŝ)/(2μ²/ν) {r_flat:.4}; corr at 2 bins: empirical {c_emp:.4}, computed {c_exact:.4} (flat 1/36 = 0.0278); at 4 bins: {c_far_emp:.4} vs {c_far:.4}",
+        e0.edof
+    );
+    assert!((r_exact - 1.0).abs() < 0.04, "{r_exact}");
+    assert!((c_emp - c_exact).abs() < 0.01, "{c_emp} {c_exact}");
+    assert!(c_exact > 1.0 / 36.0 + 0.005, "{c_exact}");
+}
+
+/// Sequential test report (ignored: ~3 min): the two-sided CUSUM of
+/// `monitor::identify::sequential` on single-car passages at 80 km/h (one 4096-sample
+/// segment over the sensor), tuned to a score shift of 2 standard units (κ = 1) with an
+/// in-control ARL of 100 passages by Siegmund's approximation (the per-passage test's 1 %
+/// spread over passages). Prints the in-control run length measured on 1500 healthy
+/// passages (alarms restart the sums; ARL ≈ passages/alarms), the score's mean and s.d.
+/// under the null (N(0, 1) if the composite-corrected Λ_K0 is χ²₁), and for K0 × 0.8 the
+/// passages to alarm in 40 sequences. Asserts the issue's goal (median ≤ 5 passages) and that
+/// the healthy alarms are consistent with ARL0 = 100 (at most 30 in 1500: Poisson mean 15,
+/// P(≥ 31) ≈ 1e-4). Measured: see docs/model.md, "Identification".
+#[test]
+#[ignore]
+fn sequential_report() {
+    use symtrack::monitor::identify::{Cusum, CusumConfig, passage_score};
+    let g = grid();
+    let car_s = (19.6 / SPEED).max(SEG as f64 / FS + 1e-3);
+    let cfg = CusumConfig::for_arl(100.0, 2.0).unwrap();
+    let m = model(&healthy(), SPEED);
+    let mut c = Cusum::new(cfg).unwrap();
+    let (mut alarms, mut sum, mut sum2) = (0, 0.0, 0.0);
+    let n = 1500;
+    for i in 0..n {
+        let f = passage(g, &m, car_s, 100_000 + i);
+        let z = passage_score(&f);
+        sum += z;
+        sum2 += z * z;
+        if c.update(&f).alarm.is_some() {
+            alarms += 1;
+        }
+    }
+    let mean = sum / n as f64;
+    let sd = (sum2 / n as f64 - mean * mean).sqrt();
+    eprintln!(
+        "CUSUM κ = {:.2}, h = {:.3}: healthy single-car {alarms} alarms in {n} passages (ARL ≈ {:.0}; Siegmund 100); score mean {mean:.3}, s.d. {sd:.3}",
+        cfg.reference,
+        cfg.threshold,
+        n as f64 / alarms.max(1) as f64
+    );
+    let m = model(&scaled_k0(0.8), SPEED);
+    let mut lengths = Vec::new();
+    for r in 0..40u64 {
+        let mut c = Cusum::new(cfg).unwrap();
+        let mut k = 0u64;
+        loop {
+            k += 1;
+            let f = passage(g, &m, car_s, 200_000 + 100 * r + k);
+            if c.update(&f).alarm.is_some() || k >= 50 {
+                break;
+            }
+        }
+        lengths.push(k);
+    }
+    lengths.sort();
+    let mean_len = lengths.iter().sum::<u64>() as f64 / lengths.len() as f64;
+    let within5 = lengths.iter().filter(|&&k| k <= 5).count();
+    eprintln!(
+        "CUSUM single car K0 x 0.8: passages to alarm median {}, mean {mean_len:.2}, max {}, ≤ 5 in {within5}/40 (Siegmund at δ = 2: {:.2})",
+        lengths[20],
+        lengths[39],
+        cfg.arl(2.0)
+    );
+    assert!(lengths[20] <= 5, "{lengths:?}");
+    assert!(alarms <= 30, "{alarms}");
+}
+
+/// The composite-likelihood correction at 100 km/h on 40 healthy "6-car" passages: every
+/// passage's λ must lie in [1.03, 1.12] — the band around the ≈ 1.07 that the Monte-Carlo
+/// check of the bin covariance (`bin_covariance_matches_monte_carlo`) supports: bins two
+/// apart correlate 0.039, and `λ − 1 ≈ 2 Σ_d ρ(d)·(score smoothness)` ≈ 0.07; a λ of 1
+/// (correction removed) fails — and the corrected statistics must be the uncorrected ones
+/// divided by λ (to 1e-9 relative, round-off), the alarms a subset of the uncorrected ones.
+#[test]
+fn composite_correction_at_100_kmh() {
+    let g = grid();
+    let speed = 27.78;
+    let m = model(&healthy(), speed);
+    let off = IdentifyConfig {
+        composite_correction: false,
+        ..IdentifyConfig::default()
+    };
+    let (mut lo, mut hi, mut mean_on, mut mean_off) = (f64::INFINITY, 0.0f64, 0.0, 0.0);
+    for i in 0..40 {
+        let data = [passage_input(g, &m, six_car_s(speed), 20_000 + i)];
+        let a = fit(g, &data, &IdentifyConfig::default()).unwrap();
+        let b = fit(g, &data, &off).unwrap();
+        let lam = a.composite_scale;
+        lo = lo.min(lam);
+        hi = hi.max(lam);
+        assert_eq!(b.composite_scale, 1.0);
+        assert!(
+            (a.glrt.statistic * lam - b.glrt.statistic).abs() <= 1e-9 * b.glrt.statistic.max(1.0)
+        );
+        assert!(!a.glrt.changed || b.glrt.changed);
+        mean_on += a.glrt.statistic_k0 / 40.0;
+        mean_off += b.glrt.statistic_k0 / 40.0;
+    }
+    eprintln!(
+        "100 km/h: λ in [{lo:.4}, {hi:.4}]; mean Λ_K0 corrected {mean_on:.3}, uncorrected {mean_off:.3}"
+    );
+    assert!(lo >= 1.03 && hi <= 1.12, "{lo} {hi}");
 }

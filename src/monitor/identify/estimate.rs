@@ -38,6 +38,9 @@ pub struct IdentifyConfig {
     pub min_snr: f64,
     /// Whether the flipped generator state is tested (default true).
     pub test_generator: bool,
+    /// Whether the test statistics and intervals are corrected for the bins' correlation
+    /// (composite likelihood, [`super::glrt`]; default true). Off only for comparison.
+    pub composite_correction: bool,
 }
 
 impl Default for IdentifyConfig {
@@ -47,6 +50,7 @@ impl Default for IdentifyConfig {
             false_alarm_probability: 0.01,
             min_snr: 1.0,
             test_generator: true,
+            composite_correction: true,
         }
     }
 }
@@ -83,6 +87,9 @@ pub struct TrackStateFit {
     pub n_bins: usize,
     /// The GLRT.
     pub glrt: Glrt,
+    /// Composite-likelihood scale `λ = J̃/H̃` (1 when the correction is off): the statistics
+    /// are divided by it, the interval's threshold and the Fisher error widened by it.
+    pub composite_scale: f64,
 }
 
 /// Evaluates ℓ over passages, reusing one buffer.
@@ -158,6 +165,43 @@ fn crossing(mut f: impl FnMut(f64) -> f64, mut inside: f64, mut outside: f64, ta
     0.5 * (inside + outside)
 }
 
+/// `λ = Σ J̃ / Σ H̃` over all passages and sensors at the calibrated state
+/// ([`MeasuredBins::sandwich`]), segment shifts up to `(T + τ_max)/hop` (beyond, the
+/// integrand's lag support ends).
+fn composite_scale(
+    grid: &TrackGrid,
+    passages: &[PassageData],
+    buf: &mut Vec<f64>,
+) -> Result<f64, IdentifyError> {
+    let kernel = grid.covariance_kernel();
+    let (mut h, mut j) = (0.0, 0.0);
+    for p in passages {
+        let lag_samples = p.spectra.tau_max_s() * kernel.sample_rate_hz;
+        for s in &p.sensors {
+            p.spectra.model_at(0, 0.0, s.model, buf);
+            let c = s.profile(buf).1;
+            let dln = p.spectra.dln_du_calibrated(s.model);
+            let max_shift = if s.hop_len > 0 {
+                ((kernel.segment_len as f64 + lag_samples) / s.hop_len as f64).ceil() as usize
+            } else {
+                0
+            };
+            let taps = kernel.pair_taps(s.hop_len, &s.segments_per_run, max_shift);
+            let (hs, js) = s.sandwich(buf, &dln, c, p.spectra.null_fine(s.model), &taps);
+            h += hs;
+            j += js;
+        }
+    }
+    let lambda = j / h;
+    if lambda.is_finite() && lambda > 0.0 {
+        Ok(lambda)
+    } else {
+        Err(IdentifyError::NoBins(format!(
+            "composite-likelihood scale J/H = {j}/{h}: the calibrated model has no K0 sensitivity in the bins used"
+        )))
+    }
+}
+
 /// The maximum-likelihood track state over `passages` (one passage: identification;
 /// several healthy ones: calibration).
 pub fn fit(
@@ -211,7 +255,12 @@ pub fn fit(
     let (ll_max, _) = per_state[g_best];
     let u_hat = best_u[g_best];
     let ll0 = obj.eval(0, 0.0);
-    let target = ll_max - 0.5 * q;
+    let lambda = if cfg.composite_correction {
+        composite_scale(grid, passages, &mut obj.buf)?
+    } else {
+        1.0
+    };
+    let target = ll_max - 0.5 * q * lambda;
     let (lo, lo_open) = if obj.eval(g_best, u_lo) >= target {
         (u_lo, true)
     } else {
@@ -234,12 +283,12 @@ pub fn fit(
     let hd = 0.5 * (b - a);
     let curv = (obj.eval(g_best, b) - 2.0 * obj.eval(g_best, m) + obj.eval(g_best, a)) / (hd * hd);
     let sigma = if curv < 0.0 {
-        (-curv).sqrt().recip()
+        (lambda / -curv).sqrt()
     } else {
         f64::INFINITY
     };
     let (scales, deviance_per_bin, n_bins) = obj.scales_and_deviance(g_best, u_hat);
-    let glrt = Glrt::new(
+    let glrt = Glrt::with_scale(
         ll0,
         per_state[0].0,
         if states == 2 {
@@ -248,6 +297,7 @@ pub fn fit(
             f64::NEG_INFINITY
         },
         cfg.false_alarm_probability,
+        lambda,
     )?;
     let gen_present = grid.generator(g_best).is_some();
     Ok(TrackStateFit {
@@ -265,5 +315,6 @@ pub fn fit(
         deviance_per_bin,
         n_bins,
         glrt,
+        composite_scale: lambda,
     })
 }

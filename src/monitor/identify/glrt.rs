@@ -9,6 +9,16 @@
 //! state moves the high-frequency rail peak by tens of hertz and, under the null, its
 //! likelihood lies far below the calibrated one, so it adds little to the false alarms —
 //! this is checked empirically (tests/identify.rs), not assumed.
+//!
+//! **Composite-likelihood correction.** The likelihood treats the (decimated) bins as
+//! independent Gamma variables; the model's inter-wheel ripple correlates bins further apart
+//! and segments more than one hop apart ([`super::kernel::CovarianceKernel`]), so the score's
+//! actual variance `J̃` exceeds the curvature `H̃` the likelihood assumes, and under the null
+//! `Λ ≈ λ χ²₁` with `λ = J̃/H̃` (Kent 1982; Varin, Reid & Firth 2011, composite likelihood).
+//! The statistics are divided by `λ`, computed per passage at the calibrated state from the
+//! exact bin covariance of the model spectrum ([`super::likelihood::MeasuredBins::sandwich`]).
+//! The same `λ` scales the discrete generator alternative (an approximation: its own score
+//! direction differs, but under the null that statistic lies far below the threshold).
 
 use serde::Serialize;
 
@@ -31,6 +41,8 @@ pub struct Glrt {
     pub false_alarm_probability: f64,
     /// `statistic > threshold`.
     pub changed: bool,
+    /// Composite-likelihood scale `λ = J̃/H̃` the statistics were divided by (1: none).
+    pub composite_scale: f64,
 }
 
 /// Wilks threshold: χ²₁ quantile at `1 − α`.
@@ -52,23 +64,51 @@ pub fn wilks_threshold(false_alarm_probability: f64) -> Result<f64, IdentifyErro
 }
 
 impl Glrt {
-    /// The test from the maximised log-likelihoods.
+    /// The test from the maximised log-likelihoods, without composite correction.
     pub fn new(
         loglik_calibrated: f64,
         loglik_max_as_calibrated: f64,
         loglik_max_flipped: f64,
         false_alarm_probability: f64,
     ) -> Result<Glrt, IdentifyError> {
+        Self::with_scale(
+            loglik_calibrated,
+            loglik_max_as_calibrated,
+            loglik_max_flipped,
+            false_alarm_probability,
+            1.0,
+        )
+    }
+
+    /// The test with every statistic divided by the composite-likelihood scale
+    /// `composite_scale` (λ, see the module docs), which must be finite and > 0.
+    pub fn with_scale(
+        loglik_calibrated: f64,
+        loglik_max_as_calibrated: f64,
+        loglik_max_flipped: f64,
+        false_alarm_probability: f64,
+        composite_scale: f64,
+    ) -> Result<Glrt, IdentifyError> {
         let threshold = wilks_threshold(false_alarm_probability)?;
+        if !(composite_scale.is_finite() && composite_scale > 0.0) {
+            return Err(IdentifyError::invalid(
+                "composite_scale",
+                composite_scale,
+                "must be finite and > 0",
+            ));
+        }
         let best = loglik_max_as_calibrated.max(loglik_max_flipped);
-        let statistic = (2.0 * (best - loglik_calibrated)).max(0.0);
+        let statistic = (2.0 * (best - loglik_calibrated)).max(0.0) / composite_scale;
         Ok(Glrt {
             statistic,
-            statistic_k0: (2.0 * (loglik_max_as_calibrated - loglik_calibrated)).max(0.0),
-            statistic_generator: 2.0 * (loglik_max_flipped - loglik_max_as_calibrated),
+            statistic_k0: (2.0 * (loglik_max_as_calibrated - loglik_calibrated)).max(0.0)
+                / composite_scale,
+            statistic_generator: 2.0 * (loglik_max_flipped - loglik_max_as_calibrated)
+                / composite_scale,
             threshold,
             false_alarm_probability,
             changed: statistic > threshold,
+            composite_scale,
         })
     }
 }

@@ -15,7 +15,7 @@ use num_complex::Complex64 as C64;
 use std::f64::consts::PI;
 
 use super::IdentifyError;
-use super::kernel::{WelchKernel, oversample_for};
+use super::kernel::{CovarianceKernel, WelchKernel, covariance_oversample_for, oversample_for};
 use crate::model::track::Generator;
 use crate::predict::{EngineInputs, PredictError, coupled_model};
 use crate::spectra::WindowKind;
@@ -49,6 +49,9 @@ pub struct GridSpec {
     pub min_speed_mps: f64,
     /// Kernel half-width (bins).
     pub kernel_half_width_bins: usize,
+    /// Half-width (bins) of the complex kernel for the bin covariance of the calibrated
+    /// state ([`CovarianceKernel`]); bins up to twice this apart get a covariance.
+    pub covariance_half_width_bins: usize,
 }
 
 impl GridSpec {
@@ -68,6 +71,7 @@ impl GridSpec {
             sensor_offsets_m: vec![0.0],
             min_speed_mps: 8.0,
             kernel_half_width_bins: 3,
+            covariance_half_width_bins: 4,
         }
     }
 
@@ -115,6 +119,13 @@ impl GridSpec {
                 "1 to 16 finite offsets",
             );
         }
+        if !(1..=8).contains(&self.covariance_half_width_bins) {
+            return bad(
+                "covariance_half_width_bins",
+                self.covariance_half_width_bins.to_string(),
+                "1..=8",
+            );
+        }
         if !(self.min_speed_mps.is_finite() && self.min_speed_mps > 0.5) {
             return bad("min_speed_mps", self.min_speed_mps.to_string(), "> 0.5 m/s");
         }
@@ -140,6 +151,12 @@ pub struct TrackGrid {
     rows: Vec<Vec<Vec<Vec<[C64; 4]>>>>,
     /// Generator of state g = 0 (as calibrated) and g = 1 (flipped).
     generators: [Option<Generator>; 2],
+    /// Complex kernel for the bin covariance of the calibrated state.
+    cov_kernel: CovarianceKernel,
+    /// Its fine-grid frequencies (Hz).
+    cov_fine_hz: Vec<f64>,
+    /// `cov_rows[sensor model][fine j]`: sensor row R_j of the calibrated state.
+    cov_rows: Vec<Vec<[C64; 4]>>,
 }
 
 /// Per-passage spectra: for each generator state, node and sensor model, the expected
@@ -151,6 +168,10 @@ pub struct SpeedSpectra {
     ln_model: Vec<Vec<Vec<Vec<f64>>>>,
     h: f64,
     i_min: i64,
+    /// Calibrated-state model PSD on the covariance kernel's fine grid, per sensor model.
+    null_fine: Vec<Vec<f64>>,
+    /// Largest wheel-to-wheel time lag at this speed (s).
+    tau_max_s: f64,
 }
 
 impl TrackGrid {
@@ -219,6 +240,31 @@ impl TrackGrid {
             }
             rows.push(per_node);
         }
+        let cov_ov = covariance_oversample_for(span_m / spec.min_speed_mps, segment_s);
+        let cov_kernel = CovarianceKernel::new(
+            &window,
+            spec.sample_rate_hz,
+            cov_ov,
+            spec.covariance_half_width_bins,
+        )?;
+        let cov_start = (first_bin * cov_ov - spec.covariance_half_width_bins * cov_ov) as f64;
+        let cov_delta = df / cov_ov as f64;
+        let cov_fine_hz: Vec<f64> = (0..cov_kernel.fine_len(n_bins))
+            .map(|j| (cov_start + j as f64) * cov_delta)
+            .collect();
+        let mut cov_rows = Vec::with_capacity(spec.sensor_offsets_m.len());
+        {
+            let mut inputs = base.clone();
+            for &x in &spec.sensor_offsets_m {
+                inputs.sensor_offset_m = x;
+                let model = coupled_model(&inputs, inputs.speed_mps).map_err(PredictError::from)?;
+                let mut row = Vec::with_capacity(cov_fine_hz.len());
+                model
+                    .condense_grid(&cov_fine_hz, |c| row.push(c.response_matrix()[SENSOR_ROW]))
+                    .map_err(PredictError::from)?;
+                cov_rows.push(row);
+            }
+        }
         Ok(TrackGrid {
             spec: spec.clone(),
             base: base.clone(),
@@ -230,6 +276,9 @@ impl TrackGrid {
             fine_hz,
             rows,
             generators,
+            cov_kernel,
+            cov_fine_hz,
+            cov_rows,
         })
     }
 
@@ -258,6 +307,11 @@ impl TrackGrid {
         (0..self.n_nodes)
             .map(|i| (((self.i_min + i as i64) as f64) * self.spec.ln_k0_step).exp())
             .collect()
+    }
+
+    /// The complex kernel of the bin covariance.
+    pub fn covariance_kernel(&self) -> &CovarianceKernel {
+        &self.cov_kernel
     }
 
     /// Generator of state `g` (0 = as calibrated, 1 = flipped).
@@ -327,11 +381,31 @@ impl TrackGrid {
                     .collect()
             })
             .collect();
+        let null_fine = self
+            .cov_rows
+            .iter()
+            .map(|row| {
+                self.cov_fine_hz
+                    .iter()
+                    .zip(row)
+                    .map(|(&f, r)| {
+                        let w = 2.0 * PI * f;
+                        let y: C64 = (0..4)
+                            .map(|j| r[j] * C64::from_polar(1.0, -w * lags[j]))
+                            .sum();
+                        w.powi(4) * self.base.irregularity.temporal_psd(f, speed_mps) * y.norm_sqr()
+                    })
+                    .collect()
+            })
+            .collect();
+        let tau_max_s = lags.iter().fold(0.0f64, |a, t| a.max(t.abs()));
         Ok(SpeedSpectra {
             speed_mps,
             ln_model,
             h: self.spec.ln_k0_step,
             i_min: self.i_min,
+            null_fine,
+            tau_max_s,
         })
     }
 }
@@ -353,6 +427,31 @@ impl SpeedSpectra {
     /// Index of the node at u = 0 (the calibrated K0).
     pub fn calibrated_node(&self) -> usize {
         (-self.i_min) as usize
+    }
+
+    /// Calibrated-state model PSD of sensor model `s` on the covariance kernel's fine grid
+    /// ([`TrackGrid::covariance_kernel`]; layout as [`WelchKernel::smooth`]).
+    pub fn null_fine(&self, s: usize) -> &[f64] {
+        &self.null_fine[s]
+    }
+
+    /// Largest wheel-to-wheel time lag at this speed (s).
+    pub fn tau_max_s(&self) -> f64 {
+        self.tau_max_s
+    }
+
+    /// `∂ ln M_b/∂u` of the calibrated state (generator as calibrated, `u = 0`) by central
+    /// difference of the neighbouring nodes (one-sided at the grid's edge).
+    pub fn dln_du_calibrated(&self, s: usize) -> Vec<f64> {
+        let i = self.calibrated_node();
+        let n = self.n_nodes();
+        let (a, b) = (i.saturating_sub(1), (i + 1).min(n - 1));
+        let span = (b - a) as f64 * self.h;
+        self.ln_model[0][a][s]
+            .iter()
+            .zip(&self.ln_model[0][b][s])
+            .map(|(x, y)| (y - x) / span)
+            .collect()
     }
 
     /// Log expected bin PSDs of node `i`, generator state `g`, sensor model `s`.

@@ -28,7 +28,7 @@
 
 use super::IdentifyError;
 use super::grid::{SpeedSpectra, TrackGrid};
-use super::kernel::decimation_step;
+use super::kernel::{PairTaps, decimation_step};
 use crate::spectra::WelchEstimate;
 
 /// One sensor's measured bins prepared for the likelihood.
@@ -46,6 +46,10 @@ pub struct MeasuredBins {
     pub noise_floor_psd: f64,
     /// Bin step used (decimation).
     pub step: usize,
+    /// Hop between Welch segments (samples).
+    pub hop_len: usize,
+    /// Segments per contiguous run of the Welch estimate.
+    pub segments_per_run: Vec<usize>,
 }
 
 /// Largest power correlation allowed between bins entering the likelihood.
@@ -161,6 +165,8 @@ impl MeasuredBins {
             edof,
             noise_floor_psd,
             step,
+            hop_len,
+            segments_per_run: segments_per_run.to_vec(),
         })
     }
 
@@ -227,6 +233,57 @@ impl MeasuredBins {
             .sum::<f64>()
     }
 
+    /// The two sides of the sandwich (composite-likelihood) correction for `u = ln K0` at the
+    /// calibrated state: `(H̃, J̃)`, `H̃ = (ν/2) Σ g̃_b²` the curvature the independence
+    /// likelihood assumes and `J̃ = (ν/2)² Σ_{b,b'} g̃_b g̃_{b'} Cov(Ŝ_b, Ŝ_{b'})/(μ_b μ_{b'})` the
+    /// actual variance of its score, with `g_b = (c M_b/μ_b) ∂ln M_b/∂u` projected orthogonal
+    /// to the profiled scale's direction `a_b = c M_b/μ_b` (`g̃ = g − a Σga/Σa²`), `μ_b = c M_b +
+    /// N_0`. `model_psd` and `dln_du` are indexed by fitted bin; `fine` is the calibrated
+    /// model on the covariance kernel's grid (without level and noise: `c·fine + N_0` is used).
+    pub fn sandwich(
+        &self,
+        model_psd: &[f64],
+        dln_du: &[f64],
+        c: f64,
+        fine: &[f64],
+        taps: &PairTaps,
+    ) -> (f64, f64) {
+        let n0 = self.noise_floor_psd;
+        let n = self.bin.len();
+        let mut mu = Vec::with_capacity(n);
+        let mut a = Vec::with_capacity(n);
+        let mut g = Vec::with_capacity(n);
+        for &b in &self.bin {
+            let cm = c * model_psd[b];
+            let m = cm + n0;
+            mu.push(m);
+            a.push(cm / m);
+            g.push(cm / m * dln_du[b]);
+        }
+        let ga: f64 = g.iter().zip(&a).map(|(x, y)| x * y).sum();
+        let aa: f64 = a.iter().map(|x| x * x).sum();
+        let p = if aa > 0.0 { ga / aa } else { 0.0 };
+        let gt: Vec<f64> = g.iter().zip(&a).map(|(x, y)| x - p * y).collect();
+        let half_nu = 0.5 * self.edof;
+        let h = half_nu * gt.iter().map(|x| x * x).sum::<f64>();
+        let spectrum: Vec<f64> = fine.iter().map(|x| c * x + n0).collect();
+        let wt: Vec<f64> = gt.iter().zip(&mu).map(|(x, m)| x / m).collect();
+        let max_d = taps.max_bin_distance();
+        let mut j = 0.0;
+        for i in 0..n {
+            let bi = self.bin[i];
+            j += wt[i] * wt[i] * taps.covariance(&spectrum, bi, 0);
+            for k in i + 1..n {
+                let d = self.bin[k] - bi;
+                if d > max_d {
+                    break;
+                }
+                j += 2.0 * wt[i] * wt[k] * taps.covariance(&spectrum, bi, d);
+            }
+        }
+        (h, half_nu * half_nu * j)
+    }
+
     /// Mean Gamma deviance per bin at scale `c`: `(ν/n) Σ [Ŝ/μ − 1 − ln(Ŝ/μ)]`, ≈ 1 when
     /// the model fits (its expectation is `≈ 1 + 1/(3ν)`).
     pub fn deviance_per_bin(&self, model_psd: &[f64], c: f64) -> f64 {
@@ -256,6 +313,8 @@ mod tests {
             edof: 10.0,
             noise_floor_psd: n0,
             step: 1,
+            hop_len: 0,
+            segments_per_run: vec![1],
         }
     }
 

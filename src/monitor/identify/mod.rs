@@ -7,8 +7,9 @@
 //! Files, one step each: [`kernel`] (what a Welch bin measures; bin correlation),
 //! [`grid`] (the track-state grid prepared once per site; per-passage spectra),
 //! [`likelihood`] (the Gamma likelihood with the level and gain profiled out),
-//! [`estimate`] (maximum likelihood, intervals), [`glrt`] (the test), [`passage`] (a
-//! monitor result as input), `error`.
+//! [`estimate`] (maximum likelihood, intervals), [`glrt`] (the test, composite-likelihood
+//! corrected), [`sequential`] (the CUSUM across passages), [`passage`] (a monitor result as
+//! input), `error`.
 //!
 //! What is identified: the pad stiffness K0 (as a scale on the calibrated K0, on a log grid
 //! with cubic interpolation) and the generator (as calibrated or flipped). Not identified
@@ -24,6 +25,7 @@ pub mod grid;
 pub mod kernel;
 pub mod likelihood;
 pub mod passage;
+pub mod sequential;
 
 pub use error::IdentifyError;
 pub use estimate::{IdentifyConfig, PassageData, TrackStateFit, fit};
@@ -31,3 +33,4 @@ pub use glrt::{Glrt, wilks_threshold};
 pub use grid::{GridSpec, SpeedSpectra, TrackGrid};
 pub use likelihood::{MAX_BIN_CORRELATION, MeasuredBins};
 pub use passage::passage_data;
+pub use sequential::{Cusum, CusumConfig, CusumState, Drift, passage_score, siegmund_arl};
