@@ -314,9 +314,9 @@ fn joint(grid: &TrackGrid, m: &ModelSpectrum, duration_s: f64, seed: u64, n: u64
 
 /// False-alarm report (ignored: ~2 min): 200 healthy "6-car" passages at each of 3 speeds
 /// (60, 80, 100 km/h), figures recorded in docs/model.md, "Identification". Asserts the
-/// issue's target, ≤ 1.5 % (3/200) per speed at the nominal 1 %. Measured 06:20 UTC: 3/200,
-/// 3/200 and 5/200 — **fails at 100 km/h** (mean Λ 1.19 instead of χ²₁'s 1: the likelihood
-/// is slightly over-confident there); kept failing on purpose, the target is not met.
+/// issue's target, ≤ 1.5 % (3/200) per speed at the nominal 1 %. Measured 11:48 UTC with the
+/// composite-likelihood correction (λ ≈ 1.07): 1/200, 2/200, 3/200 (mean Λ 0.98, 1.06, 1.11);
+/// without it (06:20 UTC) 3/200, 3/200 and 5/200 (mean Λ 1.06, 1.14, 1.19).
 #[test]
 #[ignore]
 fn false_alarm_report() {

@@ -10,10 +10,12 @@
 //! **Neighbouring bins** of a windowed FFT are correlated (Hann: power correlation 4/9 at
 //! one bin, 1/36 at two). The likelihood treats bins as independent, so only every
 //! `d`-th bin enters, `d` the smallest step whose power correlation is ≤ 0.05
-//! ([`super::kernel::decimation_step`]; `d = 2` for Hann at 50 % overlap). This keeps the
-//! curvature of `ℓ` honest (Wilks' χ² threshold applies) at the price of the information
-//! the skipped bins would add (for Hann about a third more; the skipped bins are nearly
-//! copies of their neighbours).
+//! ([`super::kernel::decimation_step`]; `d = 2` for Hann at 50 % overlap), at the price of
+//! the information the skipped bins would add (for Hann about a third more; the skipped
+//! bins are nearly copies of their neighbours). The correlation that remains (1/36 at two
+//! bins for a flat spectrum, ≈ 0.039 with the model's inter-wheel ripple) makes the
+//! likelihood over-confident by a few per cent; [`MeasuredBins::sandwich`] computes by how
+//! much from the exact bin covariance, and the test divides by it ([`super::glrt`]).
 //!
 //! **Mean of a bin.** `μ_k = c M_k + N_0`: `M_k` the model's expected Welch bin (kernel
 //! smoothed, [`super::grid`]), `N_0` the white sensor noise floor, `c` a per-passage,
