@@ -337,13 +337,13 @@ fn false_alarm_report() {
     }
 }
 
-/// Detection report (ignored: minutes): at 80 km/h for K0 × 0.8, × 1.25 and a generator
-/// added, 100 "6-car" passages each (detection, K0 bias/spread, interval coverage); for a
+/// Detection report (ignored: ~10 min): at 80 km/h for K0 × 0.8, × 1.25, a generator
+/// added and a generator removed (site calibrated with it), 100 "6-car" passages each (detection, K0 bias/spread, interval coverage); for a
 /// single car (one Welch segment over the sensor) the power per passage and how many
 /// passages a joint test needs (20 repetitions per count: "needed" = first count detected
 /// ≥ 19/20), and the joint test's false alarms on 100 healthy 5-passage sets. Asserts the
-/// issue's 6-car detection target (≥ 95/100). Measured 06:26 UTC: see docs/model.md,
-/// "Identification".
+/// issue's 6-car detection target (≥ 95/100). Measured 06:26 UTC and, with the composite
+/// correction and the generator removed, 12:15–12:25 UTC: see docs/model.md, "Identification".
 #[test]
 #[ignore]
 fn detection_report() {
