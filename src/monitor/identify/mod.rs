@@ -7,9 +7,10 @@
 //! Files, one step each: [`kernel`] (what a Welch bin measures; bin correlation),
 //! [`grid`] (the track-state grid prepared once per site; per-passage spectra),
 //! [`likelihood`] (the Gamma likelihood with the level and gain profiled out),
-//! [`estimate`] (maximum likelihood, intervals), [`glrt`] (the test), [`passage`] (a
-//! monitor result as input), [`stage`] (the monitor's per-passage stage: settings, the
-//! grid kept per declared track state), `error`.
+//! [`estimate`] (maximum likelihood, intervals), [`glrt`] (the test, composite-likelihood
+//! corrected), [`sequential`] (the CUSUM across passages), [`passage`] (a monitor result as
+//! input), [`stage`] (the monitor's per-passage stage: settings, the grid kept per declared
+//! track state), `error`.
 //!
 //! What is identified: the pad stiffness K0 (as a scale on the calibrated K0, on a log grid
 //! with cubic interpolation) and the generator (as calibrated or flipped). Not identified
@@ -25,6 +26,7 @@ pub mod grid;
 pub mod kernel;
 pub mod likelihood;
 pub mod passage;
+pub mod sequential;
 pub mod stage;
 
 pub use error::IdentifyError;
@@ -33,4 +35,5 @@ pub use glrt::{Glrt, wilks_threshold};
 pub use grid::{GridSpec, SpeedSpectra, TrackGrid};
 pub use likelihood::{MAX_BIN_CORRELATION, MeasuredBins};
 pub use passage::passage_data;
+pub use sequential::{Cusum, CusumConfig, CusumState, Drift, passage_score, siegmund_arl};
 pub use stage::{IdentificationSettings, IdentificationStage, PassageIdentification};
