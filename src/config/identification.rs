@@ -66,6 +66,7 @@ impl IdentificationConfig {
                 false_alarm_probability: self.false_alarm_probability,
                 min_snr: self.min_snr,
                 test_generator: self.test_generator,
+                ..IdentifyConfig::default()
             },
             k0_scale_min: self.k0_scale_min,
             k0_scale_max: self.k0_scale_max,
