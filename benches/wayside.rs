@@ -4,6 +4,7 @@
 //!   expected Welch bins, bands and their non-stationary bounds;
 //! - the same for a 4-car train (19 m car spacing, 16 wheels coupled through the rail) from a
 //!   prepared train (target ≤ 20 ms on one core);
+//! - the same two in the reference forms of `wayside::reference` (same-run ratios);
 //! - preparing a new sensor position (influence-line table on the 4096 frequencies) and
 //!   preparing the 4-car train (the 16×16 coupled solve per frequency).
 
@@ -72,6 +73,22 @@ fn bench_wayside(c: &mut Criterion) {
     g.bench_function("predict_4cars_4096_log_0.5-2000Hz_80kmh", |b| {
         b.iter(|| {
             black_box(wayside::predict_train(&ptr, &ps, &inp, inp.speed_mps, &settings).unwrap())
+        })
+    });
+    // The straightforward forms the fast paths are tested against, for same-run ratios.
+    g.bench_function("reference_predict_1car_4096_log_0.5-2000Hz_80kmh", |b| {
+        b.iter(|| {
+            black_box(
+                wayside::reference::predict(&pt, &ps, &inp, inp.speed_mps, &settings).unwrap(),
+            )
+        })
+    });
+    g.bench_function("reference_predict_4cars_4096_log_0.5-2000Hz_80kmh", |b| {
+        b.iter(|| {
+            black_box(
+                wayside::reference::predict_train(&ptr, &ps, &inp, inp.speed_mps, &settings)
+                    .unwrap(),
+            )
         })
     });
     g.finish();

@@ -253,3 +253,111 @@ fn consist_from_train_passage() {
         .unwrap_err();
     assert!(e.to_string().contains("car_spacing_m"), "{e}");
 }
+
+/// The fast numerics of the pass-by prediction against the straightforward forms kept in
+/// `wayside::reference` (a naive reference implementation of the same equations), for a
+/// 4-car train and for one car, at 80 and 160 km/h, on a grid where the bands up to ≈ 170 Hz
+/// take the exact band statistics and the higher ones the envelope fallback:
+/// * the evolutionary map, the per-bin expectations and the sleeper-passing lines **bit for
+///   bit** (same IEEE operations in the same order: the stencil sums only read the table
+///   through contiguous sub-rows, the segment weights skip grid times where they are zero);
+/// * every band's mean squares and EDOF within 1e-10 relative: the exact band statistics
+///   are the same sums reorganised (plain dot products with four partial sums, phases from a
+///   mid-interval reference time, which cancels mathematically), so only the rounding
+///   differs — ≲ 1e-13 for f64 sums of ≲ 10⁵ terms, the phases good to ≈ 1e-12 rad;
+/// * the bounds E·q/ν with q the χ² quantile: statrs' quantile iteration stops once its step
+///   is below 1e-9 (absolute), so a ν different in the 13th digit can give a q different
+///   by up to that step (6.6e-9 relative seen on a 63 Hz lower bound); asserted: the bounds'
+///   difference, expressed in q (|Δ|·ν/E), within 2e-9 beyond 1e-10 of the bound.
+#[test]
+fn fast_numerics_match_the_reference_forms() {
+    let inputs = paper_inputs();
+    let grid = FrequencyGrid {
+        fmin_hz: 5.0,
+        fmax_hz: 1000.0,
+        points: 600,
+        log: true,
+    };
+    let ps = PreparedSensor::new(
+        &inputs.track,
+        &sensor(0.5),
+        &grid,
+        &SensorSettings::default(),
+    )
+    .unwrap();
+    let pt = PreparedTrack::new(&inputs, &grid).unwrap();
+    let four = PreparedTrain::new(&inputs, &Consist::uniform(4, 19.0), &grid).unwrap();
+    let set = WaysideSettings::new(12_800.0);
+    let rel = |a: f64, b: f64| {
+        if a == b {
+            0.0
+        } else {
+            (a - b).abs() / a.abs().max(b.abs())
+        }
+    };
+    for v in [80.0 / 3.6, 160.0 / 3.6] {
+        let pairs = [
+            (
+                "1 car",
+                wayside::predict(&pt, &ps, &inputs, v, &set).unwrap(),
+                wayside::reference::predict(&pt, &ps, &inputs, v, &set).unwrap(),
+            ),
+            (
+                "4 cars",
+                wayside::predict_train(&four, &ps, &inputs, v, &set).unwrap(),
+                wayside::reference::predict_train(&four, &ps, &inputs, v, &set).unwrap(),
+            ),
+        ];
+        for (name, fast, slow) in &pairs {
+            assert_eq!(bits(&fast.evolutionary.psd), bits(&slow.evolutionary.psd));
+            assert_eq!(bits(&fast.grid_random_psd), bits(&slow.grid_random_psd));
+            assert_eq!(bits(&fast.bins.total_psd), bits(&slow.bins.total_psd));
+            assert_eq!(
+                bits(&fast.bins.deterministic_psd),
+                bits(&slow.bins.deterministic_psd)
+            );
+            assert_eq!(
+                serde_json::to_string(&fast.lines).unwrap(),
+                serde_json::to_string(&slow.lines).unwrap()
+            );
+            assert_eq!(fast.warnings, slow.warnings);
+            // Bands that took the exact statistics: all but those the warning counts.
+            let fallback: usize = fast
+                .warnings
+                .iter()
+                .find(|w| w.contains("coarser than half a Welch bin"))
+                .and_then(|w| w.split(' ').next()?.parse().ok())
+                .unwrap_or(0);
+            let exact = fast.bands.len() - fallback;
+            assert!(
+                exact >= 6,
+                "{name}: only {exact} bands took the exact statistics"
+            );
+            let (mut worst, mut worst_q) = (0.0f64, 0.0f64);
+            for (a, b) in fast.bands.iter().zip(&slow.bands) {
+                for (x, y) in [
+                    (a.random_mean_square, b.random_mean_square),
+                    (a.mean_square, b.mean_square),
+                    (a.edof, b.edof),
+                ] {
+                    worst = worst.max(rel(x, y));
+                }
+                // Bounds E·q/ν: q in units of its solver's stopping step.
+                for (x, y) in [
+                    (a.lower_mean_square, b.lower_mean_square),
+                    (a.upper_mean_square, b.upper_mean_square),
+                ] {
+                    let q_err = (x - y).abs() * b.edof / b.mean_square.max(1e-300);
+                    worst_q = worst_q.max((q_err - 1e-10 * y.abs()).max(0.0));
+                }
+            }
+            eprintln!(
+                "{name} at {:.0} km/h: band mean squares and EDOF within {worst:.1e} of the \
+                 reference, χ² quantiles of the bounds within {worst_q:.1e}",
+                v * 3.6
+            );
+            assert!(worst < 1e-10, "{name}: {worst:e}");
+            assert!(worst_q < 2e-9, "{name}: quantiles {worst_q:e}");
+        }
+    }
+}

@@ -93,35 +93,19 @@ pub(crate) fn random_band_edof(timing: &Timing, envelope: &[f64], weights: &[f64
 
 /// Bins on either side of a pseudo-excitation frequency over which its windowed DFT is kept
 /// (the Hann main lobe is ±2 bins; a wheel passing within a segment spreads ≈ ±3 more).
-const SPREAD_BINS: usize = 6;
+pub(crate) const SPREAD_BINS: usize = 6;
 
-/// Exact second-order statistics of the random part of one band, from the pseudo responses
-/// ã(f_g, t_m) on the coarse time grid (`amap`, frequency-major): with
-/// G_k(g, i) = Σ_n w(n − s_k) ã(f_g, t_n) e^{i2π(f_g − f_i) t_n},
-///
-/// ```text
-/// E[P_{k,i}]               = Σ_g |G_k(g,i)|² Δf_g / (f_s Σw²)
-/// Cov(P_{k,i}, P_{l,i'})   = |Σ_g G_k(g,i) G_l(g,i')* Δf_g|² / (f_s Σw²)²
-/// ```
-///
-/// (windowed DFTs of a Gaussian process driven by the same pseudo excitation, Isserlis). This
-/// keeps what the envelope form cannot: the coherence between segments far apart in time —
-/// every wheel rolls over the same rail patch at the sensor, so the passages of the four wheels
-/// are strongly correlated — and the spreading of a passing wheel's power over bins.
-/// Returns (E[P_b], Var[P_b]) of the band mean square P_b = Δf/K Σ_k Σ_i c_i P_{k,i}, or
-/// `None` where the grid is coarser than half a bin (the quadrature over f_g would alias).
-pub(crate) fn exact_band(
+/// The grid rows of one band's exact statistics: per bin i of the band, the grid frequencies
+/// within ±(SPREAD_BINS + ½) bins of it, `[a_i, b_i)`; `None` where the grid does not reach
+/// that far beyond the band or is coarser than half a bin there (the quadrature over f_g
+/// would alias).
+pub(crate) fn band_rows(
     timing: &Timing,
     freq: &[f64],
-    amap: &[num_complex::Complex32],
     first: usize,
-    weights: &[f64],
-) -> Option<(f64, f64)> {
-    let n = timing.seg_len;
-    let df = timing.fs / n as f64;
-    let mc = timing.m_count;
-    let k_seg = timing.seg_starts.len();
-    let nb = weights.len();
+    nb: usize,
+) -> Option<Vec<(usize, usize)>> {
+    let df = timing.fs / timing.seg_len as f64;
     if nb == 0 {
         return None;
     }
@@ -139,85 +123,318 @@ pub(crate) fn exact_band(
     {
         return None;
     }
-    // Trapezoid weights of the grid points.
-    let dfg = |g: usize| -> f64 {
-        let a = if g > 0 { freq[g] - freq[g - 1] } else { 0.0 };
-        let b = if g + 1 < freq.len() {
-            freq[g + 1] - freq[g]
+    Some(
+        (0..nb)
+            .map(|i| {
+                let fi = (first + i) as f64 * df;
+                let a = freq.partition_point(|&f| f < fi - (SPREAD_BINS as f64 + 0.5) * df);
+                let b = freq.partition_point(|&f| f <= fi + (SPREAD_BINS as f64 + 0.5) * df);
+                (a, b)
+            })
+            .collect(),
+    )
+}
+
+/// Trapezoid weight Δf_g of grid point `g`.
+pub(crate) fn trapezoid(freq: &[f64], g: usize) -> f64 {
+    let a = if g > 0 { freq[g] - freq[g - 1] } else { 0.0 };
+    let b = if g + 1 < freq.len() {
+        freq[g + 1] - freq[g]
+    } else {
+        0.0
+    };
+    0.5 * (a + b)
+}
+
+/// What the exact band statistics of one prediction share: the coarse grid times, each
+/// segment's support on the grid and its window amplitudes there.
+pub(crate) struct BandContext {
+    /// Grid times relative to `t_ref` (s).
+    times: Vec<f64>,
+    /// Per segment: first grid time of its support and the window amplitudes over it.
+    segments: Vec<(usize, Vec<f64>)>,
+    /// Union of the supports.
+    m_lo: usize,
+    m_hi: usize,
+}
+
+impl BandContext {
+    pub fn new(timing: &Timing) -> BandContext {
+        let mc = timing.m_count;
+        // A common reference time multiplies G_k(g, i) by e^{−i2π(f_g − f_i)t_ref} for every
+        // segment, which cancels in |G|² and, being e^{i2π(f_j − f_i)t_ref} for a pair of
+        // bins whatever g, in |Σ_g G_k(g,i) G_l(g,j)*|²; mid-interval keeps the phases small.
+        let t_ref = 0.5 * (timing.grid_time_s(0) + timing.grid_time_s(mc - 1));
+        let times = (0..mc).map(|m| timing.grid_time_s(m) - t_ref).collect();
+        let segments: Vec<(usize, Vec<f64>)> = timing
+            .seg_amplitude
+            .iter()
+            .map(|w| {
+                let a = w.iter().position(|x| *x != 0.0).unwrap_or(0);
+                let b = w.iter().rposition(|x| *x != 0.0).map_or(a, |b| b + 1);
+                (a, w[a..b].to_vec())
+            })
+            .collect();
+        let m_lo = segments.iter().map(|s| s.0).min().unwrap_or(0);
+        let m_hi = segments
+            .iter()
+            .map(|s| s.0 + s.1.len())
+            .max()
+            .unwrap_or(0)
+            .max(m_lo);
+        BandContext {
+            times,
+            segments,
+            m_lo,
+            m_hi,
+        }
+    }
+}
+
+/// [`exact_band_reference`](super::reference::exact_band_reference) reorganised (docs/model.md,
+/// "Wayside numerics"): with c_g(t_m) = ã(f_g, t_m) e^{i2πf_g t_m} formed once per grid row
+/// and W_{k,i}(t_m) = w_k(t_m) e^{−i2πf_i t_m} once per bin and segment, every G_k(g, i) is a
+/// plain complex dot product over the segment's support, and every covariance term
+/// Σ_g G_k(g,i) G_l(g,i')* Δf_g a dot product over the rows two bins share, both on
+/// contiguous re/im arrays with four partial sums (vectorised; AVX2 where available). Same
+/// quantity, different rounding: within 1e-12 relative of the reference (tests/wayside_train.rs).
+pub(crate) fn exact_band(
+    ctx: &BandContext,
+    timing: &Timing,
+    freq: &[f64],
+    amap: &[num_complex::Complex32],
+    first: usize,
+    weights: &[f64],
+) -> Option<(f64, f64)> {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the processor supports AVX2 (checked just above).
+        return unsafe { exact_band_avx2(ctx, timing, freq, amap, first, weights) };
+    }
+    exact_band_generic(ctx, timing, freq, amap, first, weights)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn exact_band_avx2(
+    ctx: &BandContext,
+    timing: &Timing,
+    freq: &[f64],
+    amap: &[num_complex::Complex32],
+    first: usize,
+    weights: &[f64],
+) -> Option<(f64, f64)> {
+    exact_band_generic(ctx, timing, freq, amap, first, weights)
+}
+
+/// e^{iω t_m} for m = start, start + 1, …: exact every [`RESEED`] steps, by the constant
+/// rotation of the uniform grid in between (rounding ≲ RESEED · 1e-16 in phase).
+struct Phasor<'a> {
+    omega: f64,
+    times: &'a [f64],
+    m: usize,
+    since: usize,
+    z: Complex64,
+    step: Complex64,
+}
+
+/// Steps between exact evaluations of a [`Phasor`].
+const RESEED: usize = 32;
+
+impl<'a> Phasor<'a> {
+    fn new(omega: f64, times: &'a [f64], start: usize) -> Phasor<'a> {
+        let dt = if times.len() > 1 {
+            times[1] - times[0]
         } else {
             0.0
         };
-        0.5 * (a + b)
-    };
+        Phasor {
+            omega,
+            times,
+            m: start,
+            since: 0,
+            z: Complex64::new(1.0, 0.0),
+            step: Complex64::from_polar(1.0, omega * dt),
+        }
+    }
+
+    #[inline(always)]
+    fn next(&mut self) -> Complex64 {
+        self.z = if self.since == 0 {
+            Complex64::from_polar(1.0, self.omega * self.times[self.m])
+        } else {
+            self.z * self.step
+        };
+        self.since = (self.since + 1) % RESEED;
+        self.m += 1;
+        self.z
+    }
+}
+
+/// Σ a_n b_n (`conj` false) or Σ a_n b_n* (`conj` true) over split re/im arrays of equal
+/// length, four partial sums.
+#[inline(always)]
+fn dot(ar: &[f64], ai: &[f64], br: &[f64], bi: &[f64], conj: bool) -> (f64, f64) {
+    let n = ar.len();
+    let (ai, br, bi) = (&ai[..n], &br[..n], &bi[..n]);
+    let s = if conj { -1.0 } else { 1.0 };
+    let mut re = [0.0f64; 4];
+    let mut im = [0.0f64; 4];
+    let n4 = n / 4 * 4;
+    for c in (0..n4).step_by(4) {
+        for l in 0..4 {
+            let (xr, xi, yr, yi) = (ar[c + l], ai[c + l], br[c + l], s * bi[c + l]);
+            re[l] += xr * yr - xi * yi;
+            im[l] += xr * yi + xi * yr;
+        }
+    }
+    for c in n4..n {
+        let (xr, xi, yr, yi) = (ar[c], ai[c], br[c], s * bi[c]);
+        re[0] += xr * yr - xi * yi;
+        im[0] += xr * yi + xi * yr;
+    }
+    (
+        (re[0] + re[1]) + (re[2] + re[3]),
+        (im[0] + im[1]) + (im[2] + im[3]),
+    )
+}
+
+#[inline(always)]
+fn exact_band_generic(
+    ctx: &BandContext,
+    timing: &Timing,
+    freq: &[f64],
+    amap: &[num_complex::Complex32],
+    first: usize,
+    weights: &[f64],
+) -> Option<(f64, f64)> {
+    let nb = weights.len();
+    let rows = band_rows(timing, freq, first, nb)?;
+    let df = timing.fs / timing.seg_len as f64;
+    let mc = timing.m_count;
+    let k_seg = ctx.segments.len();
     let scale = 1.0 / (timing.fs * timing.energy);
-    let times: Vec<f64> = (0..mc).map(|m| timing.grid_time_s(m)).collect();
-    // Support of each segment's amplitude weights on the grid.
-    let supp: Vec<(usize, usize)> = timing
-        .seg_amplitude
-        .iter()
-        .map(|w| {
-            let a = w.iter().position(|x| *x != 0.0).unwrap_or(0);
-            let b = w.iter().rposition(|x| *x != 0.0).map_or(0, |b| b + 1);
-            (a, b)
-        })
-        .collect();
-    // G_k(g, i) for g within SPREAD_BINS of bin i: gs[i] = (g_start, per segment values).
-    let mut gs: Vec<(usize, Vec<Vec<Complex64>>)> = Vec::with_capacity(nb);
+    let (m_lo, m_hi) = (ctx.m_lo, ctx.m_hi);
+    let span = m_hi - m_lo;
+    // W_{k,i} per bin and segment, split re/im, at offsets `w_at[i·K + k]`.
+    let mut w_at = Vec::with_capacity(nb * k_seg);
+    let mut w_re = Vec::new();
+    let mut w_im = Vec::new();
     for i in 0..nb {
         let fi = (first + i) as f64 * df;
-        let a = freq.partition_point(|&f| f < fi - (SPREAD_BINS as f64 + 0.5) * df);
-        let b = freq.partition_point(|&f| f <= fi + (SPREAD_BINS as f64 + 0.5) * df);
-        let mut per_seg = vec![vec![Complex64::new(0.0, 0.0); b - a]; k_seg];
-        for g in a..b {
-            let row = &amap[g * mc..(g + 1) * mc];
-            let dw = 2.0 * PI * (freq[g] - fi);
-            for (k, (lo, hi)) in supp.iter().enumerate() {
-                let wa = &timing.seg_amplitude[k];
-                let mut ph = Complex64::from_polar(1.0, dw * times[*lo]);
-                let step =
-                    Complex64::from_polar(1.0, dw * (times[(*lo + 1).min(mc - 1)] - times[*lo]));
-                let mut acc = Complex64::new(0.0, 0.0);
-                for m in *lo..*hi {
-                    let z = row[m];
-                    acc += Complex64::new(z.re as f64, z.im as f64) * ph * wa[m];
-                    ph *= step;
-                }
-                per_seg[k][g - a] = acc;
+        for (lo, amp) in &ctx.segments {
+            w_at.push(w_re.len());
+            let mut ph = Phasor::new(-2.0 * PI * fi, &ctx.times, *lo);
+            for a in amp {
+                let z = ph.next() * *a;
+                w_re.push(z.re);
+                w_im.push(z.im);
             }
         }
-        gs.push((a, per_seg));
     }
-    let mut mean = 0.0;
-    for (i, (a, per_seg)) in gs.iter().enumerate() {
-        for seg in per_seg {
-            let e: f64 = seg
-                .iter()
-                .enumerate()
-                .map(|(q, z)| z.norm_sqr() * dfg(a + q))
-                .sum();
-            mean += weights[i] * e * scale;
+    // G_k(g, i) and Δf_g·G_k(g, i) per bin: K rows of b_i − a_i values.
+    let len: Vec<usize> = rows.iter().map(|(a, b)| b - a).collect();
+    let mut g_re: Vec<Vec<f64>> = len.iter().map(|n| vec![0.0; n * k_seg]).collect();
+    let mut g_im: Vec<Vec<f64>> = len.iter().map(|n| vec![0.0; n * k_seg]).collect();
+    let (ga, gb) = (rows[0].0, rows[nb - 1].1);
+    let mut c_re = vec![0.0; span];
+    let mut c_im = vec![0.0; span];
+    let mut i_first = 0usize;
+    for g in ga..gb {
+        while i_first < nb && rows[i_first].1 <= g {
+            i_first += 1;
+        }
+        let row = &amap[g * mc..(g + 1) * mc];
+        let mut ph = Phasor::new(2.0 * PI * freq[g], &ctx.times, m_lo);
+        for (q, m) in (m_lo..m_hi).enumerate() {
+            let z = row[m];
+            let c = Complex64::new(z.re as f64, z.im as f64) * ph.next();
+            c_re[q] = c.re;
+            c_im[q] = c.im;
+        }
+        for i in i_first..nb {
+            let (a, b) = rows[i];
+            if a > g {
+                break;
+            }
+            if g >= b {
+                continue;
+            }
+            let n = len[i];
+            for (k, (lo, amp)) in ctx.segments.iter().enumerate() {
+                let o = w_at[i * k_seg + k];
+                let s = lo - m_lo;
+                let (re, im) = dot(
+                    &c_re[s..s + amp.len()],
+                    &c_im[s..s + amp.len()],
+                    &w_re[o..o + amp.len()],
+                    &w_im[o..o + amp.len()],
+                    false,
+                );
+                g_re[i][k * n + g - a] = re;
+                g_im[i][k * n + g - a] = im;
+            }
         }
     }
+    let dfg: Vec<f64> = (ga..gb).map(|g| trapezoid(freq, g)).collect();
+    let mut mean = 0.0;
+    for i in 0..nb {
+        let (a, _) = rows[i];
+        let n = len[i];
+        let mut e = 0.0;
+        for k in 0..k_seg {
+            for q in 0..n {
+                let (re, im) = (g_re[i][k * n + q], g_im[i][k * n + q]);
+                e += (re * re + im * im) * dfg[a + q - ga];
+            }
+        }
+        mean += weights[i] * e * scale;
+    }
+    // Δf_g-weighted copies for the covariance sums.
+    let gw: Vec<(Vec<f64>, Vec<f64>)> = (0..nb)
+        .map(|i| {
+            let (a, _) = rows[i];
+            let n = len[i];
+            let w = |v: &Vec<f64>| -> Vec<f64> {
+                v.iter()
+                    .enumerate()
+                    .map(|(x, z)| z * dfg[a + x % n.max(1) - ga])
+                    .collect()
+            };
+            (w(&g_re[i]), w(&g_im[i]))
+        })
+        .collect();
     let mut var = 0.0;
     for i in 0..nb {
-        let (ai, si) = &gs[i];
+        let (ai, bi) = rows[i];
+        let ni = len[i];
         let j_hi = (i + 2 * SPREAD_BINS + 1).min(nb);
-        for (j, (aj, sj)) in gs.iter().enumerate().take(j_hi).skip(i) {
-            let lo = (*ai).max(*aj);
-            let hi = (ai + si[0].len()).min(aj + sj[0].len());
+        for j in i..j_hi {
+            let (aj, bj) = rows[j];
+            let nj = len[j];
+            let lo = ai.max(aj);
+            let hi = bi.min(bj);
             if hi <= lo {
                 continue;
             }
             let mult = if i == j { 1.0 } else { 2.0 };
+            let mut s = 0.0;
             for k in 0..k_seg {
+                let xo = k * ni + lo - ai;
+                let (xr, xi) = (&gw[i].0[xo..xo + hi - lo], &gw[i].1[xo..xo + hi - lo]);
                 for l in 0..k_seg {
-                    let mut c = Complex64::new(0.0, 0.0);
-                    for g in lo..hi {
-                        c += si[k][g - ai] * sj[l][g - aj].conj() * dfg(g);
-                    }
-                    var += mult * weights[i] * weights[j] * c.norm_sqr() * scale * scale;
+                    let yo = l * nj + lo - aj;
+                    let (re, im) = dot(
+                        xr,
+                        xi,
+                        &g_re[j][yo..yo + hi - lo],
+                        &g_im[j][yo..yo + hi - lo],
+                        true,
+                    );
+                    s += re * re + im * im;
                 }
             }
+            var += mult * weights[i] * weights[j] * s * scale * scale;
         }
     }
     let kk = k_seg as f64;

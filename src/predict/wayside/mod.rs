@@ -23,6 +23,9 @@ mod deterministic;
 mod error;
 mod passage;
 mod receptance;
+#[doc(hidden)]
+pub mod reference;
+mod stencil;
 mod train;
 
 pub use consist::{Consist, MAX_CARS};
@@ -250,6 +253,24 @@ pub fn predict(
     speed_mps: f64,
     settings: &WaysideSettings,
 ) -> Result<WaysidePrediction, WaysideError> {
+    predict_with(
+        prepared,
+        sensor,
+        inputs,
+        speed_mps,
+        settings,
+        Numerics::Fast,
+    )
+}
+
+fn predict_with(
+    prepared: &PreparedTrack,
+    sensor: &PreparedSensor,
+    inputs: &EngineInputs,
+    speed_mps: f64,
+    settings: &WaysideSettings,
+    numerics: Numerics,
+) -> Result<WaysidePrediction, WaysideError> {
     if !prepared.matches(inputs, &sensor.grid) {
         return Err(WaysideError::GridMismatch);
     }
@@ -266,6 +287,7 @@ pub fn predict(
         inputs,
         speed_mps,
         settings,
+        numerics,
     )
 }
 
@@ -279,6 +301,24 @@ pub fn predict_train(
     inputs: &EngineInputs,
     speed_mps: f64,
     settings: &WaysideSettings,
+) -> Result<WaysidePrediction, WaysideError> {
+    predict_train_with(
+        prepared,
+        sensor,
+        inputs,
+        speed_mps,
+        settings,
+        Numerics::Fast,
+    )
+}
+
+fn predict_train_with(
+    prepared: &PreparedTrain,
+    sensor: &PreparedSensor,
+    inputs: &EngineInputs,
+    speed_mps: f64,
+    settings: &WaysideSettings,
+    numerics: Numerics,
 ) -> Result<WaysidePrediction, WaysideError> {
     if !prepared.matches(inputs, &sensor.grid) {
         return Err(WaysideError::GridMismatch);
@@ -294,7 +334,16 @@ pub fn predict_train(
         inputs,
         speed_mps,
         settings,
+        numerics,
     )
+}
+
+/// Which form of the numerics runs: the fast paths, or the straightforward forms they are
+/// tested against ([`reference`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Numerics {
+    Fast,
+    Reference,
 }
 
 /// Where the contact forces per unit irregularity come from.
@@ -320,6 +369,7 @@ fn predict_wheels(
     inputs: &EngineInputs,
     speed_mps: f64,
     settings: &WaysideSettings,
+    numerics: Numerics,
 ) -> Result<WaysidePrediction, WaysideError> {
     settings.validate()?;
     if !(speed_mps.is_finite() && speed_mps > 0.0 && speed_mps <= 150.0) {
@@ -390,6 +440,18 @@ fn predict_wheels(
         .collect();
     let mut r = vec![C64::new(0.0, 0.0); nw];
     let mut p = vec![C64::new(0.0, 0.0); nw];
+    let mut wheel_stencils: Vec<stencil::WheelStencil> = Vec::with_capacity(nw);
+    let mut scratch = stencil::StencilScratch::default();
+    // Support of every segment's weights on the grid (the other grid times add exact zeros).
+    let seg_support: Vec<(usize, usize)> = timing
+        .seg_weights
+        .iter()
+        .map(|w| {
+            let a = w.iter().position(|x| *x != 0.0).unwrap_or(0);
+            let b = w.iter().rposition(|x| *x != 0.0).map_or(a, |b| b + 1);
+            (a, b)
+        })
+        .collect();
     for fi in 0..freq.len() {
         let f = freq[fi];
         // Pseudo excitation r̃_j = √S_r e^{−iωt_j}, t_j = lag_j / v.
@@ -409,18 +471,31 @@ fn predict_wheels(
             Forces::Matrix(t) => train::apply(&t[fi * nw * nw..(fi + 1) * nw * nw], &r, &mut p),
         }
         let w2 = (2.0 * PI * f).powi(2);
-        let row = sensor.row(fi);
-        let acc = &mut amap[fi * mc..(fi + 1) * mc];
-        // Complex pseudo response per grid time, wheel by wheel (4-point stencils).
+        wheel_stencils.clear();
         for (j, ((base0, w), &(lo, hi))) in stencils.iter().zip(&ranges).enumerate() {
             let g: [num_complex::Complex32; 4] = std::array::from_fn(|q| {
                 let z = -p[j] * (w2 * w[q]);
                 num_complex::Complex32::new(z.re as f32, z.im as f32)
             });
-            let b0 = (base0 - 1 + (lo * stride) as i64) as usize;
-            for (k, a) in acc[lo..hi].iter_mut().enumerate() {
-                let b = b0 + k * stride;
-                *a += g[0] * row[b] + g[1] * row[b + 1] + g[2] * row[b + 2] + g[3] * row[b + 3];
+            wheel_stencils.push(stencil::WheelStencil {
+                b0: (base0 - 1 + (lo * stride) as i64) as usize,
+                lo,
+                hi,
+                g,
+            });
+        }
+        let row = sensor.row(fi);
+        let acc = &mut amap[fi * mc..(fi + 1) * mc];
+        // Complex pseudo response per grid time, wheel by wheel (4-point stencils).
+        match numerics {
+            Numerics::Reference => {
+                stencil::stencil_sums_reference(row, stride, &wheel_stencils, acc)
+            }
+            Numerics::Fast => {
+                scratch.sums(row, stride, &wheel_stencils, mc);
+                for ((a, re), im) in acc.iter_mut().zip(&scratch.acc_re).zip(&scratch.acc_im) {
+                    *a = num_complex::Complex32::new(*re, *im);
+                }
             }
         }
         let out = &mut map[fi * mc..(fi + 1) * mc];
@@ -428,7 +503,13 @@ fn predict_wheels(
             *o = a.norm_sqr() as f64;
         }
         for (s, wts) in timing.seg_weights.iter().enumerate() {
-            seg_grid[s][fi] = wts.iter().zip(out.iter()).map(|(w, v)| w * v).sum();
+            seg_grid[s][fi] = match numerics {
+                Numerics::Reference => wts.iter().zip(out.iter()).map(|(w, v)| w * v).sum(),
+                Numerics::Fast => {
+                    let (a, b) = seg_support[s];
+                    wts[a..b].iter().zip(&out[a..b]).map(|(w, v)| w * v).sum()
+                }
+            };
         }
     }
     let grid_random_psd: Vec<f64> = (0..freq.len())
@@ -474,6 +555,7 @@ fn predict_wheels(
     let alpha = 1.0 - settings.confidence;
     let mut bands = Vec::new();
     let mut exact_bands_missing = 0usize;
+    let band_ctx = bounds::BandContext::new(&timing);
     for band in bands_between(settings.band_kind, lo, hi.min(fs / 2.0)) {
         let (first, w) = bin_weights(&band, df, n_bins);
         let covered = !w.is_empty() && (first..first + w.len()).all(|k| random_psd[k].is_finite());
@@ -487,7 +569,11 @@ fn predict_wheels(
         let e_noise: f64 = w.iter().map(|c| c * noise * df).sum();
         // Exact second-order statistics where the grid resolves the bins; else the
         // window-weighted mean and the envelope form of the variance.
-        let (e_rand, nu_rand) = match bounds::exact_band(&timing, freq, &amap, first, &w) {
+        let exact = match numerics {
+            Numerics::Fast => bounds::exact_band(&band_ctx, &timing, freq, &amap, first, &w),
+            Numerics::Reference => reference::exact_band_reference(&timing, freq, &amap, first, &w),
+        };
+        let (e_rand, nu_rand) = match exact {
             Some((m, v)) if v > 0.0 => (m, 2.0 * m * m / v),
             _ => {
                 exact_bands_missing += 1;
