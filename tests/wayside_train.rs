@@ -258,17 +258,27 @@ fn consist_from_train_passage() {
 /// `wayside::reference` (a naive reference implementation of the same equations), for a
 /// 4-car train and for one car, at 80 and 160 km/h, on a grid where the bands up to ≈ 170 Hz
 /// take the exact band statistics and the higher ones the envelope fallback:
-/// * the evolutionary map, the per-bin expectations and the sleeper-passing lines **bit for
-///   bit** (same IEEE operations in the same order: the stencil sums only read the table
-///   through contiguous sub-rows, the segment weights skip grid times where they are zero);
+/// * the evolutionary map, the random part's per-bin expectations and the quasi-static
+///   record **bit for bit** (same IEEE operations in the same order: the stencil sums only
+///   read the table through contiguous sub-rows, the segment weights skip grid times where
+///   they are zero);
+/// * the deterministic record: the fast form rotates each line's phase e^{iωt} from sample
+///   to sample with an exact evaluation every 64 samples (≲ 64 roundings of 1e-16, ≈ 1e-14
+///   of a line's amplitude per sample) and compares squared magnitudes for the peak. A bin
+///   at a level L below the periodogram's peak then moves by ≲ 2·1e-14/√L relative:
+///   asserted every bin within 1e-12 of the peak absolute, the bins above 1e-6 of the peak
+///   and the lines' peak sensor accelerations within 1e-10 relative (2.3e-10 was seen on a
+///   bin at 1e-12 of the peak);
 /// * every band's mean squares and EDOF within 1e-10 relative: the exact band statistics
 ///   are the same sums reorganised (plain dot products with four partial sums, phases from a
 ///   mid-interval reference time, which cancels mathematically), so only the rounding
 ///   differs — ≲ 1e-13 for f64 sums of ≲ 10⁵ terms, the phases good to ≈ 1e-12 rad;
 /// * the bounds E·q/ν with q the χ² quantile: statrs' quantile iteration stops once its step
-///   is below 1e-9 (absolute), so a ν different in the 13th digit can give a q different
-///   by up to that step (6.6e-9 relative seen on a 63 Hz lower bound); asserted: the bounds'
-///   difference, expressed in q (|Δ|·ν/E), within 2e-9 beyond 1e-10 of the bound.
+///   is below 1e-9 (absolute; after a safeguarding bisection step the remaining error can be
+///   a few such steps), so a ν different in the 13th digit can give a q different by a few
+///   1e-9 (6.6e-9 relative seen on a 63 Hz lower bound, 2.6e-9 in q on a 4-car band);
+///   asserted: the bounds' difference, expressed in q (|Δ|·ν/E), within 1e-8 beyond 1e-10
+///   of the bound.
 #[test]
 fn fast_numerics_match_the_reference_forms() {
     let inputs = paper_inputs();
@@ -311,16 +321,37 @@ fn fast_numerics_match_the_reference_forms() {
         for (name, fast, slow) in &pairs {
             assert_eq!(bits(&fast.evolutionary.psd), bits(&slow.evolutionary.psd));
             assert_eq!(bits(&fast.grid_random_psd), bits(&slow.grid_random_psd));
-            assert_eq!(bits(&fast.bins.total_psd), bits(&slow.bins.total_psd));
+            assert_eq!(bits(&fast.bins.random_psd), bits(&slow.bins.random_psd));
             assert_eq!(
-                bits(&fast.bins.deterministic_psd),
-                bits(&slow.bins.deterministic_psd)
-            );
-            assert_eq!(
-                serde_json::to_string(&fast.lines).unwrap(),
-                serde_json::to_string(&slow.lines).unwrap()
+                bits(&fast.quasi_static_accel_mps2),
+                bits(&slow.quasi_static_accel_mps2)
             );
             assert_eq!(fast.warnings, slow.warnings);
+            // Deterministic record: line phases by rotation between exact evaluations.
+            let peak_det = slow
+                .bins
+                .deterministic_psd
+                .iter()
+                .cloned()
+                .fold(0.0, f64::max);
+            let mut worst_det = 0.0f64;
+            for (x, y) in fast
+                .bins
+                .deterministic_psd
+                .iter()
+                .zip(&slow.bins.deterministic_psd)
+            {
+                assert!((x - y).abs() <= 1e-12 * peak_det, "{name}: {x:e} vs {y:e}");
+                if *y > 1e-6 * peak_det {
+                    worst_det = worst_det.max(rel(*x, *y));
+                }
+            }
+            assert_eq!(fast.lines.len(), slow.lines.len());
+            for (a, b) in fast.lines.iter().zip(&slow.lines) {
+                assert_eq!(a.contact_force_n, b.contact_force_n);
+                worst_det = worst_det.max(rel(a.sensor_peak_accel_mps2, b.sensor_peak_accel_mps2));
+            }
+            assert!(worst_det < 1e-10, "{name}: deterministic {worst_det:e}");
             // Bands that took the exact statistics: all but those the warning counts.
             let fallback: usize = fast
                 .warnings
@@ -357,7 +388,7 @@ fn fast_numerics_match_the_reference_forms() {
                 v * 3.6
             );
             assert!(worst < 1e-10, "{name}: {worst:e}");
-            assert!(worst_q < 2e-9, "{name}: quantiles {worst_q:e}");
+            assert!(worst_q < 1e-8, "{name}: quantiles {worst_q:e}");
         }
     }
 }

@@ -191,6 +191,52 @@ impl BandContext {
     }
 }
 
+/// The complex pseudo responses ã(f_g, t_m) (f32) of the grid rows `g_lo..g_hi` that the
+/// exact band statistics read, row-major.
+pub(crate) struct ComplexMap {
+    g_lo: usize,
+    g_hi: usize,
+    mc: usize,
+    data: Vec<num_complex::Complex32>,
+}
+
+impl ComplexMap {
+    pub fn new(g_lo: usize, g_hi: usize, mc: usize) -> ComplexMap {
+        ComplexMap {
+            g_lo,
+            g_hi,
+            mc,
+            data: vec![num_complex::Complex32::new(0.0, 0.0); (g_hi - g_lo) * mc],
+        }
+    }
+
+    /// Row `g` (must lie in `g_lo..g_hi`).
+    pub fn row(&self, g: usize) -> &[num_complex::Complex32] {
+        &self.data[(g - self.g_lo) * self.mc..(g + 1 - self.g_lo) * self.mc]
+    }
+
+    /// Row `g` to fill, if it is kept.
+    pub fn row_mut(&mut self, g: usize) -> Option<&mut [num_complex::Complex32]> {
+        (self.g_lo..self.g_hi)
+            .contains(&g)
+            .then(|| &mut self.data[(g - self.g_lo) * self.mc..(g + 1 - self.g_lo) * self.mc])
+    }
+}
+
+/// Buffers of [`exact_band`], reused from band to band (no fresh pages per band).
+#[derive(Default)]
+pub(crate) struct BandScratch {
+    w_at: Vec<usize>,
+    w_re: Vec<f64>,
+    w_im: Vec<f64>,
+    g_re: Vec<f64>,
+    g_im: Vec<f64>,
+    gw_re: Vec<f64>,
+    gw_im: Vec<f64>,
+    c_re: Vec<f64>,
+    c_im: Vec<f64>,
+}
+
 /// [`exact_band_reference`](super::reference::exact_band_reference) reorganised (docs/model.md,
 /// "Wayside numerics"): with c_g(t_m) = ã(f_g, t_m) e^{i2πf_g t_m} formed once per grid row
 /// and W_{k,i}(t_m) = w_k(t_m) e^{−i2πf_i t_m} once per bin and segment, every G_k(g, i) is a
@@ -200,31 +246,33 @@ impl BandContext {
 /// quantity, different rounding: within 1e-12 relative of the reference (tests/wayside_train.rs).
 pub(crate) fn exact_band(
     ctx: &BandContext,
+    scratch: &mut BandScratch,
     timing: &Timing,
     freq: &[f64],
-    amap: &[num_complex::Complex32],
+    amap: &ComplexMap,
     first: usize,
     weights: &[f64],
 ) -> Option<(f64, f64)> {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the processor supports AVX2 (checked just above).
-        return unsafe { exact_band_avx2(ctx, timing, freq, amap, first, weights) };
+        return unsafe { exact_band_avx2(ctx, scratch, timing, freq, amap, first, weights) };
     }
-    exact_band_generic(ctx, timing, freq, amap, first, weights)
+    exact_band_generic(ctx, scratch, timing, freq, amap, first, weights)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn exact_band_avx2(
     ctx: &BandContext,
+    scratch: &mut BandScratch,
     timing: &Timing,
     freq: &[f64],
-    amap: &[num_complex::Complex32],
+    amap: &ComplexMap,
     first: usize,
     weights: &[f64],
 ) -> Option<(f64, f64)> {
-    exact_band_generic(ctx, timing, freq, amap, first, weights)
+    exact_band_generic(ctx, scratch, timing, freq, amap, first, weights)
 }
 
 /// e^{iω t_m} for m = start, start + 1, …: exact every [`RESEED`] steps, by the constant
@@ -302,24 +350,35 @@ fn dot(ar: &[f64], ai: &[f64], br: &[f64], bi: &[f64], conj: bool) -> (f64, f64)
 #[inline(always)]
 fn exact_band_generic(
     ctx: &BandContext,
+    scratch: &mut BandScratch,
     timing: &Timing,
     freq: &[f64],
-    amap: &[num_complex::Complex32],
+    amap: &ComplexMap,
     first: usize,
     weights: &[f64],
 ) -> Option<(f64, f64)> {
     let nb = weights.len();
     let rows = band_rows(timing, freq, first, nb)?;
     let df = timing.fs / timing.seg_len as f64;
-    let mc = timing.m_count;
     let k_seg = ctx.segments.len();
     let scale = 1.0 / (timing.fs * timing.energy);
     let (m_lo, m_hi) = (ctx.m_lo, ctx.m_hi);
     let span = m_hi - m_lo;
     // W_{k,i} per bin and segment, split re/im, at offsets `w_at[i·K + k]`.
-    let mut w_at = Vec::with_capacity(nb * k_seg);
-    let mut w_re = Vec::new();
-    let mut w_im = Vec::new();
+    let BandScratch {
+        w_at,
+        w_re,
+        w_im,
+        g_re,
+        g_im,
+        gw_re,
+        gw_im,
+        c_re,
+        c_im,
+    } = scratch;
+    w_at.clear();
+    w_re.clear();
+    w_im.clear();
     for i in 0..nb {
         let fi = (first + i) as f64 * df;
         for (lo, amp) in &ctx.segments {
@@ -332,19 +391,29 @@ fn exact_band_generic(
             }
         }
     }
-    // G_k(g, i) and Δf_g·G_k(g, i) per bin: K rows of b_i − a_i values.
+    // G_k(g, i) and Δf_g·G_k(g, i) per bin: K rows of b_i − a_i values from `at[i]`.
     let len: Vec<usize> = rows.iter().map(|(a, b)| b - a).collect();
-    let mut g_re: Vec<Vec<f64>> = len.iter().map(|n| vec![0.0; n * k_seg]).collect();
-    let mut g_im: Vec<Vec<f64>> = len.iter().map(|n| vec![0.0; n * k_seg]).collect();
+    let mut at = Vec::with_capacity(nb + 1);
+    at.push(0usize);
+    for n in &len {
+        at.push(at.last().unwrap() + n * k_seg);
+    }
+    let total = at[nb];
+    for v in [&mut *g_re, &mut *g_im, &mut *gw_re, &mut *gw_im] {
+        v.clear();
+        v.resize(total, 0.0);
+    }
     let (ga, gb) = (rows[0].0, rows[nb - 1].1);
-    let mut c_re = vec![0.0; span];
-    let mut c_im = vec![0.0; span];
+    c_re.clear();
+    c_re.resize(span, 0.0);
+    c_im.clear();
+    c_im.resize(span, 0.0);
     let mut i_first = 0usize;
     for g in ga..gb {
         while i_first < nb && rows[i_first].1 <= g {
             i_first += 1;
         }
-        let row = &amap[g * mc..(g + 1) * mc];
+        let row = amap.row(g);
         let mut ph = Phasor::new(2.0 * PI * freq[g], &ctx.times, m_lo);
         for (q, m) in (m_lo..m_hi).enumerate() {
             let z = row[m];
@@ -371,8 +440,8 @@ fn exact_band_generic(
                     &w_im[o..o + amp.len()],
                     false,
                 );
-                g_re[i][k * n + g - a] = re;
-                g_im[i][k * n + g - a] = im;
+                g_re[at[i] + k * n + g - a] = re;
+                g_im[at[i] + k * n + g - a] = im;
             }
         }
     }
@@ -384,26 +453,17 @@ fn exact_band_generic(
         let mut e = 0.0;
         for k in 0..k_seg {
             for q in 0..n {
-                let (re, im) = (g_re[i][k * n + q], g_im[i][k * n + q]);
-                e += (re * re + im * im) * dfg[a + q - ga];
+                let x = at[i] + k * n + q;
+                let (re, im) = (g_re[x], g_im[x]);
+                let w = dfg[a + q - ga];
+                e += (re * re + im * im) * w;
+                // Δf_g-weighted copies for the covariance sums.
+                gw_re[x] = re * w;
+                gw_im[x] = im * w;
             }
         }
         mean += weights[i] * e * scale;
     }
-    // Δf_g-weighted copies for the covariance sums.
-    let gw: Vec<(Vec<f64>, Vec<f64>)> = (0..nb)
-        .map(|i| {
-            let (a, _) = rows[i];
-            let n = len[i];
-            let w = |v: &Vec<f64>| -> Vec<f64> {
-                v.iter()
-                    .enumerate()
-                    .map(|(x, z)| z * dfg[a + x % n.max(1) - ga])
-                    .collect()
-            };
-            (w(&g_re[i]), w(&g_im[i]))
-        })
-        .collect();
     let mut var = 0.0;
     for i in 0..nb {
         let (ai, bi) = rows[i];
@@ -420,15 +480,15 @@ fn exact_band_generic(
             let mult = if i == j { 1.0 } else { 2.0 };
             let mut s = 0.0;
             for k in 0..k_seg {
-                let xo = k * ni + lo - ai;
-                let (xr, xi) = (&gw[i].0[xo..xo + hi - lo], &gw[i].1[xo..xo + hi - lo]);
+                let xo = at[i] + k * ni + lo - ai;
+                let (xr, xi) = (&gw_re[xo..xo + hi - lo], &gw_im[xo..xo + hi - lo]);
                 for l in 0..k_seg {
-                    let yo = l * nj + lo - aj;
+                    let yo = at[j] + l * nj + lo - aj;
                     let (re, im) = dot(
                         xr,
                         xi,
-                        &g_re[j][yo..yo + hi - lo],
-                        &g_im[j][yo..yo + hi - lo],
+                        &g_re[yo..yo + hi - lo],
+                        &g_im[yo..yo + hi - lo],
                         true,
                     );
                     s += re * re + im * im;

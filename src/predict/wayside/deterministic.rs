@@ -6,6 +6,7 @@
 //! passed through the same Welch estimator as the measurement, so their contribution to the
 //! expected estimate (a zero-mean random part adds no cross term) is exact for the signal.
 
+use super::Numerics;
 use super::error::WaysideError;
 use super::passage::Timing;
 use super::receptance::{PreparedSensor, RIPPLE_POINTS, lagrange};
@@ -14,6 +15,9 @@ use crate::model::pem::{CoupledModel, CoupledTrain};
 use crate::spectra::{QualityConfig, WelchConfig, welch};
 use num_complex::Complex32;
 use std::f64::consts::PI;
+
+/// Samples between exact evaluations of a line's phase in the fast form.
+const LINE_RESEED: usize = 64;
 
 /// One sleeper-passing line: harmonic n of v/l.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
@@ -79,6 +83,7 @@ pub(crate) fn synthesise(
     timing: &Timing,
     wheel_m: &[f64],
     loads_n: &[f64],
+    numerics: Numerics,
 ) -> Result<Deterministic, WaysideError> {
     let v = timing.speed_mps;
     let n = timing.n_samples;
@@ -110,6 +115,7 @@ pub(crate) fn synthesise(
             loads_n,
             &mut signal,
             &mut lines,
+            numerics,
         )?;
     }
     Ok(Deterministic {
@@ -131,6 +137,7 @@ fn parametric(
     loads_n: &[f64],
     signal: &mut [f64],
     lines: &mut Vec<ParametricLine>,
+    numerics: Numerics,
 ) -> Result<(), WaysideError> {
     let l = sensor.track.spacing_m;
     let v = timing.speed_mps;
@@ -199,8 +206,17 @@ fn parametric(
             }
         }
         let mut peak = 0.0f64;
+        // e^{iωt_i}: exact every LINE_RESEED samples, by the rotation e^{iω/f_s} in between
+        // (fast form; rounding ≲ LINE_RESEED · 1e-16 relative), or exact at every sample.
+        let rotation = C64::from_polar(1.0, omega / timing.fs);
+        let mut phasor = C64::new(1.0, 0.0);
         for (i, s) in signal.iter_mut().enumerate() {
             let ti = timing.sample_time_s(i);
+            phasor = if numerics == Numerics::Reference || i % LINE_RESEED == 0 {
+                C64::from_polar(1.0, omega * ti)
+            } else {
+                phasor * rotation
+            };
             let gpos = v * ti / dx - i_first as f64;
             let m = gpos.floor().max(0.0) as usize;
             if m + 1 >= m_count {
@@ -208,8 +224,15 @@ fn parametric(
             }
             let fr = gpos - m as f64;
             let a = env[m] * (1.0 - fr) + env[m + 1] * fr;
-            peak = peak.max(a.norm());
-            *s += (a * C64::from_polar(1.0, omega * ti)).re;
+            // The fast form compares squared magnitudes (one square root at the end).
+            peak = peak.max(match numerics {
+                Numerics::Reference => a.norm(),
+                Numerics::Fast => a.norm_sqr(),
+            });
+            *s += (a * phasor).re;
+        }
+        if numerics == Numerics::Fast {
+            peak = peak.sqrt();
         }
         lines.push(ParametricLine {
             harmonic: h,

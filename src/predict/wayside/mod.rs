@@ -419,7 +419,26 @@ fn predict_wheels(
     let mc = timing.m_count;
     let k_seg = timing.seg_starts.len();
     let mut map = vec![0.0; freq.len() * mc];
-    let mut amap = vec![num_complex::Complex32::new(0.0, 0.0); freq.len() * mc];
+    // The bands, their Welch bins and the grid rows their exact statistics read: only those
+    // rows of the complex pseudo responses are kept.
+    let n_bins = settings.welch.segment_len / 2 + 1;
+    let df = fs / settings.welch.segment_len as f64;
+    let (band_lo, band_hi) = settings.band_range_hz;
+    let band_list: Vec<_> = bands_between(settings.band_kind, band_lo, band_hi.min(fs / 2.0))
+        .into_iter()
+        .map(|band| {
+            let (first, w) = bin_weights(&band, df, n_bins);
+            (band, first, w)
+        })
+        .collect();
+    let (g_lo, g_hi) = band_list
+        .iter()
+        .filter_map(|(_, first, w)| bounds::band_rows(&timing, freq, *first, w.len()))
+        .fold((usize::MAX, 0), |(a, b), rows| {
+            (a.min(rows[0].0), b.max(rows[rows.len() - 1].1))
+        });
+    let mut amap = bounds::ComplexMap::new(g_lo.min(g_hi), g_hi, mc);
+    let mut spare_row = vec![num_complex::Complex32::new(0.0, 0.0); mc];
     let mut seg_grid = vec![vec![0.0; freq.len()]; k_seg];
     let n_tab = (2 * sensor.half + 1) as i64;
     let stencils: Vec<(i64, [f64; 4])> = wheel_m
@@ -485,7 +504,13 @@ fn predict_wheels(
             });
         }
         let row = sensor.row(fi);
-        let acc = &mut amap[fi * mc..(fi + 1) * mc];
+        let acc = match amap.row_mut(fi) {
+            Some(r) => r,
+            None => {
+                spare_row.fill(num_complex::Complex32::new(0.0, 0.0));
+                &mut spare_row
+            }
+        };
         // Complex pseudo response per grid time, wheel by wheel (4-point stencils).
         match numerics {
             Numerics::Reference => {
@@ -527,7 +552,7 @@ fn predict_wheels(
         (true, None, Some(m)) => deterministic::LineSolver::Single(m),
         _ => deterministic::LineSolver::None,
     };
-    let det = deterministic::synthesise(sensor, lines, &timing, wheel_m, &loads)?;
+    let det = deterministic::synthesise(sensor, lines, &timing, wheel_m, &loads, numerics)?;
     let seg_det = deterministic::segment_periodograms(&det.signal, &timing, &settings.welch)?;
 
     // Expected Welch bins.
@@ -548,7 +573,6 @@ fn predict_wheels(
         .collect();
 
     // Bands in the monitor's layout, with the non-stationary bounds.
-    let (lo, hi) = settings.band_range_hz;
     let stationary = BandEdofModel::new(&timing.window, settings.welch.hop_len());
     let rho = overlap_correlation(&timing.window, settings.welch.hop_len());
     let bin_edof = welch_edof(&rho, &[k_seg]);
@@ -556,8 +580,8 @@ fn predict_wheels(
     let mut bands = Vec::new();
     let mut exact_bands_missing = 0usize;
     let band_ctx = bounds::BandContext::new(&timing);
-    for band in bands_between(settings.band_kind, lo, hi.min(fs / 2.0)) {
-        let (first, w) = bin_weights(&band, df, n_bins);
+    let mut band_scratch = bounds::BandScratch::default();
+    for (band, first, w) in band_list {
         let covered = !w.is_empty() && (first..first + w.len()).all(|k| random_psd[k].is_finite());
         let sum = |v: &[f64]| -> f64 {
             w.iter()
@@ -570,7 +594,15 @@ fn predict_wheels(
         // Exact second-order statistics where the grid resolves the bins; else the
         // window-weighted mean and the envelope form of the variance.
         let exact = match numerics {
-            Numerics::Fast => bounds::exact_band(&band_ctx, &timing, freq, &amap, first, &w),
+            Numerics::Fast => bounds::exact_band(
+                &band_ctx,
+                &mut band_scratch,
+                &timing,
+                freq,
+                &amap,
+                first,
+                &w,
+            ),
             Numerics::Reference => reference::exact_band_reference(&timing, freq, &amap, first, &w),
         };
         let (e_rand, nu_rand) = match exact {

@@ -67,7 +67,7 @@ pub fn predict_train(
 pub(crate) fn exact_band_reference(
     timing: &Timing,
     freq: &[f64],
-    amap: &[num_complex::Complex32],
+    amap: &super::bounds::ComplexMap,
     first: usize,
     weights: &[f64],
 ) -> Option<(f64, f64)> {
@@ -123,7 +123,7 @@ pub(crate) fn exact_band_reference(
         let b = freq.partition_point(|&f| f <= fi + (SPREAD_BINS as f64 + 0.5) * df);
         let mut per_seg = vec![vec![Complex64::new(0.0, 0.0); b - a]; k_seg];
         for g in a..b {
-            let row = &amap[g * mc..(g + 1) * mc];
+            let row = amap.row(g);
             let dw = 2.0 * PI * (freq[g] - fi);
             for (k, (lo, hi)) in supp.iter().enumerate() {
                 let wa = &timing.seg_amplitude[k];
