@@ -253,3 +253,142 @@ fn consist_from_train_passage() {
         .unwrap_err();
     assert!(e.to_string().contains("car_spacing_m"), "{e}");
 }
+
+/// The fast numerics of the pass-by prediction against the straightforward forms kept in
+/// `wayside::reference` (a naive reference implementation of the same equations), for a
+/// 4-car train and for one car, at 80 and 160 km/h, on a grid where the bands up to ≈ 170 Hz
+/// take the exact band statistics and the higher ones the envelope fallback:
+/// * the evolutionary map, the random part's per-bin expectations and the quasi-static
+///   record **bit for bit** (same IEEE operations in the same order: the stencil sums only
+///   read the table through contiguous sub-rows, the segment weights skip grid times where
+///   they are zero);
+/// * the deterministic record: the fast form rotates each line's phase e^{iωt} from sample
+///   to sample with an exact evaluation every 64 samples (≲ 64 roundings of 1e-16, ≈ 1e-14
+///   of a line's amplitude per sample) and compares squared magnitudes for the peak. A bin
+///   at a level L below the periodogram's peak then moves by ≲ 2·1e-14/√L relative:
+///   asserted every bin within 1e-12 of the peak absolute, the bins above 1e-6 of the peak
+///   and the lines' peak sensor accelerations within 1e-10 relative (2.3e-10 was seen on a
+///   bin at 1e-12 of the peak);
+/// * every band's mean squares and EDOF within 1e-10 relative: the exact band statistics
+///   are the same sums reorganised (plain dot products with four partial sums, phases from a
+///   mid-interval reference time, which cancels mathematically), so only the rounding
+///   differs — ≲ 1e-13 for f64 sums of ≲ 10⁵ terms, the phases good to ≈ 1e-12 rad;
+/// * the bounds E·q/ν with q the χ² quantile: statrs' quantile iteration stops once its step
+///   is below 1e-9 (absolute; after a safeguarding bisection step the remaining error can be
+///   a few such steps), so a ν different in the 13th digit can give a q different by a few
+///   1e-9 (6.6e-9 relative seen on a 63 Hz lower bound, 2.6e-9 in q on a 4-car band);
+///   asserted: the bounds' difference, expressed in q (|Δ|·ν/E), within 1e-8 beyond 1e-10
+///   of the bound.
+#[test]
+fn fast_numerics_match_the_reference_forms() {
+    let inputs = paper_inputs();
+    let grid = FrequencyGrid {
+        fmin_hz: 5.0,
+        fmax_hz: 1000.0,
+        points: 600,
+        log: true,
+    };
+    let ps = PreparedSensor::new(
+        &inputs.track,
+        &sensor(0.5),
+        &grid,
+        &SensorSettings::default(),
+    )
+    .unwrap();
+    let pt = PreparedTrack::new(&inputs, &grid).unwrap();
+    let four = PreparedTrain::new(&inputs, &Consist::uniform(4, 19.0), &grid).unwrap();
+    let set = WaysideSettings::new(12_800.0);
+    let rel = |a: f64, b: f64| {
+        if a == b {
+            0.0
+        } else {
+            (a - b).abs() / a.abs().max(b.abs())
+        }
+    };
+    for v in [80.0 / 3.6, 160.0 / 3.6] {
+        let pairs = [
+            (
+                "1 car",
+                wayside::predict(&pt, &ps, &inputs, v, &set).unwrap(),
+                wayside::reference::predict(&pt, &ps, &inputs, v, &set).unwrap(),
+            ),
+            (
+                "4 cars",
+                wayside::predict_train(&four, &ps, &inputs, v, &set).unwrap(),
+                wayside::reference::predict_train(&four, &ps, &inputs, v, &set).unwrap(),
+            ),
+        ];
+        for (name, fast, slow) in &pairs {
+            assert_eq!(bits(&fast.evolutionary.psd), bits(&slow.evolutionary.psd));
+            assert_eq!(bits(&fast.grid_random_psd), bits(&slow.grid_random_psd));
+            assert_eq!(bits(&fast.bins.random_psd), bits(&slow.bins.random_psd));
+            assert_eq!(
+                bits(&fast.quasi_static_accel_mps2),
+                bits(&slow.quasi_static_accel_mps2)
+            );
+            assert_eq!(fast.warnings, slow.warnings);
+            // Deterministic record: line phases by rotation between exact evaluations.
+            let peak_det = slow
+                .bins
+                .deterministic_psd
+                .iter()
+                .cloned()
+                .fold(0.0, f64::max);
+            let mut worst_det = 0.0f64;
+            for (x, y) in fast
+                .bins
+                .deterministic_psd
+                .iter()
+                .zip(&slow.bins.deterministic_psd)
+            {
+                assert!((x - y).abs() <= 1e-12 * peak_det, "{name}: {x:e} vs {y:e}");
+                if *y > 1e-6 * peak_det {
+                    worst_det = worst_det.max(rel(*x, *y));
+                }
+            }
+            assert_eq!(fast.lines.len(), slow.lines.len());
+            for (a, b) in fast.lines.iter().zip(&slow.lines) {
+                assert_eq!(a.contact_force_n, b.contact_force_n);
+                worst_det = worst_det.max(rel(a.sensor_peak_accel_mps2, b.sensor_peak_accel_mps2));
+            }
+            assert!(worst_det < 1e-10, "{name}: deterministic {worst_det:e}");
+            // Bands that took the exact statistics: all but those the warning counts.
+            let fallback: usize = fast
+                .warnings
+                .iter()
+                .find(|w| w.contains("coarser than half a Welch bin"))
+                .and_then(|w| w.split(' ').next()?.parse().ok())
+                .unwrap_or(0);
+            let exact = fast.bands.len() - fallback;
+            assert!(
+                exact >= 6,
+                "{name}: only {exact} bands took the exact statistics"
+            );
+            let (mut worst, mut worst_q) = (0.0f64, 0.0f64);
+            for (a, b) in fast.bands.iter().zip(&slow.bands) {
+                for (x, y) in [
+                    (a.random_mean_square, b.random_mean_square),
+                    (a.mean_square, b.mean_square),
+                    (a.edof, b.edof),
+                ] {
+                    worst = worst.max(rel(x, y));
+                }
+                // Bounds E·q/ν: q in units of its solver's stopping step.
+                for (x, y) in [
+                    (a.lower_mean_square, b.lower_mean_square),
+                    (a.upper_mean_square, b.upper_mean_square),
+                ] {
+                    let q_err = (x - y).abs() * b.edof / b.mean_square.max(1e-300);
+                    worst_q = worst_q.max((q_err - 1e-10 * y.abs()).max(0.0));
+                }
+            }
+            eprintln!(
+                "{name} at {:.0} km/h: band mean squares and EDOF within {worst:.1e} of the \
+                 reference, χ² quantiles of the bounds within {worst_q:.1e}",
+                v * 3.6
+            );
+            assert!(worst < 1e-10, "{name}: {worst:e}");
+            assert!(worst_q < 1e-8, "{name}: quantiles {worst_q:e}");
+        }
+    }
+}
