@@ -4,7 +4,8 @@ mod common;
 use common::*;
 use nalgebra::DMatrix;
 use symtrack::model::modes::{
-    Boundary, FiniteRail, ModeSettings, natural_frequencies, uniform_fixed_point_hz,
+    Boundary, FiniteRail, ModeSettings, natural_frequencies, natural_frequencies_with_stats,
+    uniform_fixed_point_hz,
 };
 
 #[test]
@@ -252,12 +253,31 @@ fn bisection_fixed_point(
     (fc, fd, its)
 }
 
-/// The fast path (isolating counts, regula falsi on the determinant, warm brackets) against
-/// the plain bisection it replaced, on the paper set with and without generator and with
-/// the sleeper layer: same iterations, same frequencies within 1e-10 relative (both
+/// A test set (not a physical track) whose first 20 modes crowd together: very heavy
+/// sleepers (2 t per rail seat) on stiff ballast (750 MN/m) under the soft paper pads, so
+/// the sleepers barely couple through the rail: their bounce band runs from ≈ 96.8 Hz
+/// (wavenumber 0, rail and sleepers together, √(k_b/(M_s + m l))/2π) to ≈ 98.5 Hz (π/l,
+/// rail still, √((k_b + K)/M_s)/2π) and holds 40 modes, neighbours ≈ 1e-5 apart near its
+/// edge.
+fn crowded_track() -> symtrack::model::track::Track {
+    let mut t = paper_track(PAPER_SPACING_M, false);
+    t.sleeper = Some(symtrack::model::pad::SleeperLayer {
+        mass_kg: 2000.0,
+        foundation_stiffness_n_per_m: 7.5e8,
+        foundation_damping_n_s_per_m: 0.0,
+    });
+    t
+}
+
+/// The fast path (RQI from the previous pass's eigenvector with a Sturm certificate, else
+/// isolating counts and regula falsi) against the plain bisection, on the paper set with
+/// and without generator, with the sleeper layer (modes 1–3 within 0.03 Hz) and on the
+/// crowded set: same iterations, every mode's frequencies within 1e-10 relative (both
 /// bracket ω² to 1e-12 relative, so they differ by ≤ 1e-12 in ω²; 1e-10 leaves room for the
-/// fixed-point re-substitution amplifying it by ≤ 1/(1 − k/2)). Plumbing (same matrices and
-/// count function): it checks the accelerated root-finder, not the model.
+/// fixed-point re-substitution amplifying it by ≤ 1/(1 − k/2)). A skipped or duplicated
+/// mode shifts every later index by one and fails here at the first such index (neighbours
+/// are ≥ 1e-6 apart in every set, checked). It also checks that the RQI path is exercised
+/// (some passes certified; the counts are printed).
 #[test]
 fn fast_fixed_point_equals_plain_bisection() {
     let s = ModeSettings::default();
@@ -266,10 +286,21 @@ fn fast_fixed_point_equals_plain_bisection() {
         ("generator", paper_track(PAPER_SPACING_M, true)),
         ("sleepers", sleeper_track(false)),
         ("sleepers+generator", sleeper_track(true)),
+        ("crowded", crowded_track()),
     ] {
-        let fast = natural_frequencies(&track, &s).unwrap();
+        let (fast, stats) = natural_frequencies_with_stats(&track, &s).unwrap();
         let (fc, fd, its) = bisection_fixed_point(&track, &s);
+        let passes: usize = its.iter().sum();
+        println!(
+            "{name}: {stats:?}, {passes} passes, closest neighbours {:.2e} relative",
+            fc.windows(2)
+                .map(|w| w[1] / w[0] - 1.0)
+                .fold(f64::INFINITY, f64::min)
+        );
         assert_eq!(fast.iterations, its, "{name}");
+        for w in fc.windows(2) {
+            assert!(w[1] / w[0] - 1.0 > 1e-6, "{name}: {fc:?}");
+        }
         for i in 0..s.count {
             for (a, b) in [
                 (fast.constant_hz[i], fc[i]),
@@ -282,7 +313,13 @@ fn fast_fixed_point_equals_plain_bisection() {
                 );
             }
         }
+        assert_eq!(stats.certified_passes + stats.bracketed_passes, passes);
+        assert!(stats.certified_passes > 0, "{name}: {stats:?}");
     }
+    // The crowded set is what its name says: its 20 constant-stiffness modes span < 3 %
+    // (the whole band is ≈ 1.7 % wide).
+    let (fc, _, _) = bisection_fixed_point(&crowded_track(), &s);
+    assert!(fc[s.count - 1] / fc[0] - 1.0 < 0.03, "{fc:?}");
 }
 
 /// Sleeper DOFs against a dense symmetric-definite eigen-decomposition of independently

@@ -2,16 +2,21 @@
 //! pad stiffness, found by fixed-point iteration (docs/model.md, "Natural frequencies with frequency-dependent pads").
 //!
 //! The undamped eigenproblem (K_FE + K_b + K·P) φ = ω² M φ — rail, the optional sleeper
-//! DOFs on their foundation springs K_b, pads P scaled by K — is banded, so eigenvalue i is
-//! found from Sturm counts: the number of negative pivots of the banded LDLᵀ of (A − λM)
-//! equals the number of eigenvalues below λ (Sylvester's law of inertia). Counts isolate the
-//! eigenvalue, regula falsi on the determinant (from the same factorisation) converges on
-//! it, and each fixed-point pass starts from a bracket predicted from the mode's previous
-//! passes. That costs O(n·b²) per factorisation and a few factorisations per pass.
+//! DOFs on their foundation springs K_b, pads P scaled by K — is banded. A Sturm count, the
+//! number of negative pivots of the banded LDLᵀ of (A − λM), equals the number of
+//! eigenvalues below λ (Sylvester's law of inertia). A mode's first pass isolates its
+//! eigenvalue by counts and converges on it by regula falsi on the determinant; every later
+//! pass runs shift-invert Rayleigh-quotient iteration from the previous pass's eigenvector
+//! (`shift_invert`) and keeps the result only if two Sturm counts certify its index, else
+//! falls back to the bracketed root-finder. That costs O(n·b²) per factorisation and about
+//! four factorisations per later pass.
 
 use super::pad::storage_law;
 use super::track::{Element, Track};
+use shift_invert::ShiftInvert;
 use std::f64::consts::PI;
+
+mod shift_invert;
 
 /// How the finite rail ends.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -183,6 +188,34 @@ impl FiniteRail {
         !self.sleepers.is_empty()
     }
 
+    /// xᵀ S x for one of the symmetric banded matrices `s` (lower bands).
+    fn quadratic_form(&self, s: &[[f64; 5]], x: &[f64]) -> f64 {
+        let mut sum = 0.0;
+        for i in 0..self.n {
+            let mut off = 0.0;
+            for d in 1..=self.bw.min(i) {
+                off += s[i][d] * x[i - d];
+            }
+            sum += x[i] * (s[i][0] * x[i] + 2.0 * off);
+        }
+        sum
+    }
+
+    /// out = M x.
+    fn mass_times(&self, x: &[f64], out: &mut [f64]) {
+        let (n, bw, m) = (self.n, self.bw, &self.m);
+        for i in 0..n {
+            let mut v = m[i][0] * x[i];
+            for d in 1..=bw.min(i) {
+                v += m[i][d] * x[i - d];
+            }
+            for d in 1..=bw.min(n - 1 - i) {
+                v += m[i + d][d] * x[i + d];
+            }
+            out[i] = v;
+        }
+    }
+
     /// Number of eigenvalues ω² < `lambda` with every pad stiffness `support_n_per_m`.
     pub fn count_below(&self, support_n_per_m: f64, lambda: f64) -> usize {
         self.pivots::<false>(support_n_per_m, lambda).negatives
@@ -278,70 +311,100 @@ impl FiniteRail {
     /// (never by the sign of a rounded determinant), to the same 1e-12 relative bracket
     /// as [`frequency_hz`](Self::frequency_hz). A (near-)multiple eigenvalue that never
     /// separates ends as plain bisection.
-    fn eigenvalue(&self, kk: f64, index: usize, mut lo: f64, mut hi: f64) -> f64 {
-        let mut c_lo = self.count_below(kk, lo);
-        while c_lo > index && lo > 0.0 {
-            hi = lo;
-            lo = if lo < 1.0 { 0.0 } else { 0.5 * lo };
-            c_lo = self.count_below(kk, lo);
-        }
-        let mut c_hi = self.count_below(kk, hi);
-        while c_hi <= index {
-            lo = hi;
-            c_lo = c_hi;
-            hi = if hi <= 0.0 {
-                (2.0 * PI * 100.0_f64).powi(2)
+    fn eigenvalue(
+        &self,
+        kk: f64,
+        index: usize,
+        lo: f64,
+        hi: f64,
+        factorisations: &mut usize,
+    ) -> f64 {
+        let used = std::cell::Cell::new(0usize);
+        let pivots = |lambda: f64, det: bool| {
+            used.set(used.get() + 1);
+            if det {
+                self.pivots::<true>(kk, lambda)
             } else {
-                2.0 * hi
-            };
-            c_hi = self.count_below(kk, hi);
-        }
-        // Isolate.
-        while (c_lo != index || c_hi != index + 1) && hi - lo > 1e-12 * hi {
-            let mid = 0.5 * (lo + hi);
-            let c = self.count_below(kk, mid);
-            if c > index {
-                hi = mid;
-                c_hi = c;
-            } else {
-                lo = mid;
-                c_lo = c;
+                self.pivots::<false>(kk, lambda)
             }
-        }
-        if hi - lo <= 1e-12 * hi {
-            return 0.5 * (lo + hi);
-        }
-        // Regula falsi on g(λ) = det(A − λM), g(lo) and g(hi) of opposite sign.
-        let mut l_lo = self.pivots::<true>(kk, lo).log_abs_det;
-        let mut l_hi = self.pivots::<true>(kk, hi).log_abs_det;
-        let mut kept_lo = 0u8;
-        let mut kept_hi = 0u8;
-        while hi - lo > 1e-12 * hi {
-            // Root of the chord: lo + (hi − lo)·|g_lo|/(|g_lo| + |g_hi|).
-            let t = 1.0 / (1.0 + (l_hi - l_lo).exp());
-            let tol = 0.3e-12 * hi;
-            let x = (lo + (hi - lo) * t).clamp(lo + tol, hi - tol);
-            let pv = self.pivots::<true>(kk, x);
-            if pv.negatives > index {
-                hi = x;
-                l_hi = pv.log_abs_det;
-                kept_hi = 0;
-                kept_lo += 1;
-                if kept_lo >= 2 {
-                    l_lo -= std::f64::consts::LN_2;
-                }
-            } else {
-                lo = x;
-                l_lo = pv.log_abs_det;
-                kept_lo = 0;
-                kept_hi += 1;
-                if kept_hi >= 2 {
-                    l_hi -= std::f64::consts::LN_2;
-                }
-            }
-        }
-        0.5 * (lo + hi)
+        };
+        let count = |lambda: f64| pivots(lambda, false).negatives;
+        let lambda = bracketed_eigenvalue(index, lo, hi, count, pivots);
+        *factorisations += used.get();
+        lambda
     }
+}
+
+/// The root-finder of [`FiniteRail::eigenvalue`] on its count and pivot functions.
+fn bracketed_eigenvalue(
+    index: usize,
+    mut lo: f64,
+    mut hi: f64,
+    count: impl Fn(f64) -> usize,
+    pivots: impl Fn(f64, bool) -> Pivots,
+) -> f64 {
+    let mut c_lo = count(lo);
+    while c_lo > index && lo > 0.0 {
+        hi = lo;
+        lo = if lo < 1.0 { 0.0 } else { 0.5 * lo };
+        c_lo = count(lo);
+    }
+    let mut c_hi = count(hi);
+    while c_hi <= index {
+        lo = hi;
+        c_lo = c_hi;
+        hi = if hi <= 0.0 {
+            (2.0 * PI * 100.0_f64).powi(2)
+        } else {
+            2.0 * hi
+        };
+        c_hi = count(hi);
+    }
+    // Isolate.
+    while (c_lo != index || c_hi != index + 1) && hi - lo > 1e-12 * hi {
+        let mid = 0.5 * (lo + hi);
+        let c = count(mid);
+        if c > index {
+            hi = mid;
+            c_hi = c;
+        } else {
+            lo = mid;
+            c_lo = c;
+        }
+    }
+    if hi - lo <= 1e-12 * hi {
+        return 0.5 * (lo + hi);
+    }
+    // Regula falsi on g(λ) = det(A − λM), g(lo) and g(hi) of opposite sign.
+    let mut l_lo = pivots(lo, true).log_abs_det;
+    let mut l_hi = pivots(hi, true).log_abs_det;
+    let mut kept_lo = 0u8;
+    let mut kept_hi = 0u8;
+    while hi - lo > 1e-12 * hi {
+        // Root of the chord: lo + (hi − lo)·|g_lo|/(|g_lo| + |g_hi|).
+        let t = 1.0 / (1.0 + (l_hi - l_lo).exp());
+        let tol = 0.3e-12 * hi;
+        let x = (lo + (hi - lo) * t).clamp(lo + tol, hi - tol);
+        let pv = pivots(x, true);
+        if pv.negatives > index {
+            hi = x;
+            l_hi = pv.log_abs_det;
+            kept_hi = 0;
+            kept_lo += 1;
+            if kept_lo >= 2 {
+                l_lo -= std::f64::consts::LN_2;
+            }
+        } else {
+            lo = x;
+            l_lo = pv.log_abs_det;
+            kept_lo = 0;
+            kept_hi += 1;
+            if kept_hi >= 2 {
+                l_hi -= std::f64::consts::LN_2;
+            }
+        }
+    }
+    0.5 * (lo + hi)
 }
 
 /// ω² (rad²/s²) of `f_hz`.
@@ -351,6 +414,27 @@ fn omega_sq(f_hz: f64) -> f64 {
 
 /// Natural frequencies with constant K0 and with the K(f) fixed point (docs/model.md, "Natural frequencies with frequency-dependent pads").
 pub fn natural_frequencies(track: &Track, s: &ModeSettings) -> Result<ModesResult, ModesError> {
+    natural_frequencies_with_stats(track, s).map(|(result, _)| result)
+}
+
+/// How the passes of a natural-frequency analysis were solved.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct SolverStats {
+    /// Passes solved by shift-invert Rayleigh-quotient iteration from the previous pass's
+    /// eigenvector and accepted by their Sturm certificate.
+    pub certified_passes: usize,
+    /// Passes solved by the Sturm-isolated regula falsi: every mode's first pass (no
+    /// eigenvector yet) and every pass whose Rayleigh-quotient result failed the certificate.
+    pub bracketed_passes: usize,
+    /// Banded LDLᵀ factorisations in all (Sturm counts included).
+    pub factorisations: usize,
+}
+
+/// [`natural_frequencies`] and how its passes were solved.
+pub fn natural_frequencies_with_stats(
+    track: &Track,
+    s: &ModeSettings,
+) -> Result<(ModesResult, SolverStats), ModesError> {
     let rail = FiniteRail::new(track, s);
     if rail.dof_count() < s.count {
         return Err(ModesError::TooFewDofs {
@@ -360,26 +444,81 @@ pub fn natural_frequencies(track: &Track, s: &ModeSettings) -> Result<ModesResul
     }
     let (k0, k) = track.pad.effective_k0_and_exponent();
     let f0 = track.pad.f0_hz;
-    let stiffness = |f: f64| storage_law(k0, f0, k, f);
-    let mut constant_hz = Vec::with_capacity(s.count);
-    let mut frequency_dependent_hz = Vec::with_capacity(s.count);
-    let mut iterations = Vec::with_capacity(s.count);
+    let (passes, stats) = fixed_points(&rail, |f| storage_law(k0, f0, k, f), f0, s)?;
+    let uniform_mode_hz = track.uniform_mode_hz(k0);
+    Ok((
+        ModesResult {
+            constant_hz: passes.constant_hz,
+            frequency_dependent_hz: passes.frequency_dependent_hz,
+            iterations: passes.iterations,
+            uniform_mode_hz,
+            uniform_mode_fixed_point_hz: uniform_fixed_point_hz(uniform_mode_hz, f0, k),
+            pinned_pinned_hz: track.pinned_pinned_hz(),
+        },
+        stats,
+    ))
+}
+
+/// Per-mode results of the fixed-point iteration.
+struct FixedPoints {
+    constant_hz: Vec<f64>,
+    frequency_dependent_hz: Vec<f64>,
+    iterations: Vec<usize>,
+}
+
+/// The fixed point f = f_i(K(f)) of the first `s.count` modes, starting at f = `f0_hz`
+/// (whose stiffness is the constant K0). Each pass after a mode's first starts RQI from the
+/// previous pass's eigenvector and keeps its result only with a passing Sturm certificate;
+/// the first pass and any rejected one use the Sturm-isolated regula falsi from the warm
+/// bracket, then one inverse-iteration step for the eigenvector of the next pass.
+fn fixed_points(
+    rail: &FiniteRail,
+    stiffness: impl Fn(f64) -> f64,
+    f0_hz: f64,
+    s: &ModeSettings,
+) -> Result<(FixedPoints, SolverStats), ModesError> {
+    let mut out = FixedPoints {
+        constant_hz: Vec::with_capacity(s.count),
+        frequency_dependent_hz: Vec::with_capacity(s.count),
+        iterations: Vec::with_capacity(s.count),
+    };
+    let mut stats = SolverStats::default();
+    let mut solver = ShiftInvert::new(rail);
+    let mut x = vec![0.0; rail.dof_count()];
     // ω² of the previous mode with K0: a lower bound of this mode's (count ≤ index there).
     let mut previous_constant = 0.0;
     for i in 0..s.count {
-        let mut f = f0;
+        let mut f = f0_hz;
         let mut it = 0;
-        // (K, ω²) of this mode's last two passes, for the warm bracket of the next one.
+        let mut have_vector = false;
+        // (K, ω²) of this mode's last two passes, for the warm bracket of a bracketed pass.
         let mut last: Option<(f64, f64)> = None;
         let mut before: Option<(f64, f64)> = None;
         loop {
             it += 1;
             let kk = stiffness(f);
-            let (lo, hi) = warm_bracket(kk, last, before, previous_constant);
-            let lambda = rail.eigenvalue(kk, i, lo, hi);
+            let certified = if have_vector {
+                solver.rayleigh(rail, kk, i, &mut x)
+            } else {
+                None
+            };
+            let lambda = match certified {
+                Some(lambda) => {
+                    stats.certified_passes += 1;
+                    lambda
+                }
+                None => {
+                    stats.bracketed_passes += 1;
+                    let (lo, hi) = warm_bracket(kk, last, before, previous_constant);
+                    let lambda = rail.eigenvalue(kk, i, lo, hi, &mut stats.factorisations);
+                    solver.inverse_iteration(rail, kk, lambda, &mut x);
+                    have_vector = true;
+                    lambda
+                }
+            };
             let f_new = lambda.sqrt() / (2.0 * PI);
             if it == 1 {
-                constant_hz.push(f_new);
+                out.constant_hz.push(f_new);
                 previous_constant = lambda;
             }
             before = last;
@@ -397,18 +536,11 @@ pub fn natural_frequencies(track: &Track, s: &ModeSettings) -> Result<ModesResul
                 });
             }
         }
-        frequency_dependent_hz.push(f);
-        iterations.push(it);
+        out.frequency_dependent_hz.push(f);
+        out.iterations.push(it);
     }
-    let uniform_mode_hz = track.uniform_mode_hz(k0);
-    Ok(ModesResult {
-        constant_hz,
-        frequency_dependent_hz,
-        iterations,
-        uniform_mode_hz,
-        uniform_mode_fixed_point_hz: uniform_fixed_point_hz(uniform_mode_hz, f0, k),
-        pinned_pinned_hz: track.pinned_pinned_hz(),
-    })
+    stats.factorisations += solver.factorisations;
+    Ok((out, stats))
 }
 
 /// Bracket [lo, hi] of ω² for the next pass of one mode at pad stiffness `kk`, from that
@@ -449,4 +581,99 @@ pub fn uniform_fixed_point_hz(f_const_hz: f64, f0_hz: f64, exponent: f64) -> f64
     let h = exponent / 2.0;
     let f = (f_const_hz * f0_hz.powf(-h)).powf(1.0 / (1.0 - h));
     if f < f0_hz { f_const_hz } else { f }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::pad::{Pad, PadDamping};
+    use crate::model::track::{Rail, Track};
+
+    /// The paper rail (l = 0.4284 m, K0 = 16 MN/m, k = 0.131 from f0 = 4 Hz).
+    fn paper_track() -> Track {
+        Track {
+            rail: Rail {
+                youngs_modulus_pa: 2.059e11,
+                second_moment_m4: 3.217e-5,
+                mass_per_length_kg_per_m: 60.64,
+                loss_factor: 0.0,
+            },
+            generator: None,
+            pad: Pad {
+                k0_n_per_m: 1.6e7,
+                f0_hz: 4.0,
+                exponent: 0.131,
+                damping: PadDamping::ViscousHysteretic {
+                    viscous_n_s_per_m: 0.0,
+                    loss_factor: 0.0,
+                },
+                temperature: None,
+            },
+            spacing_m: 0.4284,
+            elements_per_span: 4,
+            span_model: crate::model::track::SpanModel::Elements,
+            sleeper: None,
+        }
+    }
+
+    /// RQI started from the eigenvector of mode i + 1 converges to mode i + 1; the Sturm
+    /// certificate must reject it as mode i and accept it as mode i + 1 (the bisection
+    /// value within the certificate's 1e-12 bracket plus the bisection's own 1e-12).
+    #[test]
+    fn certificate_rejects_a_neighbouring_mode() {
+        let rail = FiniteRail::new(&paper_track(), &ModeSettings::default());
+        let kk = 2.5e7;
+        let mut solver = ShiftInvert::new(&rail);
+        for i in [0, 4, 9, 18] {
+            let next = omega_sq(rail.frequency_hz(kk, i + 1));
+            let mut x = vec![0.0; rail.dof_count()];
+            solver.inverse_iteration(&rail, kk, next, &mut x);
+            let mut x2 = x.clone();
+            assert_eq!(solver.rayleigh(&rail, kk, i, &mut x), None, "mode {i}");
+            let got = solver.rayleigh(&rail, kk, i + 1, &mut x2).unwrap();
+            assert!(
+                (got / next - 1.0).abs() < 2e-12,
+                "mode {}: {got} vs {next}",
+                i + 1
+            );
+        }
+    }
+
+    /// Two identical, uncoupled rails in one banded matrix: every eigenvalue is exactly
+    /// double. The fast fixed point must return each one twice, equal to the plain
+    /// bisection of that index within 1e-10 (both bracket ω² to 1e-12 relative).
+    #[test]
+    fn exactly_double_modes_are_each_found_twice() {
+        let s = ModeSettings::default();
+        let one = FiniteRail::new(&paper_track(), &s);
+        let mut two = one.clone();
+        two.n = 2 * one.n;
+        for v in [&mut two.k, &mut two.p, &mut two.m] {
+            let copy = v.clone();
+            v.extend(copy);
+        }
+        let law = |f: f64| storage_law(1.6e7, 4.0, 0.131, f);
+        let (fast, stats) = fixed_points(&two, law, 4.0, &s).unwrap();
+        assert!(stats.certified_passes > 0, "{stats:?}");
+        for i in 0..s.count {
+            let mut f = 4.0;
+            loop {
+                let f_new = two.frequency_hz(law(f), i);
+                let change = (f_new - f).abs();
+                f = f_new;
+                if change < s.tolerance_hz {
+                    break;
+                }
+            }
+            let got = fast.frequency_dependent_hz[i];
+            assert!((got / f - 1.0).abs() < 1e-10, "mode {i}: {got} vs {f}");
+            if i % 2 == 1 {
+                let pair = fast.frequency_dependent_hz[i - 1];
+                assert!(
+                    (got / pair - 1.0).abs() < 1e-10,
+                    "pair {i}: {got} vs {pair}"
+                );
+            }
+        }
+    }
 }
