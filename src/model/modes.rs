@@ -8,8 +8,8 @@
 //! eigenvalue by counts and converges on it by regula falsi on the determinant; every later
 //! pass runs shift-invert Rayleigh-quotient iteration from the previous pass's eigenvector
 //! (`shift_invert`) and keeps the result only if two Sturm counts certify its index, else
-//! falls back to the bracketed root-finder. That costs O(n·b²) per factorisation and about
-//! four factorisations per later pass.
+//! falls back to the bracketed root-finder. That costs O(n·b²) per factorisation: three or
+//! four factorisations for a certified pass, about twenty for a bracketed one.
 
 use super::pad::storage_law;
 use super::track::{Element, Track};
