@@ -255,10 +255,10 @@ fn bisection_fixed_point(
 
 /// A test set (not a physical track) whose first 20 modes crowd together: very heavy
 /// sleepers (2 t per rail seat) on stiff ballast (750 MN/m) under the soft paper pads, so
-/// the sleepers barely couple through the rail: their bounce band runs from ≈ 96.8 Hz
+/// the sleepers barely couple through the rail: their bounce band runs (estimate) from ≈ 96.8 Hz
 /// (wavenumber 0, rail and sleepers together, √(k_b/(M_s + m l))/2π) to ≈ 98.5 Hz (π/l,
-/// rail still, √((k_b + K)/M_s)/2π) and holds 40 modes, neighbours ≈ 1e-5 apart near its
-/// edge.
+/// rail still, √((k_b + K)/M_s)/2π) and holds 40 modes; the closest two of the first 20 are
+/// 3.3e-6 apart (measured).
 fn crowded_track() -> symtrack::model::track::Track {
     let mut t = paper_track(PAPER_SPACING_M, false);
     t.sleeper = Some(symtrack::model::pad::SleeperLayer {
