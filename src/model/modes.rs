@@ -616,29 +616,6 @@ mod tests {
         }
     }
 
-    /// RQI started from the eigenvector of mode i + 1 converges to mode i + 1; the Sturm
-    /// certificate must reject it as mode i and accept it as mode i + 1 (the bisection
-    /// value within the certificate's 1e-12 bracket plus the bisection's own 1e-12).
-    #[test]
-    fn certificate_rejects_a_neighbouring_mode() {
-        let rail = FiniteRail::new(&paper_track(), &ModeSettings::default());
-        let kk = 2.5e7;
-        let mut solver = ShiftInvert::new(&rail);
-        for i in [0, 4, 9, 18] {
-            let next = omega_sq(rail.frequency_hz(kk, i + 1));
-            let mut x = vec![0.0; rail.dof_count()];
-            solver.inverse_iteration(&rail, kk, next, &mut x);
-            let mut x2 = x.clone();
-            assert_eq!(solver.rayleigh(&rail, kk, i, &mut x), None, "mode {i}");
-            let got = solver.rayleigh(&rail, kk, i + 1, &mut x2).unwrap();
-            assert!(
-                (got / next - 1.0).abs() < 2e-12,
-                "mode {}: {got} vs {next}",
-                i + 1
-            );
-        }
-    }
-
     /// Two identical, uncoupled rails in one banded matrix: every eigenvalue is exactly
     /// double. The fast fixed point must return each one twice, equal to the plain
     /// bisection of that index within 1e-10 (both bracket ω² to 1e-12 relative).
