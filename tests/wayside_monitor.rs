@@ -160,6 +160,43 @@ fn fixed_sensor_ensemble_lies_within_the_wayside_bounds() {
     assert_within(&stats);
 }
 
+/// (a′) CI, Doppler regression: 6 seeds at 160 km/h (one car, linearised contact) lie within
+/// the bounds band by band from 100 Hz too. At this speed a wheel's pseudo response at the sensor turns
+/// its phase at the Doppler rate k(f)·v/2π (10 Welch bins at 1 kHz); when the exact expected
+/// estimate kept only ±6 bins around each pseudo-excitation frequency, the power shifted
+/// further was lost and the measured 500 Hz–1 kHz bands lay +2.4 … +5.9 dB above the
+/// prediction (16 seeds), far outside these bounds (about ±2.5 dB at 1 kHz with 6 seeds).
+#[test]
+fn fixed_sensor_ensemble_at_160_kmh_lies_within_the_wayside_bounds() {
+    let loaded = site(&[], SensorFrame::Wayside);
+    let v = 160.0 / 3.6;
+    let runs = passages(&loaded, 300..306, v, ContactLaw::Linearised);
+    let path = work_dir("wayside-monitor-160").join("healthy-160.mcap");
+    write_bag(&loaded, &runs, &path, 9);
+    let results = replay(&loaded, &path);
+    assert_eq!(results.len(), 6);
+    // Bands from 100 Hz: below ≈ 80 Hz at this speed the prediction's quasi-static load
+    // motion is not accurate (docs/model.md, "Approximations and their size").
+    let stats: Vec<BandStat> = band_stats(&results)
+        .into_iter()
+        .filter(|s| s.center_hz >= 99.0)
+        .collect();
+    print_stats(
+        &format!("6 passages at {v:.2} m/s, linearised contact, wayside prediction, from 100 Hz"),
+        &stats,
+    );
+    assert_eq!(stats.len(), 11, "bands 100 Hz – 1 kHz");
+    let bad: Vec<_> = stats
+        .iter()
+        .filter(|s| s.mean_ratio < s.lower || s.mean_ratio > s.upper)
+        .map(|s| (s.center_hz, db(s.mean_ratio)))
+        .collect();
+    assert!(
+        bad.is_empty(),
+        "bands outside their ensemble bounds: {bad:?}"
+    );
+}
+
 /// (c) Regression: the same healthy time-domain bag, judged with the vehicle-frame rail PSD
 /// and the stationary EDOF (what the monitor did for every sensor before), flags bands in
 /// most passages; judged as a fixed wayside sensor (the default for a sensor under

@@ -285,7 +285,9 @@ fn fast_numerics_match_the_reference_forms() {
     let grid = FrequencyGrid {
         fmin_hz: 5.0,
         fmax_hz: 1000.0,
-        points: 600,
+        // Log spacing ≤ half a 3.125 Hz bin up to ≈ 235 Hz, so at 160 km/h (Doppler spread
+        // up to 12 bins there) at least 6 bands still take the exact statistics.
+        points: 800,
         log: true,
     };
     let ps = PreparedSensor::new(

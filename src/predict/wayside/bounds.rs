@@ -92,11 +92,19 @@ pub(crate) fn random_band_edof(timing: &Timing, envelope: &[f64], weights: &[f64
 }
 
 /// Bins on either side of a pseudo-excitation frequency over which its windowed DFT is kept
-/// (the Hann main lobe is ±2 bins; a wheel passing within a segment spreads ≈ ±3 more).
-pub(crate) const SPREAD_BINS: usize = 6;
+/// for a wheel at rest relative to the sensor's waves (the Hann main lobe is ±2 bins; a wheel
+/// passing within a segment spreads ≈ ±3 more); [`Timing::spread_bins`] adds the Doppler
+/// shift.
+pub(crate) const PASSING_SPREAD_BINS: usize = 6;
+
+/// Spread (bins) of the band whose bins are `first..first + nb`: that of its top bin.
+pub(crate) fn band_spread(timing: &Timing, first: usize, nb: usize) -> usize {
+    let df = timing.fs / timing.seg_len as f64;
+    timing.spread_bins((first + nb.max(1) - 1) as f64 * df)
+}
 
 /// The grid rows of one band's exact statistics: per bin i of the band, the grid frequencies
-/// within ±(SPREAD_BINS + ½) bins of it, `[a_i, b_i)`; `None` where the grid does not reach
+/// within ±(spread + ½) bins of it ([`band_spread`]), `[a_i, b_i)`; `None` where the grid does not reach
 /// that far beyond the band or is coarser than half a bin there (the quadrature over f_g
 /// would alias).
 pub(crate) fn band_rows(
@@ -109,8 +117,9 @@ pub(crate) fn band_rows(
     if nb == 0 {
         return None;
     }
-    let f_lo = (first as f64 - SPREAD_BINS as f64 - 0.5) * df;
-    let f_hi = ((first + nb - 1) as f64 + SPREAD_BINS as f64 + 0.5) * df;
+    let spread = band_spread(timing, first, nb) as f64;
+    let f_lo = (first as f64 - spread - 0.5) * df;
+    let f_hi = ((first + nb - 1) as f64 + spread + 0.5) * df;
     if f_lo < freq[0] || f_hi > freq[freq.len() - 1] {
         return None;
     }
@@ -127,8 +136,8 @@ pub(crate) fn band_rows(
         (0..nb)
             .map(|i| {
                 let fi = (first + i) as f64 * df;
-                let a = freq.partition_point(|&f| f < fi - (SPREAD_BINS as f64 + 0.5) * df);
-                let b = freq.partition_point(|&f| f <= fi + (SPREAD_BINS as f64 + 0.5) * df);
+                let a = freq.partition_point(|&f| f < fi - (spread + 0.5) * df);
+                let b = freq.partition_point(|&f| f <= fi + (spread + 0.5) * df);
                 (a, b)
             })
             .collect(),
@@ -468,7 +477,7 @@ fn exact_band_generic(
     for i in 0..nb {
         let (ai, bi) = rows[i];
         let ni = len[i];
-        let j_hi = (i + 2 * SPREAD_BINS + 1).min(nb);
+        let j_hi = (i + 2 * band_spread(timing, first, nb) + 1).min(nb);
         for j in i..j_hi {
             let (aj, bj) = rows[j];
             let nj = len[j];

@@ -395,7 +395,7 @@ fn predict_wheels(
     let nw = wheel_m.len();
     let loads = wheels.consist.wheel_loads(inputs.static_wheel_load_n);
     let fs = settings.sample_rate_hz;
-    let timing = Timing::new(
+    let mut timing = Timing::new(
         speed_mps,
         fs,
         &settings.welch,
@@ -404,6 +404,8 @@ fn predict_wheels(
         sensor.dx_m,
         stride,
     )?;
+    timing.bending_coeff =
+        (inputs.track.mass_per_length() / inputs.track.bending_stiffness()).powf(0.25);
     let mut warnings = Vec::new();
     if sensor.achieved_decay_db < sensor.settings.truncation_db {
         warnings.push(format!(

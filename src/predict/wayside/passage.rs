@@ -54,6 +54,10 @@ pub(crate) struct Timing {
     /// Per segment: the window amplitude w(n − s_k) of every sample spread onto the grid
     /// (the same linear hat functions), for windowed DFTs evaluated on the grid.
     pub seg_amplitude: Vec<Vec<f64>>,
+    /// (m/EI)^{1/4} of the rail (s^{1/2}/m): the free bending wavenumber at ω is
+    /// √ω·(m/EI)^{1/4}, an upper bound on the propagating wavenumber on a foundation; it
+    /// sets the Doppler spread of [`Timing::spread_bins`]. 0 ignores the Doppler shift.
+    pub bending_coeff: f64,
 }
 
 impl Timing {
@@ -125,7 +129,22 @@ impl Timing {
             dx_m,
             seg_weights,
             seg_amplitude,
+            bending_coeff: 0.0,
         })
+    }
+
+    /// Welch bins on either side of a pseudo-excitation frequency up to `f_hz` over which its
+    /// windowed DFT is kept: [`PASSING_SPREAD_BINS`](super::bounds::PASSING_SPREAD_BINS) (the
+    /// Hann main lobe and a wheel passing within a segment) plus the Doppler shift v·k(f)/2π
+    /// of the waves a moving wheel sends to the fixed sensor (its pseudo response turns its
+    /// phase at that rate): 4.9 bins at 1 kHz and 80 km/h, 10 bins at 160 km/h for the paper
+    /// rail and 3.125 Hz bins. Power shifted beyond the kept bins would be lost from the
+    /// expected estimate.
+    pub fn spread_bins(&self, f_hz: f64) -> usize {
+        let df = self.fs / self.seg_len as f64;
+        let k = (2.0 * std::f64::consts::PI * f_hz.max(0.0)).sqrt() * self.bending_coeff;
+        let doppler = self.speed_mps * k / (2.0 * std::f64::consts::PI * df);
+        super::bounds::PASSING_SPREAD_BINS + doppler.ceil().clamp(0.0, 4096.0) as usize
     }
 
     /// Time of coarse grid point `m` (s).

@@ -4,7 +4,7 @@
 //! time, and the exact band statistics with a phase recursion per bin, grid row and segment
 //! and the covariance summed term by term. Not for production use: same results, slower.
 
-use super::bounds::SPREAD_BINS;
+use super::bounds::band_spread;
 use super::passage::Timing;
 use super::{
     Numerics, PreparedSensor, PreparedTrain, WaysideError, WaysidePrediction, WaysideSettings,
@@ -79,8 +79,9 @@ pub(crate) fn exact_band_reference(
     if nb == 0 {
         return None;
     }
-    let f_lo = (first as f64 - SPREAD_BINS as f64 - 0.5) * df;
-    let f_hi = ((first + nb - 1) as f64 + SPREAD_BINS as f64 + 0.5) * df;
+    let spread = band_spread(timing, first, nb) as f64;
+    let f_lo = (first as f64 - spread - 0.5) * df;
+    let f_hi = ((first + nb - 1) as f64 + spread + 0.5) * df;
     if f_lo < freq[0] || f_hi > freq[freq.len() - 1] {
         return None;
     }
@@ -115,12 +116,12 @@ pub(crate) fn exact_band_reference(
             (a, b)
         })
         .collect();
-    // G_k(g, i) for g within SPREAD_BINS of bin i: gs[i] = (g_start, per segment values).
+    // G_k(g, i) for g within `spread` bins of bin i: gs[i] = (g_start, per segment values).
     let mut gs: Vec<(usize, Vec<Vec<Complex64>>)> = Vec::with_capacity(nb);
     for i in 0..nb {
         let fi = (first + i) as f64 * df;
-        let a = freq.partition_point(|&f| f < fi - (SPREAD_BINS as f64 + 0.5) * df);
-        let b = freq.partition_point(|&f| f <= fi + (SPREAD_BINS as f64 + 0.5) * df);
+        let a = freq.partition_point(|&f| f < fi - (spread + 0.5) * df);
+        let b = freq.partition_point(|&f| f <= fi + (spread + 0.5) * df);
         let mut per_seg = vec![vec![Complex64::new(0.0, 0.0); b - a]; k_seg];
         for g in a..b {
             let row = amap.row(g);
@@ -155,7 +156,7 @@ pub(crate) fn exact_band_reference(
     let mut var = 0.0;
     for i in 0..nb {
         let (ai, si) = &gs[i];
-        let j_hi = (i + 2 * SPREAD_BINS + 1).min(nb);
+        let j_hi = (i + 2 * spread as usize + 1).min(nb);
         for (j, (aj, sj)) in gs.iter().enumerate().take(j_hi).skip(i) {
             let lo = (*ai).max(*aj);
             let hi = (ai + si[0].len()).min(aj + sj[0].len());
