@@ -26,7 +26,8 @@ use std::sync::OnceLock;
 
 use symtrack::config::LoadedParams;
 use symtrack::monitor::identify::{
-    GridSpec, IdentificationSettings, IdentifyConfig, TrackGrid, TrackStateFit, fit, passage_data,
+    Cusum, CusumConfig, GridSpec, IdentificationSettings, IdentifyConfig, TrackGrid, TrackStateFit,
+    fit, passage_data,
 };
 use symtrack::monitor::{Monitor, Output, PassageResult, Pipeline, TrackModel};
 use symtrack::msgs::{RosMessage, TrackStateEstimate};
@@ -178,6 +179,25 @@ fn stage_equals_the_reference_fit_and_emits_the_estimate() {
         })
         .collect();
     assert_eq!(estimates.len(), 2);
+    // The across-passage CUSUM: a fresh `Cusum` fed the reference fits in order, with the
+    // threshold Siegmund's approximation gives for the default ARL (100) and shift (2).
+    let cfg = CusumConfig::for_arl(100.0, 2.0).unwrap();
+    let mut cusum = Cusum::new(cfg).unwrap();
+    for ((r, w), m) in with.iter().zip(&want).zip(&estimates) {
+        let id = r.identification.as_ref().unwrap();
+        let expect = cusum.update(w.as_ref().unwrap());
+        let seq = id
+            .sequential
+            .expect("a CUSUM state for an identified passage");
+        assert_eq!(seq.state, expect, "passage {}", r.passage_id);
+        assert_eq!(seq.threshold, cfg.threshold);
+        assert_eq!(
+            id.sequential_statistic,
+            Some(expect.upper.max(expect.lower))
+        );
+        assert_eq!(m.sequential_statistic, expect.upper.max(expect.lower));
+        assert_eq!(id.drift(), None, "healthy passages raise no drift alarm");
+    }
     for ((r, w), m) in with.iter().zip(&want).zip(&estimates) {
         let id = r.identification.as_ref().unwrap();
         let got = id.fit.clone().ok_or(id.error.clone().unwrap_or_default());
@@ -194,7 +214,6 @@ fn stage_equals_the_reference_fit_and_emits_the_estimate() {
         assert_eq!(m.glrt_statistic, f.glrt.statistic);
         assert_eq!(m.estimates[0].name, "k0_scale");
         assert_eq!(m.estimates[0].value, f.k0_scale);
-        assert!(m.sequential_statistic.is_nan(), "CUSUM placeholder");
         let back = TrackStateEstimate::from_cdr(&m.to_cdr()).unwrap();
         assert_eq!(back.estimates, m.estimates);
         assert_eq!(back.glrt_statistic.to_bits(), m.glrt_statistic.to_bits());

@@ -33,6 +33,11 @@ pub struct IdentificationConfig {
     pub fmin_hz: f64,
     /// Slowest passage identified (m/s, default 8); lower values cost time per passage.
     pub min_speed_mps: f64,
+    /// Average run length between false alarms of the across-passage CUSUM on the pad
+    /// statistic (passages, default 100).
+    pub cusum_arl_passages: f64,
+    /// Shift of the per-passage pad score the CUSUM is tuned to (standard units, default 2).
+    pub cusum_shift: f64,
 }
 
 impl Default for IdentificationConfig {
@@ -54,6 +59,8 @@ impl IdentificationConfig {
             k0_step: s.k0_step,
             fmin_hz: s.fmin_hz,
             min_speed_mps: s.min_speed_mps,
+            cusum_arl_passages: s.cusum_arl_passages,
+            cusum_shift: s.cusum_shift,
         }
     }
 
@@ -73,6 +80,8 @@ impl IdentificationConfig {
             k0_step: self.k0_step,
             fmin_hz: self.fmin_hz,
             min_speed_mps: self.min_speed_mps,
+            cusum_arl_passages: self.cusum_arl_passages,
+            cusum_shift: self.cusum_shift,
         }
     }
 
@@ -128,6 +137,20 @@ mod tests {
                     ..d.clone()
                 },
                 "identification.min_speed_mps",
+            ),
+            (
+                IdentificationConfig {
+                    cusum_arl_passages: 1.0,
+                    ..d.clone()
+                },
+                "identification.cusum_arl_passages",
+            ),
+            (
+                IdentificationConfig {
+                    cusum_shift: -1.0,
+                    ..d.clone()
+                },
+                "identification.cusum_shift",
             ),
         ] {
             match cfg.validate() {

@@ -36,4 +36,6 @@ pub use grid::{GridSpec, SpeedSpectra, TrackGrid};
 pub use likelihood::{MAX_BIN_CORRELATION, MeasuredBins};
 pub use passage::passage_data;
 pub use sequential::{Cusum, CusumConfig, CusumState, Drift, passage_score, siegmund_arl};
-pub use stage::{IdentificationSettings, IdentificationStage, PassageIdentification};
+pub use stage::{
+    IdentificationSettings, IdentificationStage, PassageIdentification, SequentialState,
+};

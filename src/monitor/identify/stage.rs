@@ -14,6 +14,7 @@ use serde::Serialize;
 use super::estimate::{IdentifyConfig, TrackStateFit, fit};
 use super::grid::{GridSpec, TrackGrid};
 use super::passage::passage_data;
+use super::sequential::{Cusum, CusumConfig, CusumState, Drift};
 use super::{IdentifyError, wilks_threshold};
 use crate::model::track::Generator;
 use crate::monitor::compare::ComparisonConfig;
@@ -44,6 +45,12 @@ pub struct IdentificationSettings {
     /// oversampling, so a lower value costs time per passage; slower passages are reported
     /// not identified.
     pub min_speed_mps: f64,
+    /// Average run length between false alarms of the across-passage CUSUM (passages,
+    /// default 100; [`CusumConfig::for_arl`]).
+    pub cusum_arl_passages: f64,
+    /// Shift of the per-passage score the CUSUM is tuned to (standard units, default 2:
+    /// reference κ = 1; K0 × 0.8 is ≈ 2 standard units for a single car).
+    pub cusum_shift: f64,
 }
 
 impl Default for IdentificationSettings {
@@ -56,6 +63,8 @@ impl Default for IdentificationSettings {
             k0_step: 0.04,
             fmin_hz: 10.0,
             min_speed_mps: 8.0,
+            cusum_arl_passages: 100.0,
+            cusum_shift: 2.0,
         }
     }
 }
@@ -118,7 +127,26 @@ impl IdentificationSettings {
                 "in (0.5, 100] m/s",
             ));
         }
+        if !(self.cusum_shift.is_finite() && self.cusum_shift > 0.0 && self.cusum_shift <= 20.0) {
+            return Err(MonitorError::invalid(
+                "cusum_shift",
+                self.cusum_shift,
+                "in (0, 20] standard units",
+            ));
+        }
+        self.cusum_config().map_err(|_| {
+            MonitorError::invalid(
+                "cusum_arl_passages",
+                self.cusum_arl_passages,
+                "in [2, 1e9] passages and above the ARL of a zero threshold",
+            )
+        })?;
         Ok(())
+    }
+
+    /// The CUSUM's reference and threshold for `cusum_arl_passages` and `cusum_shift`.
+    pub fn cusum_config(&self) -> Result<CusumConfig, IdentifyError> {
+        CusumConfig::for_arl(self.cusum_arl_passages, self.cusum_shift)
     }
 
     /// The grid layout for records at `sample_rate_hz` analysed with `welch`, around a
@@ -161,15 +189,33 @@ pub struct PassageIdentification {
     pub declared_k0_n_per_m: f64,
     /// Whether the declared state has the generator on the rail.
     pub declared_generator: bool,
-    /// CUSUM across passages: a placeholder, `None` until the sequential test
-    /// (`identify::sequential`) is wired in here.
+    /// CUSUM across passages on the declared state ([`super::sequential`]): the larger of
+    /// the two sums after this passage (standard units; `None`: not identified, or the
+    /// CUSUM could not be set up).
     pub sequential_statistic: Option<f64>,
+    /// The CUSUM after this passage, with its threshold and any drift alarm it raised
+    /// (the sums restart after an alarm and whenever the declared state changes).
+    pub sequential: Option<SequentialState>,
+}
+
+/// The across-passage CUSUM after one passage.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct SequentialState {
+    /// Sums and score of the passage.
+    pub state: CusumState,
+    /// Decision threshold h (standard units).
+    pub threshold: f64,
 }
 
 impl PassageIdentification {
     /// Whether the test rejected "as declared" for this passage.
     pub fn changed(&self) -> bool {
         self.fit.as_ref().is_some_and(|f| f.glrt.changed)
+    }
+
+    /// The drift the across-passage CUSUM signalled at this passage, if any.
+    pub fn drift(&self) -> Option<Drift> {
+        self.sequential.and_then(|s| s.state.alarm)
     }
 }
 
@@ -183,6 +229,8 @@ pub struct IdentificationStage {
     settings: IdentificationSettings,
     /// A failed preparation is kept too: every passage on that state would fail the same way.
     grid: Option<(GridKey, Result<TrackGrid, IdentifyError>)>,
+    /// The CUSUM and the declared state it accumulates on (`None` until the first fit).
+    cusum: Option<(EngineInputs, Cusum)>,
 }
 
 impl IdentificationStage {
@@ -191,6 +239,7 @@ impl IdentificationStage {
         IdentificationStage {
             settings,
             grid: None,
+            cusum: None,
         }
     }
 
@@ -238,6 +287,7 @@ impl IdentificationStage {
             declared_k0_n_per_m: base.track.pad.k0_n_per_m,
             declared_generator: base.track.generator.is_some(),
             sequential_statistic: None,
+            sequential: None,
         };
         let mut input = result.clone();
         input.sensors.retain(|s| match excluded(&s.sensor_id) {
@@ -273,12 +323,32 @@ impl IdentificationStage {
                 out.skipped_sensors
                     .extend(skipped.into_iter().map(|(s, e)| (s, e.to_string())));
                 match fit(grid, std::slice::from_ref(&data), cfg) {
-                    Ok(f) => out.fit = Some(f),
+                    Ok(f) => {
+                        out.sequential = self.sequential(base, &f);
+                        out.sequential_statistic =
+                            out.sequential.map(|s| s.state.upper.max(s.state.lower));
+                        out.fit = Some(f);
+                    }
                     Err(e) => out.error = Some(e.to_string()),
                 }
             }
             Err(e) => out.error = Some(e.to_string()),
         }
         out
+    }
+
+    /// Adds `fit` to the CUSUM of the declared state `base`, restarting it when the declared
+    /// state changed since the last identified passage (the statistic is relative to it).
+    fn sequential(&mut self, base: &EngineInputs, fit: &TrackStateFit) -> Option<SequentialState> {
+        if self.cusum.as_ref().is_none_or(|(b, _)| b != base) {
+            let cusum = Cusum::new(self.settings.cusum_config().ok()?).ok()?;
+            self.cusum = Some((base.clone(), cusum));
+        }
+        let (_, cusum) = self.cusum.as_mut()?;
+        let threshold = cusum.config().threshold;
+        Some(SequentialState {
+            state: cusum.update(fit),
+            threshold,
+        })
     }
 }
