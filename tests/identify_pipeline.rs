@@ -239,7 +239,17 @@ fn stage_equals_the_reference_fit_and_emits_the_estimate() {
 #[test]
 fn softened_pads_are_reported_changed_in_the_diagnostics() {
     let (res, outs) = run(softened(), on(22.0));
-    let f = res[0].identification.as_ref().unwrap().fit.clone().unwrap();
+    let id = res[0].identification.as_ref().unwrap();
+    // The CUSUM sees the same step: score −√Λ_K0 (pads softer), far beyond h at once.
+    let seq = id.sequential.expect("a CUSUM state");
+    assert!(
+        seq.state.score < -seq.threshold,
+        "score {}",
+        seq.state.score
+    );
+    assert_eq!(id.drift(), Some(symtrack::monitor::identify::Drift::Softer));
+    assert_eq!(seq.state.passages, 1);
+    let f = id.fit.clone().unwrap();
     assert!(
         f.glrt.changed && f.k0_scale < 0.8,
         "K0 × {} Λ = {}",

@@ -262,12 +262,11 @@ fn false_alarms(results: &[PassageResult]) -> (usize, usize, usize, usize) {
 /// 3 dB margin, persistence 3 of 5) per passage; figures in docs/model.md, "Monitoring fixed
 /// sensors".
 ///
-/// Measured (2026-12-15, load ≈ 10 on 2 cores, 12 min): 0 of 200 passages flagged by the
-/// default rule (3000 bands tested, 0 WARN, 0 ERROR). Ensemble bias −1.2 … +0.5 dB at 80 km/h,
-/// all 15 bands within the rule; at 120 km/h −0.7 … +0.8 dB up to 630 Hz, +1.4 dB at 800 Hz
-/// (within) and +2.7 dB at 1 kHz, outside its bounds [−1.5, +1.5] dB: the test fails there
-/// (open: the prediction under-estimates the 1 kHz band at 120 km/h; with the linearised
-/// contact law it is +2.4 dB too, see `fixed_sensor_ensemble_120_kmh_linearised`).
+/// Measured (2026-12-25, load ≈ 3 on 2 cores, 9 min, with the Doppler spread of the exact
+/// band statistics): 0 of 200 passages flagged by the default rule (3000 bands tested,
+/// 0 WARN, 0 ERROR); ensemble bias −1.2 … +0.5 dB at 80 km/h and −0.7 … +0.5 dB at 120 km/h,
+/// every band within its bounds (1 kHz at 120 km/h +0.3 dB against ±1.3 dB). Before that
+/// spread (2026-12-15) the 1 kHz band at 120 km/h was +2.7 dB, outside [−1.5, +1.5] dB.
 #[test]
 #[ignore]
 fn fixed_sensor_ensemble_and_false_alarms_long() {
@@ -304,10 +303,11 @@ fn fixed_sensor_ensemble_and_false_alarms_long() {
     }
 }
 
-/// Diagnostic for the long run's 1 kHz excess at 120 km/h: 20 seeds at 120 km/h with the
-/// linearised contact law (the prediction's), same rule; separates the contact non-linearity
-/// from the speed. Measured: 20 passages, bias −2.2 … +1.3 dB up to 800 Hz (within), +2.4 dB
-/// at 1 kHz against bounds [−2.1, +2.0] dB: fails there, as the Hertz run (open).
+/// Diagnostic for the long run's former 1 kHz excess at 120 km/h: 20 seeds at 120 km/h with
+/// the linearised contact law (the prediction's), same rule; separates the contact
+/// non-linearity from the speed. Measured 2026-12-25: bias −2.2 … +0.9 dB, every band within
+/// (1 kHz +0.03 dB against [−1.8, +1.75] dB); before the Doppler spread of the exact band
+/// statistics 1 kHz was +2.4 dB against [−2.1, +2.0] dB.
 #[test]
 #[ignore]
 fn fixed_sensor_ensemble_120_kmh_linearised() {

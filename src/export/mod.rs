@@ -23,7 +23,7 @@
 //! * `identification.parquet` — one row per identified passage: the decision, the pad K0
 //!   scale with its interval and the K0 in N/m, the generator state, the likelihood-ratio
 //!   statistics, threshold and false-alarm probability, the fit quality, why a passage was
-//!   not identified, and the (placeholder) sequential statistic.
+//!   not identified, and the across-passage CUSUM statistic.
 
 mod error;
 #[cfg(feature = "parquet")]

@@ -97,7 +97,8 @@ pub struct Monitor {
     /// Section id of the latest `TrackState` (`""` before any).
     section_id: String,
     /// The last identified passage (id, identification), for the diagnostics.
-    last_identified: Option<(String, PassageIdentification)>,
+    /// Section, passage id and identification of the last identified passage.
+    last_identified: Option<(String, String, PassageIdentification)>,
 }
 
 /// See [`Monitor::wayside_trains`](Monitor).
@@ -731,7 +732,8 @@ impl Monitor {
                 &result.passage_id,
                 &id,
             )));
-            self.last_identified = Some((result.passage_id.clone(), id.clone()));
+            self.last_identified =
+                Some((p.section_id.clone(), result.passage_id.clone(), id.clone()));
             result.identification = Some(id);
         }
         self.results.push(result);
@@ -986,12 +988,17 @@ impl Monitor {
                 bad: &st.bad,
             }),
             &self.bad,
+            // Named after the section of the passage it reports (a later TrackState may
+            // have moved to a section not identified yet).
             self.identification.as_ref().map(|_| TrackHealth {
-                section_id: &self.section_id,
+                section_id: self
+                    .last_identified
+                    .as_ref()
+                    .map_or(&self.section_id, |(section, _, _)| section),
                 last: self
                     .last_identified
                     .as_ref()
-                    .map(|(pid, id)| (pid.as_str(), id)),
+                    .map(|(_, pid, id)| (pid.as_str(), id)),
             }),
         )
     }

@@ -6,7 +6,7 @@
 
 use super::config::topics;
 use super::events::BadCause;
-use super::identify::PassageIdentification;
+use super::identify::{Drift, PassageIdentification};
 use crate::msgs::{
     DiagnosticArray, DiagnosticStatus, Header, KeyValue, ParameterEstimate, PsdBands,
     SpectrumDeviation, Time, TrackStateEstimate,
@@ -354,10 +354,20 @@ fn track_status(t: &TrackHealth<'_>) -> DiagnosticStatus {
                     values.push(kv("generator_present", f.generator_present.to_string()));
                     values.push(kv("glrt_statistic", format!("{:.3}", f.glrt.statistic)));
                     values.push(kv("glrt_threshold", format!("{:.3}", f.glrt.threshold)));
-                    if f.glrt.changed {
-                        (DiagnosticStatus::WARN, "track changed".to_string())
-                    } else {
-                        (DiagnosticStatus::OK, "track as declared".to_string())
+                    if let Some(seq) = &id.sequential {
+                        let sum = seq.state.upper.max(seq.state.lower);
+                        values.push(kv("cusum_statistic", format!("{sum:.3}")));
+                        values.push(kv("cusum_threshold", format!("{:.3}", seq.threshold)));
+                    }
+                    match (f.glrt.changed, id.drift()) {
+                        (true, _) => (DiagnosticStatus::WARN, "track changed".to_string()),
+                        (false, Some(Drift::Softer)) => {
+                            (DiagnosticStatus::WARN, "pad drift (softer)".to_string())
+                        }
+                        (false, Some(Drift::Stiffer)) => {
+                            (DiagnosticStatus::WARN, "pad drift (stiffer)".to_string())
+                        }
+                        (false, None) => (DiagnosticStatus::OK, "track as declared".to_string()),
                     }
                 }
                 None => (

@@ -131,10 +131,12 @@ impl CusumConfig {
     }
 }
 
-/// The per-passage score `sign(ln K̂0) √Λ_K0` (see the module docs).
+/// The per-passage score `sign(ln K̂0) √Λ_K0` (see the module docs), with K̂0 the estimate
+/// under the declared generator state (the state `Λ_K0` is computed in; `k0_scale` is the
+/// best state's and differs when the generator is flipped).
 pub fn passage_score(fit: &TrackStateFit) -> f64 {
     let r = fit.glrt.statistic_k0.max(0.0).sqrt();
-    if fit.k0_scale < 1.0 { -r } else { r }
+    if fit.per_state[0].1 < 1.0 { -r } else { r }
 }
 
 /// Direction of a CUSUM alarm.

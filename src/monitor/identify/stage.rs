@@ -14,7 +14,7 @@ use serde::Serialize;
 use super::estimate::{IdentifyConfig, TrackStateFit, fit};
 use super::grid::{GridSpec, TrackGrid};
 use super::passage::passage_data;
-use super::sequential::{Cusum, CusumConfig, CusumState, Drift};
+use super::sequential::{Cusum, CusumConfig, CusumState, Drift, passage_score};
 use super::{IdentifyError, wilks_threshold};
 use crate::model::track::Generator;
 use crate::monitor::compare::ComparisonConfig;
@@ -185,7 +185,8 @@ pub struct PassageIdentification {
     pub fit: Option<TrackStateFit>,
     /// Why the passage was not identified.
     pub error: Option<String>,
-    /// Declared pad K0 the scale is relative to (N/m).
+    /// Declared pad K0 the scale is relative to (N/m), at the declared pad temperature
+    /// (through the temperature table when one is configured).
     pub declared_k0_n_per_m: f64,
     /// Whether the declared state has the generator on the rail.
     pub declared_generator: bool,
@@ -219,6 +220,12 @@ impl PassageIdentification {
     }
 }
 
+/// What the CUSUM's scores are relative to: the declared generator and the configured
+/// (reference-temperature) pad K0. Each score is standardised against the state declared
+/// for its own passage, so a pad-temperature change does not restart the sums; a declared
+/// generator change or a recalibrated K0 (maintenance) does.
+type CusumKey = (bool, u64);
+
 /// What one grid was prepared for: the declared model, the records' sample rate and the
 /// layout.
 type GridKey = (EngineInputs, GridSpec);
@@ -229,8 +236,8 @@ pub struct IdentificationStage {
     settings: IdentificationSettings,
     /// A failed preparation is kept too: every passage on that state would fail the same way.
     grid: Option<(GridKey, Result<TrackGrid, IdentifyError>)>,
-    /// The CUSUM and the declared state it accumulates on (`None` until the first fit).
-    cusum: Option<(EngineInputs, Cusum)>,
+    /// The CUSUM and what it accumulates relative to (`None` until the first fit).
+    cusum: Option<(CusumKey, Cusum)>,
 }
 
 impl IdentificationStage {
@@ -284,7 +291,7 @@ impl IdentificationStage {
             skipped_sensors: Vec::new(),
             fit: None,
             error: None,
-            declared_k0_n_per_m: base.track.pad.k0_n_per_m,
+            declared_k0_n_per_m: base.track.pad.effective_k0_and_exponent().0,
             declared_generator: base.track.generator.is_some(),
             sequential_statistic: None,
             sequential: None,
@@ -337,17 +344,29 @@ impl IdentificationStage {
         out
     }
 
-    /// Adds `fit` to the CUSUM of the declared state `base`, restarting it when the declared
-    /// state changed since the last identified passage (the statistic is relative to it).
+    /// Adds `fit` to the CUSUM, restarting it when the declared generator or the configured
+    /// K0 changed since the last identified passage ([`CusumKey`]). A passage whose best state
+    /// has the generator flipped is not added (its pad statistic is computed under a
+    /// misspecified generator; the per-passage test reports it): the sums are returned as
+    /// they stand, with a non-finite score.
     fn sequential(&mut self, base: &EngineInputs, fit: &TrackStateFit) -> Option<SequentialState> {
-        if self.cusum.as_ref().is_none_or(|(b, _)| b != base) {
+        let key = (
+            base.track.generator.is_some(),
+            base.track.pad.k0_n_per_m.to_bits(),
+        );
+        if self.cusum.as_ref().is_none_or(|(k, _)| *k != key) {
             let cusum = Cusum::new(self.settings.cusum_config().ok()?).ok()?;
-            self.cusum = Some((base.clone(), cusum));
+            self.cusum = Some((key, cusum));
         }
         let (_, cusum) = self.cusum.as_mut()?;
         let threshold = cusum.config().threshold;
+        let score = if fit.generator_changed {
+            f64::NAN
+        } else {
+            passage_score(fit)
+        };
         Some(SequentialState {
-            state: cusum.update(fit),
+            state: cusum.update_score(score),
             threshold,
         })
     }
