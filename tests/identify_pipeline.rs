@@ -30,7 +30,7 @@ use symtrack::monitor::identify::{
     fit, passage_data,
 };
 use symtrack::monitor::{Monitor, Output, PassageResult, Pipeline, TrackModel};
-use symtrack::msgs::{RosMessage, TrackStateEstimate};
+use symtrack::msgs::{DiagnosticStatus, RosMessage, TrackStateEstimate};
 use symtrack::simulation::demo::{DemoPassage, DemoSpec, demo_messages, write_bag};
 
 fn repo() -> PathBuf {
@@ -219,20 +219,24 @@ fn stage_equals_the_reference_fit_and_emits_the_estimate() {
         assert_eq!(back.glrt_statistic.to_bits(), m.glrt_statistic.to_bits());
     }
     // The other statuses are unchanged; the track status is OK after healthy passages.
-    let last = outs
-        .iter()
+    let track = last_track_status(&outs);
+    assert_eq!(track.level, 0, "{}", track.message);
+}
+
+/// The section's status in the last diagnostics the run emitted.
+fn last_track_status(outs: &[Output]) -> DiagnosticStatus {
+    outs.iter()
         .rev()
         .find_map(|o| match o {
             Output::Diagnostics(d) => Some(d),
             _ => None,
         })
-        .unwrap();
-    let track = last
+        .expect("diagnostics")
         .status
         .iter()
         .find(|s| s.name == "symtrack_monitor: track demo")
-        .expect("a track status with identification on");
-    assert_eq!(track.level, 0, "{}", track.message);
+        .expect("a track status with identification on")
+        .clone()
 }
 
 /// The softened passage is rejected and the section's diagnostics say "track changed" (WARN).
@@ -256,19 +260,7 @@ fn softened_pads_are_reported_changed_in_the_diagnostics() {
         f.k0_scale,
         f.glrt.statistic
     );
-    let last = outs
-        .iter()
-        .rev()
-        .find_map(|o| match o {
-            Output::Diagnostics(d) => Some(d),
-            _ => None,
-        })
-        .unwrap();
-    let track = last
-        .status
-        .iter()
-        .find(|s| s.name == "symtrack_monitor: track demo")
-        .unwrap();
+    let track = last_track_status(&outs);
     assert_eq!((track.level, track.message.as_str()), (1, "track changed"));
 }
 
