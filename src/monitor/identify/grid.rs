@@ -190,13 +190,11 @@ impl TrackGrid {
             spec.kernel_half_width_bins,
         )?;
         let df = kernel.bin_width_hz;
-        // Both kernels' fine grids start below the first fitted bin: at least one bin of
-        // margin beyond the wider half-width (no underflow for any validated layout).
-        let first_bin = ((spec.fmin_hz / df).ceil() as usize).max(
-            spec.kernel_half_width_bins
-                .max(spec.covariance_half_width_bins)
-                + 1,
-        );
+        // Both kernels' fine grids start at or above 0 Hz below the first fitted bin (the
+        // covariance grid may start at 0 Hz; no underflow for any validated layout).
+        let first_bin = ((spec.fmin_hz / df).ceil() as usize)
+            .max(spec.kernel_half_width_bins + 1)
+            .max(spec.covariance_half_width_bins);
         let last_bin = ((spec.fmax_hz / df).floor() as usize)
             .min(spec.segment_len / 2 - 1 - spec.kernel_half_width_bins);
         if last_bin <= first_bin + 4 {
